@@ -1,0 +1,62 @@
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "reward_server/core/exploration.h"
+#include "reward_server/core/multi_view.h"
+#include "reward_server/core/reward_params.h"
+
+namespace tevir {
+
+/// The reward of one step and the state it was computed in.
+struct RewardComponents {
+  double dist = 0.0;   ///< r_dist = σ(z_t, ẑ_{h*})
+  double prog = 0.0;   ///< r_prog (or r_prog+ when the sparse reward was used)
+  double expl = 0.0;   ///< r_expl = β · novelty
+  double total = 0.0;  ///< dist + prog + expl
+  int h_star = 0;      ///< argmax over the unlocked plan frames (lowest index on ties)
+  int m = 1;           ///< M_t, the number of unlocked plan frames before this step's update
+  double final_similarity = 0.0;  ///< σ(z_t, ẑ_{H-1})
+  bool used_sparse = false;       ///< true when r_prog+ replaced r_prog
+};
+
+/// The TeViR reward over one episode (DESIGN.md §2): holds the plan ẑ_0..ẑ_{H-1} and the
+/// progress pointer M_t (M_0 = 1), and computes one RewardComponents per observation.
+///
+/// Per step: h* = argmax_{h < M_t} σ(z_t, ẑ_h); r_dist = σ(z_t, ẑ_{h*});
+/// r_prog = α h* + 1[σ(z_t, ẑ_{H-1}) > θ], or α h* + r_spar under TeViR+;
+/// r_expl = β · novelty; then, if σ(z_t, ẑ_{M_t-1}) >= θ and M_t < H, M_{t+1} = M_t + 1.
+///
+/// Not thread-safe: one episode is stepped by one thread at a time.
+class EpisodeReward {
+ public:
+  /// `plan` holds H >= 1 frames, each with one latent per view of `views`; all frames share
+  /// per-view sizes. `exploration` may be null (no exploration term) and must outlive this.
+  /// Throws InvalidArgument when the plan, views or params are inconsistent.
+  EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, RewardParams params,
+                ExplorationTerm* exploration = nullptr);
+
+  /// Computes the reward for the observation latent `z` and advances M. `sparse` is the
+  /// environment's sparse reward when the observation carries one. Throws InvalidArgument
+  /// (leaving the state untouched) when `z` has the wrong views or sizes or is not finite.
+  RewardComponents Step(const MultiViewLatent& z, std::optional<double> sparse = std::nullopt);
+
+  /// Checks `z` against the plan's views and sizes; throws InvalidArgument if it does not fit.
+  void CheckLatent(const MultiViewLatent& z) const;
+
+  int horizon() const { return static_cast<int>(plan_.size()); }
+  int m() const { return m_; }
+  const ViewSet& views() const { return views_; }
+  const RewardParams& params() const { return params_; }
+  const std::vector<MultiViewLatent>& plan() const { return plan_; }
+
+ private:
+  std::vector<MultiViewLatent> plan_;
+  ViewSet views_;
+  RewardParams params_;
+  ExplorationTerm* exploration_;
+  int m_ = 1;
+};
+
+}  // namespace tevir

@@ -1,0 +1,127 @@
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "idl/messages.h"
+#include "reward_server/model/image_encoder.h"
+#include "reward_server/model/plan_source.h"
+#include "reward_server/service/episode_key.h"
+#include "reward_server/service/server_config.h"
+
+namespace tevir {
+
+/// Counters and gauges of a RewardService, for ServerStatus and tests.
+struct ServiceStats {
+  uint32_t episodes_active = 0;
+  uint32_t episodes_waiting = 0;  ///< episodes with observations but no Task yet
+  uint32_t queue_depth = 0;       ///< observations queued for the workers
+  uint32_t workers = 0;
+  double load = 0.0;              ///< busy fraction of the workers since the previous call
+  uint64_t rewards_ok = 0;
+  uint64_t rewards_error = 0;
+  uint64_t plans = 0;
+};
+
+/// The reward server's logic, independent of DDS: takes Tasks and Observations, answers every
+/// Observation with exactly one Reward (in step order per episode) through the reward sink,
+/// and publishes each episode's Plan through the plan sink.
+///
+/// Episodes are pinned to one of `config.workers` threads by key hash, so one episode is
+/// processed in order by one thread while other episodes proceed on the others. OnTask,
+/// OnObservation and Tick may be called from any thread; sinks are called from the worker
+/// threads and from the caller of OnObservation/Tick, so they must be thread-safe.
+/// Time comes from the injected monotonic clock (ns), so tests control it.
+class RewardService {
+ public:
+  struct Sinks {
+    std::function<void(const msg::Reward&)> reward;
+    std::function<void(const msg::Plan&)> plan;
+  };
+  using Clock = std::function<int64_t()>;
+
+  /// `encoder` and `plans` must outlive the service. Starts the worker threads.
+  RewardService(ServerConfig config, const ImageEncoder& encoder, const PlanSource& plans,
+                Sinks sinks, Clock clock);
+  /// Stops the workers after they finish the queued observations.
+  ~RewardService();
+  RewardService(const RewardService&) = delete;
+  RewardService& operator=(const RewardService&) = delete;
+
+  /// A Task starts (or restates) an episode. Observations held for it are queued in order.
+  void OnTask(const msg::Task& task);
+  /// Queues an observation for its episode's worker, holds it until its Task arrives, or
+  /// answers at once (e.g. BUSY) when a limit is reached.
+  void OnObservation(msg::Observation observation);
+  /// Answers observations whose Task did not come within task_wait_s, and evicts episodes
+  /// idle for idle_timeout_s. Call it periodically (the server does every 100 ms).
+  void Tick();
+  /// Blocks until every queued observation has been answered (for tests and shutdown).
+  void Drain();
+
+  ServiceStats stats();
+  const ServerConfig& config() const { return config_; }
+
+ private:
+  struct Episode;
+  struct Job {
+    std::shared_ptr<Episode> episode;
+    msg::Observation observation;
+    msg::Status pre_status = msg::Status::kOk;  // answer with this without processing
+    std::string pre_message;
+  };
+  struct Worker {
+    std::thread thread;
+    std::mutex mutex;
+    std::condition_variable wake;
+    std::condition_variable idle;
+    std::deque<Job> queue;
+    bool busy = false;
+    bool stop = false;
+    int64_t busy_ns = 0;
+  };
+
+  void WorkerLoop(Worker* worker);
+  void Process(Job& job);
+  void Enqueue(Job job);
+  Worker& WorkerFor(const EpisodeKey& key);
+  // Answers an observation with an error status (logged once per episode and status).
+  void AnswerError(const msg::Observation& obs, msg::Status status, const std::string& message);
+  void PublishReward(msg::Reward reward);
+  void EndEpisode(const std::shared_ptr<Episode>& episode, const std::string& reason);
+  void RememberEnded(const EpisodeKey& key, const std::string& reason);
+
+  ServerConfig config_;
+  const ImageEncoder& encoder_;
+  const PlanSource& plans_;
+  Sinks sinks_;
+  Clock clock_;
+
+  std::mutex mutex_;  // guards episodes_, ended_, ended_order_
+  std::unordered_map<EpisodeKey, std::shared_ptr<Episode>, EpisodeKeyHash> episodes_;
+  std::unordered_map<EpisodeKey, std::string, EpisodeKeyHash> ended_;
+  std::deque<EpisodeKey> ended_order_;
+
+  std::mutex log_mutex_;  // guards logged_
+  std::unordered_set<std::string> logged_;
+
+  std::vector<std::unique_ptr<Worker>> workers_;
+  std::atomic<uint64_t> rewards_ok_{0};
+  std::atomic<uint64_t> rewards_error_{0};
+  std::atomic<uint64_t> plans_made_{0};
+  int64_t last_stats_ns_ = 0;
+  int64_t last_busy_ns_ = 0;
+};
+
+}  // namespace tevir

@@ -1,0 +1,214 @@
+#include "reward_server/service/server_config.h"
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include <yaml-cpp/yaml.h>
+
+#include "reward_server/core/check.h"
+#include "reward_server/core/multi_view.h"
+
+namespace tevir {
+namespace {
+
+TaskDefaults Paper(double theta, double left, double top, double close) {
+  TaskDefaults d;
+  d.params.theta = theta;
+  d.weights = {{"left", left}, {"top", top}, {"close", close}};
+  return d;
+}
+
+// Rejects keys of `node` that are not in `known`, so a typo is an error, not a silent default.
+void CheckKeys(const YAML::Node& node, const std::set<std::string>& known,
+               const std::string& where) {
+  TEVIR_THROW_UNLESS(node.IsMap(), where, " must be a mapping");
+  for (const auto& kv : node) {
+    const std::string key = kv.first.as<std::string>();
+    TEVIR_THROW_UNLESS(known.count(key) > 0, "unknown key '", key, "' in ", where);
+  }
+}
+
+template <typename T>
+void Read(const YAML::Node& node, const char* key, T* out, const std::string& where) {
+  if (!node[key]) return;
+  try {
+    *out = node[key].as<T>();
+  } catch (const YAML::Exception& e) {
+    TEVIR_THROW_UNLESS(false, "bad value for '", key, "' in ", where, ": ", e.what());
+  }
+}
+
+void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::string& where) {
+  CheckKeys(node, {"theta", "alpha", "beta", "use_sparse", "weights"}, where);
+  Read(node, "theta", &out->params.theta, where);
+  Read(node, "alpha", &out->params.alpha, where);
+  Read(node, "beta", &out->params.beta, where);
+  Read(node, "use_sparse", &out->params.use_sparse, where);
+  if (node["weights"]) {
+    TEVIR_THROW_UNLESS(node["weights"].IsMap(), where, ".weights must map view names to numbers");
+    for (const auto& kv : node["weights"]) {
+      out->weights[kv.first.as<std::string>()] = kv.second.as<double>();
+    }
+  }
+}
+
+}  // namespace
+
+std::map<std::string, TaskDefaults> PaperTaskDefaults() {
+  return {
+      {"button-press-topdown", Paper(0.8, 0.5, 0.8, 0.4)},
+      {"button-press", Paper(0.8, 0.5, 0.8, 0.4)},
+      {"coffee-button", Paper(0.8, 0.4, 0.8, 0.5)},
+      {"door-close", Paper(0.9, 0.2, 0.8, 0.3)},
+      {"door-open", Paper(0.7, 0.3, 0.8, 0.5)},
+      {"drawer-close", Paper(0.8, 0.8, 0.4, 0.4)},
+      {"drawer-open", Paper(0.8, 0.5, 0.2, 0.7)},
+      {"handle-press-side", Paper(0.8, 0.3, 0.8, 0.5)},
+      {"handle-press", Paper(0.8, 0.3, 0.8, 0.5)},
+      {"window-close", Paper(0.8, 0.2, 0.8, 0.2)},
+      {"window-open", Paper(0.7, 0.3, 0.8, 0.5)},
+  };
+}
+
+RewardParams ServerConfig::ParamsFor(const std::string& task_name) const {
+  auto it = tasks.find(task_name);
+  return it == tasks.end() ? defaults.params : it->second.params;
+}
+
+std::vector<double> ServerConfig::WeightsFor(const std::string& task_name) const {
+  auto it = tasks.find(task_name);
+  std::vector<double> out;
+  for (const std::string& view : views) {
+    double w = 1.0;
+    if (auto d = defaults.weights.find(view); d != defaults.weights.end()) w = d->second;
+    if (it != tasks.end()) {
+      if (auto t = it->second.weights.find(view); t != it->second.weights.end()) w = t->second;
+    }
+    out.push_back(w);
+  }
+  return out;
+}
+
+void ServerConfig::Validate() const {
+  TEVIR_THROW_UNLESS(!server_id.empty(), "server_id must not be empty");
+  TEVIR_THROW_UNLESS(image_width > 0 && image_height > 0, "image size must be positive, got ",
+                     image_width, "x", image_height);
+  TEVIR_THROW_UNLESS(encoder == "pixels", "unknown encoder '", encoder,
+                     "' (this build knows: pixels)");
+  TEVIR_THROW_UNLESS(plan_source == "demo", "unknown plan_source '", plan_source,
+                     "' (this build knows: demo)");
+  TEVIR_THROW_UNLESS(horizon >= 1, "horizon must be >= 1, got ", horizon);
+  TEVIR_THROW_UNLESS(plan_source != "demo" || !demos.empty(),
+                     "plan_source 'demo' needs at least one entry under 'demos'");
+  TEVIR_THROW_UNLESS(workers >= 1 && workers <= 256, "workers must be in [1, 256], got ", workers);
+  TEVIR_THROW_UNLESS(max_episodes >= 1, "max_episodes must be >= 1");
+  TEVIR_THROW_UNLESS(max_queue_per_worker >= 1, "max_queue_per_worker must be >= 1");
+  TEVIR_THROW_UNLESS(max_pending_per_episode >= 1, "max_pending_per_episode must be >= 1");
+  TEVIR_THROW_UNLESS(std::isfinite(task_wait_s) && task_wait_s > 0, "task_wait_s must be > 0");
+  TEVIR_THROW_UNLESS(std::isfinite(idle_timeout_s) && idle_timeout_s > 0,
+                     "idle_timeout_s must be > 0");
+  TEVIR_THROW_UNLESS(std::isfinite(heartbeat_s) && heartbeat_s > 0, "heartbeat_s must be > 0");
+  TEVIR_THROW_UNLESS(max_image_bytes > 0, "max_image_bytes must be > 0");
+  // Every task's parameters and weights must make a valid reward.
+  ViewSet set{views, WeightsFor("")};
+  set.Validate();
+  defaults.params.Validate();
+  for (const auto& [name, task] : tasks) {
+    try {
+      task.params.Validate();
+      ViewSet{views, WeightsFor(name)}.Validate();
+    } catch (const InvalidArgument& e) {
+      TEVIR_THROW_UNLESS(false, "task '", name, "': ", e.what());
+    }
+  }
+}
+
+ServerConfig LoadServerConfig(const std::string& path) {
+  namespace fs = std::filesystem;
+  TEVIR_THROW_UNLESS(fs::exists(path), "config file '", path, "' does not exist");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    TEVIR_THROW_UNLESS(false, "cannot parse config '", path, "': ", e.what());
+  }
+  ServerConfig c;
+  if (root.IsNull()) return c;
+  const std::string where = "'" + path + "'";
+  try {
+    CheckKeys(root,
+              {"server_id", "dds", "views", "image", "encoder", "plan_source", "workers", "limits",
+               "heartbeat_s", "log_level", "defaults", "tasks"},
+              where);
+    Read(root, "server_id", &c.server_id, where);
+    Read(root, "heartbeat_s", &c.heartbeat_s, where);
+    Read(root, "log_level", &c.log_level, where);
+    Read(root, "workers", &c.workers, where);
+    Read(root, "views", &c.views, where);
+    if (const YAML::Node dds = root["dds"]) {
+      CheckKeys(dds, {"domain_id", "interface", "tag", "topic_prefix", "extra_xml"}, "dds");
+      Read(dds, "domain_id", &c.dds.domain_id, "dds");
+      Read(dds, "interface", &c.dds.interface, "dds");
+      Read(dds, "tag", &c.dds.tag, "dds");
+      Read(dds, "topic_prefix", &c.dds.topic_prefix, "dds");
+      Read(dds, "extra_xml", &c.dds.extra_xml, "dds");
+    }
+    if (const YAML::Node image = root["image"]) {
+      CheckKeys(image, {"width", "height"}, "image");
+      Read(image, "width", &c.image_width, "image");
+      Read(image, "height", &c.image_height, "image");
+    }
+    if (const YAML::Node enc = root["encoder"]) {
+      CheckKeys(enc, {"kind", "side"}, "encoder");
+      Read(enc, "kind", &c.encoder, "encoder");
+      Read(enc, "side", &c.pixel_side, "encoder");
+    }
+    if (const YAML::Node plan = root["plan_source"]) {
+      CheckKeys(plan, {"kind", "horizon", "demos"}, "plan_source");
+      Read(plan, "kind", &c.plan_source, "plan_source");
+      Read(plan, "horizon", &c.horizon, "plan_source");
+      if (const YAML::Node demos = plan["demos"]) {
+        const fs::path base = fs::absolute(path).parent_path();
+        for (const auto& kv : demos) {
+          std::string task = kv.first.as<std::string>();
+          if (task == "default") task = "";
+          fs::path dir = kv.second.as<std::string>();
+          if (dir.is_relative()) dir = base / dir;
+          c.demos[task] = dir.lexically_normal().string();
+        }
+      }
+    }
+    if (const YAML::Node limits = root["limits"]) {
+      CheckKeys(limits,
+                {"max_episodes", "max_queue_per_worker", "max_pending_per_episode", "task_wait_s",
+                 "idle_timeout_s", "max_image_bytes", "ended_memory"},
+                "limits");
+      Read(limits, "max_episodes", &c.max_episodes, "limits");
+      Read(limits, "max_queue_per_worker", &c.max_queue_per_worker, "limits");
+      Read(limits, "max_pending_per_episode", &c.max_pending_per_episode, "limits");
+      Read(limits, "task_wait_s", &c.task_wait_s, "limits");
+      Read(limits, "idle_timeout_s", &c.idle_timeout_s, "limits");
+      Read(limits, "max_image_bytes", &c.max_image_bytes, "limits");
+      Read(limits, "ended_memory", &c.ended_memory, "limits");
+    }
+    if (const YAML::Node d = root["defaults"]) ReadTaskDefaults(d, &c.defaults, "defaults");
+    if (const YAML::Node tasks = root["tasks"]) {
+      TEVIR_THROW_UNLESS(tasks.IsMap(), "tasks must map task names to parameters");
+      for (const auto& kv : tasks) {
+        const std::string name = kv.first.as<std::string>();
+        TaskDefaults t = c.tasks.count(name) ? c.tasks[name] : TaskDefaults{c.defaults.params, {}};
+        ReadTaskDefaults(kv.second, &t, "tasks." + name);
+        c.tasks[name] = t;
+      }
+    }
+  } catch (const YAML::Exception& e) {
+    TEVIR_THROW_UNLESS(false, "config ", where, ": ", e.what());
+  } catch (const InvalidArgument& e) {
+    TEVIR_THROW_UNLESS(false, "config ", where, ": ", e.what());
+  }
+  c.Validate();
+  return c;
+}
+
+}  // namespace tevir

@@ -1,0 +1,75 @@
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "idl/dds_config.h"
+#include "reward_server/core/reward_params.h"
+
+namespace tevir {
+
+/// Per-task reward defaults: the RewardParams plus the view weights by view name.
+struct TaskDefaults {
+  RewardParams params;
+  std::map<std::string, double> weights;  ///< missing views fall back to the global default
+};
+
+/// The paper's per-task θ and view weights (its table of hyperparameters), keyed by task
+/// name without the "-v2" suffix.
+std::map<std::string, TaskDefaults> PaperTaskDefaults();
+
+/// Everything tevir-server reads from its YAML config (docs/operations.md lists the keys).
+/// Plain data with defaults; Validate() checks it once at start.
+struct ServerConfig {
+  std::string server_id = "tevir-server";
+  dds::DdsConfig dds;
+
+  /// Camera views every observation must carry, in this order.
+  std::vector<std::string> views = {"left", "top", "close"};
+  /// Image size the encoder takes, pixels.
+  int image_width = 64;
+  int image_height = 64;
+
+  /// Encoder: "pixels" (non-learned) with the latent image side.
+  std::string encoder = "pixels";
+  int pixel_side = 16;
+
+  /// Plan source: "demo" (key frames of a recorded demonstration).
+  std::string plan_source = "demo";
+  int horizon = 8;
+  /// Task name -> demonstration folder; "" is the fallback for any task.
+  std::map<std::string, std::string> demos;
+
+  /// Threads that decode, encode and compute rewards. Episodes are pinned to one worker each.
+  int workers = 2;
+  /// Limits that keep memory bounded (docs/operations.md).
+  int max_episodes = 256;
+  int max_queue_per_worker = 1024;
+  int max_pending_per_episode = 64;
+  double task_wait_s = 2.0;
+  double idle_timeout_s = 60.0;
+  size_t max_image_bytes = 1 << 20;
+  int ended_memory = 4096;  ///< ended episodes remembered, to answer late observations
+
+  double heartbeat_s = 1.0;
+  std::string log_level = "info";
+
+  /// Reward defaults for any task, then per task name.
+  TaskDefaults defaults{RewardParams{}, {{"left", 1.0}, {"top", 1.0}, {"close", 1.0}}};
+  std::map<std::string, TaskDefaults> tasks = PaperTaskDefaults();
+
+  /// Throws InvalidArgument naming the first bad value.
+  void Validate() const;
+
+  /// The RewardParams and view weights (in `views` order) for `task_name`.
+  RewardParams ParamsFor(const std::string& task_name) const;
+  std::vector<double> WeightsFor(const std::string& task_name) const;
+};
+
+/// Reads a YAML config file; relative demo paths are resolved against the file's folder.
+/// Keys absent from the file keep their defaults. Throws InvalidArgument with the file name
+/// and key on a parse error, an unknown key, or a bad value.
+ServerConfig LoadServerConfig(const std::string& path);
+
+}  // namespace tevir

@@ -1,0 +1,141 @@
+#include "reward_server/service/server_node.h"
+
+#include <chrono>
+#include <mutex>
+
+#include <spdlog/spdlog.h>
+
+#include "idl/dds.h"
+#include "reward_server/model/demo_plan_source.h"
+#include "reward_server/model/image_encoder.h"
+#include "reward_server/service/reward_service.h"
+
+namespace tevir {
+namespace {
+
+int64_t SteadyNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+constexpr int64_t kTaskToken = 1;
+constexpr int64_t kObservationToken = 2;
+constexpr int64_t kStopToken = 3;
+
+}  // namespace
+
+struct ServerNode::Impl {
+  explicit Impl(const ServerConfig& c)
+      : config(c),
+        encoder(c.image_width, c.image_height, c.pixel_side),
+        plans(c.demos, c.views, c.horizon, encoder),
+        participant(c.dds),
+        task_reader(participant, dds::kTaskTopic, dds::QosProfile::kTask),
+        observation_reader(participant, dds::kObservationTopic, dds::QosProfile::kObservation),
+        reward_writer(participant, dds::kRewardTopic, dds::QosProfile::kReward),
+        plan_writer(participant, dds::kPlanTopic, dds::QosProfile::kPlan),
+        status_writer(participant, dds::kServerStatusTopic, dds::QosProfile::kStatus),
+        stop_condition(participant),
+        waitset(participant),
+        service(
+            c, encoder, plans,
+            RewardService::Sinks{
+                [this](const msg::Reward& r) { WriteOrLog(reward_writer, r, "Reward"); },
+                [this](const msg::Plan& p) { WriteOrLog(plan_writer, p, "Plan"); }},
+            &SteadyNs) {
+    waitset.Attach(task_reader.read_condition(), kTaskToken);
+    waitset.Attach(observation_reader.read_condition(), kObservationToken);
+    waitset.Attach(stop_condition.handle(), kStopToken);
+  }
+
+  template <typename W, typename M>
+  void WriteOrLog(W& writer, const M& m, const char* what) {
+    try {
+      writer.Write(m);
+    } catch (const std::exception& e) {
+      spdlog::error("cannot publish {} for {}#{}: {}", what, m.source, m.episode, e.what());
+    }
+  }
+
+  void Heartbeat() {
+    const ServiceStats s = service.stats();
+    msg::ServerStatus st;
+    st.server_id = config.server_id;
+    st.version = TEVIR_VERSION;
+    st.model_id = "demo:" + encoder.id();
+    st.stamp_ns = msg::NowNs();
+    st.uptime_s = static_cast<double>(SteadyNs() - start_ns) * 1e-9;
+    st.episodes_active = s.episodes_active;
+    st.episodes_waiting = s.episodes_waiting;
+    st.queue_depth = s.queue_depth;
+    st.workers = s.workers;
+    st.load = s.load;
+    st.rewards_ok = s.rewards_ok;
+    st.rewards_error = s.rewards_error;
+    try {
+      status_writer.Write(st);
+    } catch (const std::exception& e) {
+      spdlog::error("cannot publish ServerStatus: {}", e.what());
+    }
+    spdlog::debug("status: {} active, {} waiting, queue {}, load {:.2f}, ok {}, errors {}",
+                  s.episodes_active, s.episodes_waiting, s.queue_depth, s.load, s.rewards_ok,
+                  s.rewards_error);
+  }
+
+  ServerConfig config;
+  PixelEncoder encoder;
+  DemoPlanSource plans;
+  dds::Participant participant;
+  dds::Reader<msg::Task> task_reader;
+  dds::Reader<msg::Observation> observation_reader;
+  dds::Writer<msg::Reward> reward_writer;
+  dds::Writer<msg::Plan> plan_writer;
+  dds::Writer<msg::ServerStatus> status_writer;
+  dds::GuardCondition stop_condition;
+  dds::WaitSet waitset;
+  RewardService service;
+  std::atomic<bool> stop{false};
+  int64_t start_ns = SteadyNs();
+};
+
+ServerNode::ServerNode(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+
+ServerNode::~ServerNode() = default;
+
+void ServerNode::Stop() {
+  impl_->stop = true;
+  impl_->stop_condition.Trigger();
+}
+
+void ServerNode::Run() {
+  Impl& s = *impl_;
+  spdlog::info("tevir-server '{}' serving on domain {} (interface {}, topics {}*), {} workers",
+               s.config.server_id, s.config.dds.domain_id, s.config.dds.interface,
+               s.config.dds.topic_prefix, s.config.workers);
+  const int64_t heartbeat_ns = static_cast<int64_t>(s.config.heartbeat_s * 1e9);
+  int64_t next_heartbeat = SteadyNs();
+  std::vector<msg::Task> tasks;
+  std::vector<msg::Observation> observations;
+  while (!s.stop) {
+    s.waitset.Wait(std::chrono::milliseconds(100));
+    // Tasks first, so observations that arrive together with their Task need not wait.
+    tasks.clear();
+    s.task_reader.Take(&tasks, 256);
+    for (const msg::Task& t : tasks) s.service.OnTask(t);
+    observations.clear();
+    s.observation_reader.Take(&observations, 256);
+    for (msg::Observation& o : observations) s.service.OnObservation(std::move(o));
+    s.service.Tick();
+    if (SteadyNs() >= next_heartbeat) {
+      s.Heartbeat();
+      next_heartbeat = SteadyNs() + heartbeat_ns;
+    }
+  }
+  spdlog::info("stopping: answering queued observations");
+  s.service.Drain();
+  s.Heartbeat();
+  spdlog::info("stopped");
+}
+
+}  // namespace tevir
