@@ -1,1 +1,42 @@
+include(GoogleTest)
 
+# tevir_test(<name> SOURCES ... LIBS ... [LABELS ...]): one test binary; each GoogleTest case
+# becomes a ctest test carrying the labels (dds, egl, slow).
+function(tevir_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  tevir_warnings(${name})
+  set(labels unit ${T_LABELS})
+  gtest_discover_tests(${name}
+    PROPERTIES LABELS "${labels}" TIMEOUT 120
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+tevir_test(core_test
+  SOURCES
+    reward_server/core/episode_reward_test.cc
+    reward_server/core/key_frames_test.cc
+    reward_server/core/multi_view_test.cc
+    reward_server/core/similarity_test.cc
+  LIBS tevir_core)
+
+tevir_test(model_test
+  SOURCES
+    reward_server/model/demo_plan_source_test.cc
+    reward_server/model/demonstration_test.cc
+    reward_server/model/image_encoder_test.cc
+    reward_server/model/rgb_image_test.cc
+  LIBS tevir_model tevir_clients)
+
+tevir_test(clients_test
+  SOURCES clients/synthetic_scene_test.cc
+  LIBS tevir_clients)
+
+tevir_test(service_test
+  SOURCES
+    reward_server/service/observation_decoder_test.cc
+    reward_server/service/reward_service_test.cc
+    reward_server/service/score_test.cc
+    reward_server/service/server_config_test.cc
+  LIBS tevir_service tevir_clients)

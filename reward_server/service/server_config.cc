@@ -134,7 +134,10 @@ ServerConfig LoadServerConfig(const std::string& path) {
     TEVIR_THROW_UNLESS(false, "cannot parse config '", path, "': ", e.what());
   }
   ServerConfig c;
-  if (root.IsNull()) return c;
+  if (root.IsNull()) {
+    c.Validate();
+    return c;
+  }
   const std::string where = "'" + path + "'";
   try {
     CheckKeys(root,

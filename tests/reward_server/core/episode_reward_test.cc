@@ -1,0 +1,228 @@
+#include "reward_server/core/episode_reward.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "reward_server/core/check.h"
+
+namespace tevir {
+namespace {
+
+Eigen::VectorXf V(float x, float y) { return (Eigen::VectorXf(2) << x, y).finished(); }
+
+// The hand-computed fixture of docs/reward.md: views a (w=1) and b (w=3), H = 3.
+std::vector<MultiViewLatent> FixturePlan() {
+  return {{V(1, 0), V(1, 0)}, {V(0, 1), V(1, 0)}, {V(0, 1), V(0, 1)}};
+}
+ViewSet FixtureViews() { return ViewSet{{"a", "b"}, {1.0, 3.0}}; }
+RewardParams FixtureParams(double theta = 0.7) {
+  RewardParams p;
+  p.theta = theta;
+  p.alpha = 0.5;
+  return p;
+}
+
+constexpr double kTol = 1e-6;
+const double kInvSqrt2 = 1.0 / std::sqrt(2.0);
+
+// Each step of the fixture matches the values computed by hand in docs/reward.md.
+TEST(EpisodeRewardTest, MatchesHandComputedFixture) {
+  EpisodeReward r(FixturePlan(), FixtureViews(), FixtureParams());
+
+  RewardComponents c = r.Step({V(1, 0), V(1, 0)});
+  EXPECT_EQ(c.m, 1);
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.dist, 1.0, kTol);
+  EXPECT_NEAR(c.prog, 0.0, kTol);
+  EXPECT_NEAR(c.total, 1.0, kTol);
+  EXPECT_EQ(r.m(), 2);
+
+  // Frames 0 and 1 tie at (1/√2 + 3)/4; the lowest index wins.
+  c = r.Step({V(1, 1), V(1, 0)});
+  EXPECT_EQ(c.m, 2);
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.dist, (kInvSqrt2 + 3.0) / 4.0, kTol);
+  EXPECT_NEAR(c.final_similarity, kInvSqrt2 / 4.0, kTol);
+  EXPECT_NEAR(c.prog, 0.0, kTol);
+  EXPECT_EQ(r.m(), 3);
+
+  c = r.Step({V(0, 1), V(0, 1)});
+  EXPECT_EQ(c.m, 3);
+  EXPECT_EQ(c.h_star, 2);
+  EXPECT_NEAR(c.dist, 1.0, kTol);
+  EXPECT_NEAR(c.prog, 0.5 * 2 + 1.0, kTol);
+  EXPECT_NEAR(c.total, 3.0, kTol);
+  EXPECT_EQ(r.m(), 3);  // never beyond H
+
+  c = r.Step({V(1, 0), V(0, -1)});
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.dist, 0.25, kTol);
+  EXPECT_NEAR(c.final_similarity, -0.75, kTol);
+  EXPECT_NEAR(c.total, 0.25, kTol);
+}
+
+// M stays put while the farthest unlocked frame is not reached (σ below θ).
+TEST(EpisodeRewardTest, PointerWaitsBelowThreshold) {
+  EpisodeReward r(FixturePlan(), FixtureViews(), FixtureParams(0.99));
+  r.Step({V(1, 0), V(1, 0)});
+  EXPECT_EQ(r.m(), 2);
+  const RewardComponents c = r.Step({V(1, 1), V(1, 0)});  // σ to frame 1 is 0.927 < 0.99
+  EXPECT_EQ(c.m, 2);
+  EXPECT_EQ(r.m(), 2);
+}
+
+// Jumping straight to the final frame does not unlock frames: h* stays 0, but the
+// final-frame indicator (which looks at ẑ_{H-1} regardless of M) fires.
+TEST(EpisodeRewardTest, SkippingAheadIsNotProgress) {
+  EpisodeReward r(FixturePlan(), FixtureViews(), FixtureParams());
+  const RewardComponents c = r.Step({V(0, 1), V(0, 1)});
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.dist, 0.0, kTol);
+  EXPECT_NEAR(c.prog, 1.0, kTol);
+  EXPECT_EQ(r.m(), 1);  // σ(z, ẑ_0) = 0 < θ
+}
+
+// TeViR+: the sparse reward replaces the indicator when given; without it, the indicator.
+TEST(EpisodeRewardTest, SparseRewardReplacesIndicator) {
+  RewardParams p = FixtureParams();
+  p.use_sparse = true;
+  EpisodeReward r(FixturePlan(), FixtureViews(), p);
+  r.Step({V(1, 0), V(1, 0)}, 0.0);
+  r.Step({V(0, 1), V(1, 0)}, 0.0);  // reaches frame 1 exactly: M = 3
+  RewardComponents c = r.Step({V(0, 1), V(0, 1)}, 0.0);
+  EXPECT_TRUE(c.used_sparse);
+  EXPECT_NEAR(c.prog, 0.5 * 2 + 0.0, kTol);  // indicator would have given +1
+  c = r.Step({V(0, 1), V(0, 1)}, 1.0);
+  EXPECT_NEAR(c.prog, 0.5 * 2 + 1.0, kTol);
+  c = r.Step({V(0, 1), V(0, 1)});
+  EXPECT_FALSE(c.used_sparse);
+  EXPECT_NEAR(c.prog, 0.5 * 2 + 1.0, kTol);
+}
+
+// The sparse reward is ignored unless TeViR+ is on.
+TEST(EpisodeRewardTest, SparseIgnoredWithoutTevirPlus) {
+  EpisodeReward r(FixturePlan(), FixtureViews(), FixtureParams());
+  const RewardComponents c = r.Step({V(0, 1), V(0, 1)}, 0.0);
+  EXPECT_FALSE(c.used_sparse);
+  EXPECT_NEAR(c.prog, 1.0, kTol);
+}
+
+// The exploration term is β times the novelty, and counts in the total.
+TEST(EpisodeRewardTest, ExplorationIsScaledByBeta) {
+  struct Constant : ExplorationTerm {
+    double Novelty(const MultiViewLatent&) override { return 2.0; }
+  } novelty;
+  RewardParams p = FixtureParams();
+  p.beta = 0.25;
+  EpisodeReward r(FixturePlan(), FixtureViews(), p, &novelty);
+  const RewardComponents c = r.Step({V(1, 0), V(1, 0)});
+  EXPECT_NEAR(c.expl, 0.5, kTol);
+  EXPECT_NEAR(c.total, 1.5, kTol);
+}
+
+// H = 1: the only frame is both the start and the goal; M stays 1.
+TEST(EpisodeRewardTest, SingleFramePlan) {
+  EpisodeReward r({{V(1, 0), V(1, 0)}}, FixtureViews(), FixtureParams());
+  const RewardComponents c = r.Step({V(1, 0), V(1, 0)});
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.prog, 1.0, kTol);
+  EXPECT_EQ(r.m(), 1);
+}
+
+// Bad latents are rejected and leave the pointer untouched.
+TEST(EpisodeRewardTest, RejectsBadLatentsWithoutStateChange) {
+  EpisodeReward r(FixturePlan(), FixtureViews(), FixtureParams());
+  EXPECT_THROW(r.Step({V(1, 0)}), InvalidArgument);
+  EXPECT_THROW(r.Step({V(1, 0), Eigen::VectorXf::Ones(3)}), InvalidArgument);
+  EXPECT_THROW(r.Step({V(NAN, 0), V(1, 0)}), InvalidArgument);
+  EXPECT_THROW(r.Step({V(1, 0), V(1, 0)}, NAN), InvalidArgument);
+  EXPECT_EQ(r.m(), 1);
+}
+
+// Inconsistent plans, views and parameters fail at construction.
+TEST(EpisodeRewardTest, RejectsBadConstruction) {
+  EXPECT_THROW(EpisodeReward({}, FixtureViews(), FixtureParams()), InvalidArgument);
+  EXPECT_THROW(EpisodeReward({{V(1, 0)}}, FixtureViews(), FixtureParams()), InvalidArgument);
+  EXPECT_THROW(EpisodeReward(FixturePlan(), ViewSet{{"a", "b"}, {0.0, 0.0}}, FixtureParams()),
+               InvalidArgument);
+  EXPECT_THROW(EpisodeReward(FixturePlan(), ViewSet{{"a", "a"}, {1.0, 1.0}}, FixtureParams()),
+               InvalidArgument);
+  RewardParams p = FixtureParams();
+  p.alpha = -1;
+  EXPECT_THROW(EpisodeReward(FixturePlan(), FixtureViews(), p), InvalidArgument);
+  p = FixtureParams();
+  p.theta = NAN;
+  EXPECT_THROW(EpisodeReward(FixturePlan(), FixtureViews(), p), InvalidArgument);
+}
+
+// Seeded property test over random plans and trajectories: rewards are finite and bounded,
+// M never decreases, grows by at most one per step and never exceeds H, h* < M, and the same
+// inputs give the same outputs.
+TEST(EpisodeRewardTest, PropertiesHoldOnRandomEpisodes) {
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<float> gauss(0.0f, 1.0f);
+    std::uniform_int_distribution<int> horizon_dist(1, 10);
+    std::uniform_int_distribution<int> dim_dist(1, 6);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    const int horizon = horizon_dist(rng);
+    const int views = 1 + static_cast<int>(seed % 3);
+    ViewSet set;
+    std::vector<int> dims;
+    for (int v = 0; v < views; ++v) {
+      set.names.push_back("v" + std::to_string(v));
+      set.weights.push_back(0.1 + unit(rng));
+      dims.push_back(dim_dist(rng));
+    }
+    auto random_latent = [&] {
+      MultiViewLatent z;
+      for (int d : dims) {
+        Eigen::VectorXf x(d);
+        for (int i = 0; i < d; ++i) x[i] = gauss(rng);
+        z.push_back(x);
+      }
+      return z;
+    };
+    std::vector<MultiViewLatent> plan;
+    for (int h = 0; h < horizon; ++h) plan.push_back(random_latent());
+    RewardParams params;
+    params.theta = -0.2 + unit(rng);  // low thresholds so M moves
+    params.use_sparse = (seed % 2) == 0;
+    std::vector<MultiViewLatent> traj;
+    for (int t = 0; t < 30; ++t) {
+      // Mix random steps with noisy copies of plan frames.
+      MultiViewLatent z = random_latent();
+      if (t % 2 == 0) {
+        z = plan[std::min(t / 2, horizon - 1)];
+        for (auto& x : z) x += 0.1f * Eigen::VectorXf::Ones(x.size());
+      }
+      traj.push_back(z);
+    }
+
+    EpisodeReward a(plan, set, params);
+    EpisodeReward b(plan, set, params);
+    int prev_m = 1;
+    for (size_t t = 0; t < traj.size(); ++t) {
+      const double sparse = (t % 5 == 0) ? 1.0 : 0.0;
+      const RewardComponents ca = a.Step(traj[t], sparse);
+      const RewardComponents cb = b.Step(traj[t], sparse);
+      ASSERT_TRUE(std::isfinite(ca.total)) << "seed " << seed;
+      ASSERT_GE(ca.dist, -1.0 - 1e-9);
+      ASSERT_LE(ca.dist, 1.0 + 1e-9);
+      ASSERT_GE(ca.prog, 0.0);
+      ASSERT_LE(ca.prog, params.alpha * (horizon - 1) + 1.0 + 1e-12);
+      ASSERT_GE(ca.m, prev_m) << "seed " << seed;
+      ASSERT_LE(ca.m, horizon);
+      ASSERT_LT(ca.h_star, ca.m);
+      ASSERT_LE(a.m() - ca.m, 1);
+      prev_m = a.m();
+      ASSERT_EQ(ca.total, cb.total);
+      ASSERT_EQ(ca.h_star, cb.h_star);
+      ASSERT_EQ(ca.m, cb.m);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace tevir

@@ -1,0 +1,347 @@
+#include "reward_server/service/reward_service.h"
+
+#include <atomic>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "clients/synthetic_scene.h"
+#include "reward_server/core/episode_reward.h"
+#include "reward_server/model/demo_plan_source.h"
+
+namespace tevir {
+namespace {
+
+namespace fs = std::filesystem;
+using msg::Status;
+
+// A service over a synthetic demonstration, with a fake clock and collecting sinks.
+class RewardServiceTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    demo_dir_ = new fs::path(fs::temp_directory_path() /
+                             ("tevir_service_demo_" + std::to_string(::getpid())));
+    SaveDemonstration(demo_dir_->string(), SyntheticScene(0).ExpertDemo(24));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*demo_dir_);
+    delete demo_dir_;
+  }
+
+  void SetUp() override {
+    config_.demos = {{"", demo_dir_->string()}};
+    config_.workers = 2;
+    config_.task_wait_s = 2.0;
+    config_.idle_timeout_s = 30.0;
+  }
+
+  void Start() {
+    encoder_ = std::make_unique<PixelEncoder>(64, 64, 16);
+    plans_ = std::make_unique<DemoPlanSource>(config_.demos, config_.views, config_.horizon,
+                                              *encoder_);
+    service_ = std::make_unique<RewardService>(
+        config_, *encoder_, *plans_,
+        RewardService::Sinks{[this](const msg::Reward& r) {
+                               std::lock_guard<std::mutex> lock(mutex_);
+                               rewards_.push_back(r);
+                             },
+                             [this](const msg::Plan& p) {
+                               std::lock_guard<std::mutex> lock(mutex_);
+                               plans_seen_.push_back(p);
+                             }},
+        [this] { return now_ns_.load(); });
+  }
+
+  static msg::Task MakeTask(const std::string& source, uint64_t episode) {
+    msg::Task t;
+    t.source = source;
+    t.episode = episode;
+    t.task_name = "drawer-open";
+    t.text = "Open a drawer.";
+    return t;
+  }
+
+  static msg::Observation MakeObs(const std::string& source, uint64_t episode, uint32_t step,
+                                  uint64_t seed = 4, int steps = 24) {
+    const SyntheticScene scene(seed);
+    const auto images = scene.Render(scene.ExpertState(static_cast<double>(step) / (steps - 1)));
+    msg::Observation o;
+    o.source = source;
+    o.episode = episode;
+    o.step = step;
+    const auto names = SyntheticScene::views();
+    for (size_t v = 0; v < images.size(); ++v) {
+      msg::Image im;
+      im.name = names[v];
+      im.width = 64;
+      im.height = 64;
+      im.data = images[v].pixels;
+      o.views.push_back(im);
+    }
+    o.stamp_ns = 1000 + step;
+    return o;
+  }
+
+  std::vector<msg::Reward> Rewards() {
+    service_->Drain();
+    std::lock_guard<std::mutex> lock(mutex_);
+    return rewards_;
+  }
+
+  void Advance(double seconds) { now_ns_ += static_cast<int64_t>(seconds * 1e9); }
+
+  static fs::path* demo_dir_;
+  ServerConfig config_;
+  std::unique_ptr<PixelEncoder> encoder_;
+  std::unique_ptr<DemoPlanSource> plans_;
+  std::unique_ptr<RewardService> service_;
+  std::mutex mutex_;
+  std::vector<msg::Reward> rewards_;
+  std::vector<msg::Plan> plans_seen_;
+  std::atomic<int64_t> now_ns_{1'000'000'000};
+};
+
+fs::path* RewardServiceTest::demo_dir_ = nullptr;
+
+// One Reward per Observation, in step order, equal to the core's offline computation on the
+// same frames, and one Plan with H x views frames.
+TEST_F(RewardServiceTest, ServesAnEpisodeLikeTheOfflineCore) {
+  Start();
+  service_->OnTask(MakeTask("env", 1));
+  for (uint32_t t = 0; t < 24; ++t) service_->OnObservation(MakeObs("env", 1, t));
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 24u);
+
+  // Offline: the same plan (first observation as frame 0) and the same params.
+  const PixelEncoder enc(64, 64, 16);
+  auto encode = [&](const msg::Observation& o) {
+    MultiViewLatent z;
+    for (const auto& v : o.views) {
+      RgbImage im(64, 64);
+      im.pixels = v.data;
+      z.push_back(enc.Encode(im));
+    }
+    return z;
+  };
+  const msg::Observation first = MakeObs("env", 1, 0);
+  std::vector<RgbImage> first_images;
+  for (const auto& v : first.views) {
+    RgbImage im(64, 64);
+    im.pixels = v.data;
+    first_images.push_back(im);
+  }
+  const MultiViewLatent z0 = encode(first);
+  const PlanFrames plan = plans_->MakePlan(PlanRequest{"drawer-open", "", 0, &first_images, &z0});
+  EpisodeReward offline(plan.latents, ViewSet{config_.views, config_.WeightsFor("drawer-open")},
+                        config_.ParamsFor("drawer-open"));
+  for (uint32_t t = 0; t < 24; ++t) {
+    const RewardComponents c = offline.Step(encode(MakeObs("env", 1, t)));
+    ASSERT_EQ(rewards[t].status, Status::kOk) << rewards[t].message;
+    EXPECT_EQ(rewards[t].step, t);
+    EXPECT_DOUBLE_EQ(rewards[t].total, c.total);
+    EXPECT_DOUBLE_EQ(rewards[t].dist, c.dist);
+    EXPECT_DOUBLE_EQ(rewards[t].prog, c.prog);
+    EXPECT_EQ(rewards[t].h_star, static_cast<uint32_t>(c.h_star));
+    EXPECT_EQ(rewards[t].m, static_cast<uint32_t>(c.m));
+    EXPECT_EQ(rewards[t].obs_stamp_ns, 1000 + t);
+  }
+  EXPECT_GT(rewards.back().m, 1u);  // the expert made progress
+  ASSERT_EQ(plans_seen_.size(), 1u);
+  EXPECT_EQ(plans_seen_[0].horizon, 8u);
+  EXPECT_EQ(plans_seen_[0].frames.size(), 24u);
+  EXPECT_EQ(service_->stats().rewards_ok, 24u);
+}
+
+// Observations that arrive before their Task are held and answered in order once it comes.
+TEST_F(RewardServiceTest, HoldsObservationsUntilTask) {
+  Start();
+  for (uint32_t t = 0; t < 3; ++t) service_->OnObservation(MakeObs("env", 2, t));
+  EXPECT_EQ(service_->stats().episodes_waiting, 1u);
+  EXPECT_TRUE(Rewards().empty());
+  Advance(1.0);
+  service_->Tick();  // still within task_wait_s
+  EXPECT_TRUE(Rewards().empty());
+  service_->OnTask(MakeTask("env", 2));
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 3u);
+  for (uint32_t t = 0; t < 3; ++t) {
+    EXPECT_EQ(rewards[t].step, t);
+    EXPECT_EQ(rewards[t].status, Status::kOk);
+  }
+}
+
+// Without a Task within task_wait_s, each held observation is answered UNKNOWN_EPISODE; a
+// Task that comes later still starts the episode.
+TEST_F(RewardServiceTest, UnknownEpisodeAfterTaskWait) {
+  Start();
+  service_->OnObservation(MakeObs("env", 3, 0));
+  service_->OnObservation(MakeObs("env", 3, 1));
+  Advance(2.5);
+  service_->Tick();
+  auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 2u);
+  EXPECT_EQ(rewards[0].status, Status::kUnknownEpisode);
+  EXPECT_NE(rewards[0].message.find("no Task"), std::string::npos);
+  EXPECT_EQ(rewards[1].step, 1u);
+  service_->OnTask(MakeTask("env", 3));
+  service_->OnObservation(MakeObs("env", 3, 2));
+  rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 3u);
+  EXPECT_EQ(rewards[2].status, Status::kOk);
+}
+
+// Repeated and out-of-order steps are refused; the episode goes on afterwards.
+TEST_F(RewardServiceTest, StepOrder) {
+  Start();
+  service_->OnTask(MakeTask("env", 4));
+  service_->OnObservation(MakeObs("env", 4, 0));
+  service_->OnObservation(MakeObs("env", 4, 1));
+  service_->OnObservation(MakeObs("env", 4, 1));  // repeated
+  service_->OnObservation(MakeObs("env", 4, 0));  // old
+  service_->OnObservation(MakeObs("env", 4, 3));  // a gap is allowed
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 5u);
+  EXPECT_EQ(rewards[2].status, Status::kStepOutOfOrder);
+  EXPECT_NE(rewards[2].message.find("last answered step was 1"), std::string::npos);
+  EXPECT_EQ(rewards[3].status, Status::kStepOutOfOrder);
+  EXPECT_EQ(rewards[4].status, Status::kOk);
+}
+
+// Every kind of malformed observation gets its status, and the next good one is served.
+TEST_F(RewardServiceTest, MalformedInputKeepsServing) {
+  Start();
+  service_->OnTask(MakeTask("env", 5));
+  msg::Observation o = MakeObs("env", 5, 0);
+  o.views[0].width = 32;  // size does not match the bytes
+  service_->OnObservation(o);
+  o = MakeObs("env", 5, 1);
+  o.views.pop_back();
+  service_->OnObservation(o);
+  o = MakeObs("env", 5, 2);
+  o.has_sparse = true;
+  o.sparse_reward = NAN;
+  service_->OnObservation(o);
+  o = MakeObs("env", 5, 3);
+  o.views[1].data.resize(2 << 20);
+  service_->OnObservation(o);
+  service_->OnObservation(MakeObs("env", 5, 4));
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 5u);
+  EXPECT_EQ(rewards[0].status, Status::kBadImage);
+  EXPECT_EQ(rewards[1].status, Status::kMissingView);
+  EXPECT_NE(rewards[1].message.find("no view 'close'"), std::string::npos);
+  EXPECT_EQ(rewards[2].status, Status::kBadValue);
+  EXPECT_EQ(rewards[3].status, Status::kTooLarge);
+  EXPECT_EQ(rewards[4].status, Status::kOk);
+  EXPECT_EQ(rewards[4].m, 1u);  // the plan was built from the first good observation
+}
+
+// After the last step, and after idle eviction, observations get EPISODE_ENDED.
+TEST_F(RewardServiceTest, EndedAndEvictedEpisodes) {
+  Start();
+  service_->OnTask(MakeTask("env", 6));
+  msg::Observation last = MakeObs("env", 6, 0);
+  last.last = true;
+  service_->OnObservation(last);
+  service_->Drain();
+  service_->OnObservation(MakeObs("env", 6, 1));
+  service_->OnTask(MakeTask("env", 7));
+  service_->OnObservation(MakeObs("env", 7, 0));
+  service_->Drain();
+  Advance(31.0);
+  service_->Tick();
+  EXPECT_EQ(service_->stats().episodes_active, 0u);
+  service_->OnObservation(MakeObs("env", 7, 1));
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 4u);
+  EXPECT_EQ(rewards[1].status, Status::kEpisodeEnded);
+  EXPECT_NE(rewards[1].message.find("ended at step 0"), std::string::npos);
+  EXPECT_EQ(rewards[3].status, Status::kEpisodeEnded);
+  EXPECT_NE(rewards[3].message.find("evicted"), std::string::npos);
+}
+
+// Per-episode overrides change the reward; invalid ones are answered BAD_VALUE.
+TEST_F(RewardServiceTest, TaskOverrides) {
+  Start();
+  msg::Task t = MakeTask("env", 8);
+  t.overrides.has_theta = true;
+  t.overrides.theta = -1.0;  // every frame unlocks at once
+  t.overrides.has_alpha = true;
+  t.overrides.alpha = 1.0;
+  service_->OnTask(t);
+  msg::Task bad = MakeTask("env", 9);
+  bad.overrides.has_alpha = true;
+  bad.overrides.alpha = NAN;
+  service_->OnTask(bad);
+  msg::Task unknown_view = MakeTask("env", 10);
+  unknown_view.overrides.weights = {{"wrist", 1.0}};
+  service_->OnTask(unknown_view);
+  for (uint32_t s = 0; s < 3; ++s) service_->OnObservation(MakeObs("env", 8, s));
+  service_->OnObservation(MakeObs("env", 9, 0));
+  service_->OnObservation(MakeObs("env", 10, 0));
+  const auto rewards = Rewards();
+  std::map<uint64_t, std::vector<msg::Reward>> by_episode;
+  for (const auto& r : rewards) by_episode[r.episode].push_back(r);
+  ASSERT_EQ(by_episode[8].size(), 3u);
+  EXPECT_EQ(by_episode[8][2].m, 3u);
+  // α = 1 and θ = -1 (the final-frame indicator is always on): prog = h* + 1.
+  EXPECT_DOUBLE_EQ(by_episode[8][2].prog, static_cast<double>(by_episode[8][2].h_star) + 1.0);
+  EXPECT_EQ(by_episode[9][0].status, Status::kBadValue);
+  EXPECT_NE(by_episode[9][0].message.find("alpha"), std::string::npos);
+  EXPECT_EQ(by_episode[10][0].status, Status::kBadValue);
+  EXPECT_NE(by_episode[10][0].message.find("wrist"), std::string::npos);
+}
+
+// At max_episodes a new episode is answered BUSY; existing ones keep being served.
+TEST_F(RewardServiceTest, BusyAtCapacity) {
+  config_.max_episodes = 2;
+  Start();
+  service_->OnTask(MakeTask("a", 1));
+  service_->OnTask(MakeTask("b", 1));
+  service_->OnObservation(MakeObs("c", 1, 0));
+  service_->OnObservation(MakeObs("a", 1, 0));
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 2u);
+  for (const auto& r : rewards) {
+    EXPECT_EQ(r.status, r.source == "c" ? Status::kBusy : Status::kOk) << r.source;
+  }
+}
+
+// Many sources at once, fed from several threads: every observation is answered exactly once
+// and each episode's answers come in step order.
+TEST_F(RewardServiceTest, ConcurrentEpisodes) {
+  config_.workers = 3;
+  Start();
+  constexpr int kSources = 12;
+  constexpr uint32_t kSteps = 16;
+  std::vector<std::thread> threads;
+  for (int s = 0; s < kSources; ++s) {
+    threads.emplace_back([this, s] {
+      const std::string source = "worker-" + std::to_string(s);
+      service_->OnTask(MakeTask(source, 1));
+      for (uint32_t t = 0; t < kSteps; ++t) {
+        service_->OnObservation(MakeObs(source, 1, t, static_cast<uint64_t>(s), kSteps));
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), static_cast<size_t>(kSources) * kSteps);
+  std::map<std::string, std::vector<uint32_t>> steps;
+  for (const auto& r : rewards) {
+    EXPECT_EQ(r.status, Status::kOk) << r.message;
+    steps[r.source].push_back(r.step);
+  }
+  ASSERT_EQ(steps.size(), static_cast<size_t>(kSources));
+  for (const auto& [source, seq] : steps) {
+    ASSERT_EQ(seq.size(), kSteps) << source;
+    for (uint32_t t = 0; t < kSteps; ++t) EXPECT_EQ(seq[t], t) << source;
+  }
+  EXPECT_EQ(service_->stats().plans, static_cast<uint64_t>(kSources));
+}
+
+}  // namespace
+}  // namespace tevir

@@ -1,0 +1,86 @@
+#include "reward_server/service/score.h"
+
+#include <gtest/gtest.h>
+
+#include "reward_server/core/check.h"
+
+namespace tevir {
+namespace {
+
+using nlohmann::json;
+
+// The fixture of docs/reward.md (views a, b weighted 1, 3; H = 3), in the JSON format.
+json Fixture() {
+  return json::parse(R"({
+    "params": {"theta": 0.7, "alpha": 0.5, "weights": {"a": 1, "b": 3}, "use_sparse": false},
+    "plan": [{"a": [1, 0], "b": [1, 0]}, {"a": [0, 1], "b": [1, 0]}, {"a": [0, 1], "b": [0, 1]}],
+    "trajectory": [{"a": [1, 0], "b": [1, 0]}, {"a": [1, 1], "b": [1, 0]},
+                   {"a": [0, 1], "b": [0, 1], "sparse": 0.0}, {"a": [1, 0], "b": [0, -1]}]
+  })");
+}
+
+// The scoring command reproduces the hand-computed fixture, with m before the update.
+TEST(ScoreTest, HandComputedFixture) {
+  const json out = ScoreTrajectory(Fixture());
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_EQ(out[0]["m"], 1);
+  EXPECT_EQ(out[1]["m"], 2);
+  EXPECT_EQ(out[2]["m"], 3);
+  EXPECT_EQ(out[2]["h_star"], 2);
+  EXPECT_NEAR(out[1]["dist"].get<double>(), (1.0 / std::sqrt(2.0) + 3.0) / 4.0, 1e-6);
+  EXPECT_NEAR(out[2]["total"].get<double>(), 3.0, 1e-6);
+  EXPECT_NEAR(out[3]["total"].get<double>(), 0.25, 1e-6);
+  EXPECT_EQ(out[3]["expl"], 0.0);
+  EXPECT_EQ(out[3]["step"], 3);
+}
+
+// With use_sparse the given sparse reward replaces the indicator.
+TEST(ScoreTest, TevirPlus) {
+  json in = Fixture();
+  in["params"]["use_sparse"] = true;
+  EXPECT_NEAR(ScoreTrajectory(in)[2]["prog"].get<double>(), 1.0, 1e-6);
+}
+
+// Without weights, the plan's views are used with weight 1; any number of views works.
+TEST(ScoreTest, DefaultWeightsAndOneView) {
+  const json in = json::parse(R"({"plan": [{"only": [1, 2, 3]}],
+                                  "trajectory": [{"only": [2, 4, 6]}]})");
+  const json out = ScoreTrajectory(in);
+  EXPECT_NEAR(out[0]["dist"].get<double>(), 1.0, 1e-6);
+  EXPECT_NEAR(out[0]["prog"].get<double>(), 1.0, 1e-6);  // θ 0.8 default, σ = 1 > θ
+}
+
+// Each kind of bad input is refused with a message that says where.
+TEST(ScoreTest, BadInputIsNamed) {
+  auto message = [](json in) {
+    try {
+      ScoreTrajectory(in);
+    } catch (const InvalidArgument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  json ragged = Fixture();
+  ragged["trajectory"][1]["a"] = {1, 0, 0};
+  EXPECT_NE(message(ragged).find("trajectory[1].a has 3 elements"), std::string::npos)
+      << message(ragged);
+  json missing = Fixture();
+  missing["plan"][2].erase("b");
+  EXPECT_NE(message(missing).find("plan[2] has no view 'b'"), std::string::npos);
+  json zero = Fixture();
+  zero["trajectory"][0]["b"] = {0, 0};
+  EXPECT_NE(message(zero).find("trajectory[0].b: zero vector"), std::string::npos);
+  json empty = Fixture();
+  empty["plan"] = json::array();
+  EXPECT_NE(message(empty).find("H >= 1"), std::string::npos);
+  json nan_like = Fixture();
+  nan_like["trajectory"][0]["a"] = {"x", 1};
+  EXPECT_NE(message(nan_like).find("must be a number"), std::string::npos);
+  json weights = Fixture();
+  weights["params"]["weights"] = {{"a", 0}, {"b", 0}};
+  EXPECT_NE(message(weights).find("not all be zero"), std::string::npos);
+  EXPECT_NE(message(json::array()).find("JSON object"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tevir

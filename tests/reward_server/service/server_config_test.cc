@@ -1,0 +1,82 @@
+#include "reward_server/service/server_config.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "reward_server/core/check.h"
+
+namespace tevir {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string WriteConfig(const std::string& name, const std::string& text) {
+  const fs::path dir = fs::temp_directory_path() / ("tevir_cfg_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path p = dir / name;
+  std::ofstream(p) << text;
+  return p.string();
+}
+
+// The paper's per-task θ and view weights are the defaults.
+TEST(ServerConfigTest, PaperDefaults) {
+  ServerConfig c;
+  EXPECT_DOUBLE_EQ(c.ParamsFor("door-close").theta, 0.9);
+  EXPECT_EQ(c.WeightsFor("drawer-open"), (std::vector<double>{0.5, 0.2, 0.7}));
+  EXPECT_EQ(c.WeightsFor("unknown-task"), (std::vector<double>{1.0, 1.0, 1.0}));
+  EXPECT_DOUBLE_EQ(c.ParamsFor("unknown-task").alpha, 0.125);
+}
+
+// A YAML file overrides keys; relative demo paths resolve against the file's folder.
+TEST(ServerConfigTest, LoadsYaml) {
+  const std::string path = WriteConfig("ok.yaml", R"(
+server_id: s1
+dds: {domain_id: 7, tag: t}
+workers: 3
+plan_source: {kind: demo, horizon: 4, demos: {default: demos/any, door-open: /abs/door}}
+limits: {task_wait_s: 0.5}
+tasks:
+  door-open: {theta: 0.5, weights: {top: 2.0}}
+  my-task: {alpha: 0.3}
+)");
+  const ServerConfig c = LoadServerConfig(path);
+  EXPECT_EQ(c.server_id, "s1");
+  EXPECT_EQ(c.dds.domain_id, 7u);
+  EXPECT_EQ(c.dds.tag, "t");
+  EXPECT_EQ(c.workers, 3);
+  EXPECT_EQ(c.horizon, 4);
+  EXPECT_EQ(c.demos.at(""), (fs::path(path).parent_path() / "demos/any").string());
+  EXPECT_EQ(c.demos.at("door-open"), "/abs/door");
+  EXPECT_DOUBLE_EQ(c.task_wait_s, 0.5);
+  EXPECT_DOUBLE_EQ(c.ParamsFor("door-open").theta, 0.5);
+  EXPECT_EQ(c.WeightsFor("door-open"), (std::vector<double>{0.3, 2.0, 0.5}));
+  EXPECT_DOUBLE_EQ(c.ParamsFor("my-task").alpha, 0.3);
+}
+
+// Typos and bad values are errors that name the file and the key.
+TEST(ServerConfigTest, RejectsTyposAndBadValues) {
+  auto message = [](const std::string& name, const std::string& text) {
+    try {
+      LoadServerConfig(WriteConfig(name, text));
+    } catch (const InvalidArgument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string demos = "plan_source: {demos: {default: d}}\n";
+  EXPECT_NE(message("typo.yaml", demos + "wrokers: 2\n").find("unknown key 'wrokers'"),
+            std::string::npos);
+  EXPECT_NE(message("workers.yaml", demos + "workers: 0\n").find("workers"), std::string::npos);
+  EXPECT_NE(message("nodemo.yaml", "workers: 1\n").find("demos"), std::string::npos);
+  EXPECT_NE(message("alpha.yaml", demos + "tasks: {x: {alpha: -1}}\n").find("task 'x'"),
+            std::string::npos);
+  EXPECT_NE(message("type.yaml", demos + "workers: many\n").find("bad value for 'workers'"),
+            std::string::npos);
+  EXPECT_NE(message("empty.yaml", "").find("demos"), std::string::npos);
+  EXPECT_THROW(LoadServerConfig("/nonexistent/tevir.yaml"), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace tevir
