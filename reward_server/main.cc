@@ -3,8 +3,10 @@
 //   tevir-server serve --config FILE     serve rewards over DDS until SIGINT/SIGTERM
 //   tevir-server score FILE              score a trajectory of embeddings (JSON) offline
 
-#include <pthread.h>
 #include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
 
 #include <fstream>
 #include <iostream>
@@ -20,6 +22,13 @@
 #include "reward_server/service/server_node.h"
 
 namespace {
+
+int g_signal_pipe[2] = {-1, -1};
+
+void OnSignal(int sig) {
+  const unsigned char byte = static_cast<unsigned char>(sig);
+  [[maybe_unused]] const ssize_t n = write(g_signal_pipe[1], &byte, 1);
+}
 
 int Score(const std::string& path) {
   nlohmann::json input;
@@ -46,18 +55,22 @@ int Serve(const std::string& config_path, const std::string& log_level) {
   config.Validate();
   spdlog::set_level(spdlog::level::from_str(log_level.empty() ? config.log_level : log_level));
 
-  // Signals are taken by a thread of ours (sigwait), never by a handler inside DDS code.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  // The signal handler only writes the signal number to a pipe (async-signal-safe); a thread
+  // of ours reads it and stops the node. Libraries may own threads that were started before
+  // main, so masking signals is not enough.
+  TEVIR_THROW_UNLESS(pipe(g_signal_pipe) == 0, "cannot create the signal pipe");
+  struct sigaction action {};
+  action.sa_handler = OnSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
 
   tevir::ServerNode node(config);
-  std::thread signal_thread([&node, signals] {
-    int sig = 0;
-    sigwait(&signals, &sig);
-    spdlog::info("signal {} received", sig);
+  std::thread signal_thread([&node] {
+    unsigned char sig = 0;
+    while (read(g_signal_pipe[0], &sig, 1) < 0 && errno == EINTR) {
+    }
+    spdlog::info("signal {} received", static_cast<int>(sig));
     node.Stop();
   });
   node.Run();

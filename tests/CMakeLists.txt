@@ -6,6 +6,7 @@ function(tevir_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   tevir_warnings(${name})
   set(labels unit ${T_LABELS})
   gtest_discover_tests(${name}
@@ -40,3 +41,16 @@ tevir_test(service_test
     reward_server/service/score_test.cc
     reward_server/service/server_config_test.cc
   LIBS tevir_service tevir_clients)
+
+tevir_test(dds_test
+  SOURCES idl/dds_test.cc
+  LIBS tevir_dds
+  LABELS dds)
+
+tevir_test(server_integration_test
+  SOURCES reward_server/service/server_integration_test.cc
+  LIBS tevir_service tevir_clients
+  LABELS dds)
+target_compile_definitions(server_integration_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
+add_dependencies(server_integration_test tevir-server)
