@@ -54,3 +54,11 @@ tevir_test(server_integration_test
 target_compile_definitions(server_integration_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
 add_dependencies(server_integration_test tevir-server)
+
+tevir_test(server_main_test
+  SOURCES reward_server/main_test.cc
+  LIBS nlohmann_json::nlohmann_json)
+target_compile_definitions(server_main_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>"
+  TEVIR_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+add_dependencies(server_main_test tevir-server)

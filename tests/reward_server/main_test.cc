@@ -1,0 +1,67 @@
+// The tevir-server executable's offline scoring command, run as a user would.
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace tevir {
+namespace {
+
+struct Result {
+  int exit_code = -1;
+  std::string out;
+};
+
+// Runs a shell command and returns its exit code and stdout.
+Result RunCommand(const std::string& command) {
+  Result r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return r;
+  std::array<char, 4096> buffer{};
+  size_t n = 0;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+// `score` prints one JSON object per step, matching the fixture of docs/reward.md.
+TEST(ServerMainTest, ScoresFixtureFile) {
+  const Result r = RunCommand(std::string(TEVIR_SERVER_BIN) + " score " + TEVIR_TEST_DATA +
+                       "/score_fixture.json");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json out = nlohmann::json::parse(r.out);
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_EQ(out[2]["h_star"], 2);
+  EXPECT_EQ(out[2]["m"], 3);
+  EXPECT_NEAR(out[2]["total"].get<double>(), 3.0, 1e-9);
+  for (const char* key : {"step", "dist", "prog", "expl", "total", "h_star", "m"}) {
+    EXPECT_TRUE(out[0].contains(key)) << key;
+  }
+}
+
+// Bad input: a clear message on stderr and exit status 2, nothing on stdout.
+TEST(ServerMainTest, BadInputExitsNonZero) {
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string zero = (dir / ("tevir_zero_" + std::to_string(::getpid()) + ".json")).string();
+  std::ofstream(zero) << R"({"plan": [{"a": [1, 0]}], "trajectory": [{"a": [0, 0]}]})";
+  Result r = RunCommand(std::string(TEVIR_SERVER_BIN) + " score " + zero + " 2>&1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("trajectory[0].a: zero vector"), std::string::npos) << r.out;
+  std::ofstream(zero) << "{ not json";
+  r = RunCommand(std::string(TEVIR_SERVER_BIN) + " score " + zero + " 2>&1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("not valid JSON"), std::string::npos) << r.out;
+  std::filesystem::remove(zero);
+}
+
+}  // namespace
+}  // namespace tevir
