@@ -295,6 +295,7 @@ struct Wire<msg::ServerStatus> {
     out->load = in.load;
     out->rewards_ok = in.rewards_ok;
     out->rewards_error = in.rewards_error;
+    out->rewards_dropped = in.rewards_dropped;
   }
   static msg::ServerStatus FromC(const C& in) {
     msg::ServerStatus out;
@@ -310,6 +311,7 @@ struct Wire<msg::ServerStatus> {
     out.load = in.load;
     out.rewards_ok = in.rewards_ok;
     out.rewards_error = in.rewards_error;
+    out.rewards_dropped = in.rewards_dropped;
     return out;
   }
 };
@@ -454,12 +456,20 @@ size_t Reader<M>::Take(std::vector<M>* out, size_t max) {
     const size_t want = std::min(kBatch, max - appended);
     const dds_return_t n = TEVIR_DDS_CHECK(
         dds_take(reader_.handle(), samples, infos, want, static_cast<uint32_t>(want)));
+    // The loan goes back even if a conversion throws (e.g. bad_alloc).
+    struct LoanGuard {
+      int32_t reader;
+      void** samples;
+      int32_t n;
+      ~LoanGuard() {
+        if (n > 0) dds_return_loan(reader, samples, n);
+      }
+    } guard{reader_.handle(), samples, n};
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;  // instance-state changes carry no data
       out->push_back(Wire<M>::FromC(*static_cast<const typename Wire<M>::C*>(samples[i])));
       ++appended;
     }
-    if (n > 0) dds_return_loan(reader_.handle(), samples, n);
     if (static_cast<size_t>(n) < want) break;
   }
   return appended;

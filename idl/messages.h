@@ -141,6 +141,7 @@ struct ServerStatus {
   double load = 0.0;
   uint64_t rewards_ok = 0;
   uint64_t rewards_error = 0;
+  uint64_t rewards_dropped = 0;
 };
 
 /// Nanoseconds since the Unix epoch, from the system clock (what stamp_ns fields carry).

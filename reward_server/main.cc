@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 
 #include <fstream>
 #include <iostream>
@@ -26,8 +27,10 @@ namespace {
 int g_signal_pipe[2] = {-1, -1};
 
 void OnSignal(int sig) {
+  const int saved_errno = errno;
   const unsigned char byte = static_cast<unsigned char>(sig);
   [[maybe_unused]] const ssize_t n = write(g_signal_pipe[1], &byte, 1);
+  errno = saved_errno;
 }
 
 int Score(const std::string& path) {
@@ -66,16 +69,33 @@ int Serve(const std::string& config_path, const std::string& log_level) {
   sigaction(SIGTERM, &action, nullptr);
 
   tevir::ServerNode node(config);
+  // The signal thread: the first signal stops the node, a second one exits at once; byte 0
+  // (written by the guard below when Run returns, normally or by exception) ends the thread.
   std::thread signal_thread([&node] {
-    unsigned char sig = 0;
-    while (read(g_signal_pipe[0], &sig, 1) < 0 && errno == EINTR) {
+    int signals = 0;
+    for (;;) {
+      unsigned char sig = 0;
+      const ssize_t n = read(g_signal_pipe[0], &sig, 1);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0 || sig == 0) return;
+      if (++signals == 1) {
+        spdlog::info("signal {} received: stopping (again to exit at once)", static_cast<int>(sig));
+        node.Stop();
+      } else {
+        spdlog::warn("second signal: exiting without answering queued observations");
+        std::_Exit(1);
+      }
     }
-    spdlog::info("signal {} received", static_cast<int>(sig));
-    node.Stop();
   });
+  struct JoinGuard {
+    std::thread& thread;
+    ~JoinGuard() {
+      const unsigned char done = 0;
+      [[maybe_unused]] const ssize_t n = write(g_signal_pipe[1], &done, 1);
+      thread.join();
+    }
+  } guard{signal_thread};
   node.Run();
-  // Run() returns only after Stop(): the signal thread has finished or is finishing.
-  signal_thread.join();
   return 0;
 }
 

@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <set>
 #include <utility>
 
 #include <spdlog/spdlog.h>
@@ -22,20 +21,27 @@ int64_t SteadyNs() {
 
 int64_t Seconds(double s) { return static_cast<int64_t>(s * 1e9); }
 
+// Task-only episodes (no observation yet) may exceed max_episodes up to this factor: a server
+// that restarts receives every live Task again and must not refuse them.
+constexpr int kTaskOnlyFactor = 4;
+
 }  // namespace
 
 struct RewardService::Episode {
-  explicit Episode(EpisodeKey k, int64_t now) : key(std::move(k)), created_ns(now) {}
+  Episode(EpisodeKey k, int64_t now) : key(std::move(k)), created_ns(now), last_seen_ns(now) {}
 
   const EpisodeKey key;
   const int64_t created_ns;
-  std::atomic<int64_t> last_seen_ns{0};
+  std::atomic<int64_t> last_seen_ns;
 
   // Guarded by RewardService::mutex_.
   bool has_task = false;
+  bool has_observations = false;
+  bool evicting = false;
+  std::string end_reason;   // set when the episode is in ended_
   std::deque<Job> pending;  // observations that arrived before the Task
 
-  // Written once in OnTask before any job is queued; read by the worker afterwards.
+  // Written once in OnTask, before any job of the episode is queued; read by its worker.
   msg::Task task;
   RewardParams params;
   ViewSet views;
@@ -63,9 +69,7 @@ RewardService::RewardService(ServerConfig config, const ImageEncoder& encoder,
   TEVIR_THROW_UNLESS(plans.horizon() == config_.horizon, "plan source horizon ", plans.horizon(),
                      " differs from the config's ", config_.horizon);
   last_stats_ns_ = SteadyNs();
-  for (int i = 0; i < config_.workers; ++i) {
-    workers_.push_back(std::make_unique<Worker>());
-  }
+  for (int i = 0; i < config_.workers; ++i) workers_.push_back(std::make_unique<Worker>());
   for (auto& w : workers_) {
     Worker* raw = w.get();
     raw->thread = std::thread([this, raw] { WorkerLoop(raw); });
@@ -87,106 +91,115 @@ RewardService::Worker& RewardService::WorkerFor(const EpisodeKey& key) {
   return *workers_[EpisodeKeyHash()(key) % workers_.size()];
 }
 
+RewardService::Job RewardService::Refusal(std::shared_ptr<Episode> ep, msg::Observation obs,
+                                          msg::Status status, std::string message) {
+  // The images and state are dropped: a refusal holds only what its answer needs.
+  obs.views.clear();
+  obs.state.clear();
+  return Job{std::move(ep), std::move(obs), status, std::move(message), false};
+}
+
+int RewardService::CountWithObservations() const {
+  int n = 0;
+  for (const auto& [key, ep] : episodes_) n += ep->has_observations ? 1 : 0;
+  return n;
+}
+
 void RewardService::OnTask(const msg::Task& task) {
   const EpisodeKey key{task.source, task.episode};
-  std::deque<Job> release;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (ended_.count(key) > 0) {
-      spdlog::debug("Task for ended episode {} ignored", key.ToString());
-      return;
-    }
-    auto& slot = episodes_[key];
-    if (!slot) {
-      if (static_cast<int>(episodes_.size()) > config_.max_episodes) {
-        episodes_.erase(key);
-        spdlog::warn("Task for {} refused: {} episodes active (max_episodes)", key.ToString(),
-                     config_.max_episodes);
-        return;
-      }
-      slot = std::make_shared<Episode>(key, clock_());
-      slot->last_seen_ns = clock_();
-    }
-    Episode& ep = *slot;
-    if (ep.has_task) {
-      if (ep.task.text != task.text || ep.task.task_name != task.task_name) {
-        spdlog::warn("episode {}: a different Task arrived mid-episode; keeping the first",
-                     key.ToString());
-      }
-      return;
-    }
-    // Resolve the reward parameters: per-task config, then the Task's overrides.
-    ep.task = task;
-    ep.params = config_.ParamsFor(task.task_name);
-    ep.views = ViewSet{config_.views, config_.WeightsFor(task.task_name)};
-    const msg::RewardOverrides& o = task.overrides;
-    if (o.has_theta) ep.params.theta = o.theta;
-    if (o.has_alpha) ep.params.alpha = o.alpha;
-    if (o.has_beta) ep.params.beta = o.beta;
-    if (o.has_use_sparse) ep.params.use_sparse = o.use_sparse;
-    try {
-      for (const msg::ViewWeight& w : o.weights) {
-        const int v = ep.views.IndexOf(w.view);
-        TEVIR_THROW_UNLESS(v >= 0, "override for unknown view '", w.view, "'");
-        ep.views.weights[v] = w.weight;
-      }
-      ep.params.Validate();
-      ep.views.Validate();
-    } catch (const InvalidArgument& e) {
-      ep.task_error = std::string("invalid Task overrides: ") + e.what();
-      spdlog::warn("episode {}: {}", key.ToString(), ep.task_error);
-    }
-    ep.has_task = true;
-    release.swap(ep.pending);
-    spdlog::info("episode {} started: task '{}' \"{}\" theta={} alpha={}", key.ToString(),
-                 task.task_name, task.text, ep.params.theta, ep.params.alpha);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (ended_.count(key) > 0) {
+    spdlog::debug("Task for ended episode {} ignored", key.ToString());
+    return;
   }
+  auto it = episodes_.find(key);
+  if (it == episodes_.end()) {
+    if (static_cast<int>(episodes_.size()) >= kTaskOnlyFactor * config_.max_episodes) {
+      spdlog::warn("Task for {} refused: {} episodes held", key.ToString(), episodes_.size());
+      return;
+    }
+    it = episodes_.emplace(key, std::make_shared<Episode>(key, clock_())).first;
+  }
+  Episode& ep = *it->second;
+  if (ep.has_task) {
+    if (ep.task.text != task.text || ep.task.task_name != task.task_name) {
+      spdlog::warn("episode {}: a different Task arrived mid-episode; keeping the first",
+                   key.ToString());
+    }
+    return;
+  }
+  // Resolve the reward parameters: per-task config, then the Task's overrides.
+  ep.task = task;
+  ep.params = config_.ParamsFor(task.task_name);
+  ep.views = ViewSet{config_.views, config_.WeightsFor(task.task_name)};
+  const msg::RewardOverrides& o = task.overrides;
+  if (o.has_theta) ep.params.theta = o.theta;
+  if (o.has_alpha) ep.params.alpha = o.alpha;
+  if (o.has_beta) ep.params.beta = o.beta;
+  if (o.has_use_sparse) ep.params.use_sparse = o.use_sparse;
+  try {
+    for (const msg::ViewWeight& w : o.weights) {
+      const int v = ep.views.IndexOf(w.view);
+      TEVIR_THROW_UNLESS(v >= 0, "override for unknown view '", w.view, "'");
+      ep.views.weights[v] = w.weight;
+    }
+    ep.params.Validate();
+    ep.views.Validate();
+    TEVIR_THROW_UNLESS(ep.params.beta == 0.0, "beta ", ep.params.beta,
+                       " > 0 needs the learned RND exploration term, which this server lacks");
+  } catch (const InvalidArgument& e) {
+    ep.task_error = std::string("invalid Task overrides: ") + e.what();
+    spdlog::warn("episode {}: {}", key.ToString(), ep.task_error);
+  }
+  ep.has_task = true;
+  ep.last_seen_ns = clock_();
+  spdlog::info("episode {} started: task '{}' \"{}\" theta={} alpha={}", key.ToString(),
+               task.task_name, task.text, ep.params.theta, ep.params.alpha);
+  // Held observations go to the worker now, under mutex_, so no later one can overtake them.
+  std::deque<Job> release;
+  release.swap(ep.pending);
   for (Job& job : release) Enqueue(std::move(job));
 }
 
 void RewardService::OnObservation(msg::Observation observation) {
   const EpisodeKey key{observation.source, observation.episode};
-  std::shared_ptr<Episode> episode;
-  msg::Status refuse = msg::Status::kOk;
-  std::string refuse_message;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    auto it = episodes_.find(key);
-    if (auto ended = ended_.find(key); ended != ended_.end()) {
-      refuse = msg::Status::kEpisodeEnded;
-      refuse_message = "episode " + key.ToString() + " " + ended->second;
-    } else if (it == episodes_.end() &&
-               static_cast<int>(episodes_.size()) >= config_.max_episodes) {
-      refuse = msg::Status::kBusy;
-      refuse_message = "server at capacity: " + std::to_string(config_.max_episodes) +
-                       " episodes active; retry later";
-    } else {
-      if (it == episodes_.end()) {
-        it = episodes_.emplace(key, std::make_shared<Episode>(key, clock_())).first;
-      }
-      episode = it->second;
-      episode->last_seen_ns = clock_();
-      if (!episode->has_task) {
-        // Hold it until the Task arrives (or task_wait_s passes, see Tick).
-        Job job{episode, std::move(observation), msg::Status::kOk, {}};
-        if (static_cast<int>(episode->pending.size()) >= config_.max_pending_per_episode) {
-          // Keep the order of answers: hold a marker without the images.
-          job.observation.views.clear();
-          job.pre_status = msg::Status::kBusy;
-          job.pre_message = "too many observations (" +
-                            std::to_string(config_.max_pending_per_episode) +
-                            ") waiting for this episode's Task";
-        }
-        episode->pending.push_back(std::move(job));
-        return;
-      }
-    }
-  }
-  if (refuse != msg::Status::kOk) {
-    AnswerError(observation, refuse, refuse_message);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (auto ended = ended_.find(key); ended != ended_.end()) {
+    // Through the episode's worker, so it is answered after the steps queued before it.
+    std::shared_ptr<Episode> ep = ended->second;
+    Enqueue(Refusal(ep, std::move(observation), msg::Status::kEpisodeEnded,
+                    "episode " + key.ToString() + " " + ep->end_reason));
     return;
   }
-  Enqueue(Job{episode, std::move(observation), msg::Status::kOk, {}});
+  auto it = episodes_.find(key);
+  if (it == episodes_.end() || !it->second->has_observations) {
+    if (CountWithObservations() >= config_.max_episodes) {
+      // A new episode at capacity: nothing of it is queued anywhere, so answer directly.
+      Publish(Error(observation, msg::Status::kBusy,
+                    "server at capacity: " + std::to_string(config_.max_episodes) +
+                        " episodes active; retry later"));
+      return;
+    }
+    if (it == episodes_.end()) {
+      it = episodes_.emplace(key, std::make_shared<Episode>(key, clock_())).first;
+    }
+  }
+  std::shared_ptr<Episode> episode = it->second;
+  episode->has_observations = true;
+  episode->last_seen_ns = clock_();
+  if (episode->has_task) {
+    Enqueue(Job{episode, std::move(observation), msg::Status::kOk, {}, false});
+    return;
+  }
+  // Hold it until the Task arrives (or task_wait_s passes, see Tick).
+  if (static_cast<int>(episode->pending.size()) >= config_.max_pending_per_episode) {
+    episode->pending.push_back(
+        Refusal(episode, std::move(observation), msg::Status::kBusy,
+                "too many observations (" + std::to_string(config_.max_pending_per_episode) +
+                    ") waiting for this episode's Task"));
+  } else {
+    episode->pending.push_back(Job{episode, std::move(observation), msg::Status::kOk, {}, false});
+  }
 }
 
 void RewardService::Enqueue(Job job) {
@@ -194,12 +207,11 @@ void RewardService::Enqueue(Job job) {
   {
     std::lock_guard<std::mutex> lock(w.mutex);
     if (static_cast<int>(w.queue.size()) >= config_.max_queue_per_worker &&
-        job.pre_status == msg::Status::kOk) {
+        job.pre_status == msg::Status::kOk && !job.evict) {
       // Backpressure: answer BUSY, in order, without holding the images.
-      job.observation.views.clear();
-      job.pre_status = msg::Status::kBusy;
-      job.pre_message = "server busy: worker queue full (" +
-                        std::to_string(config_.max_queue_per_worker) + "); retry later";
+      job = Refusal(std::move(job.episode), std::move(job.observation), msg::Status::kBusy,
+                    "server busy: worker queue full (" +
+                        std::to_string(config_.max_queue_per_worker) + "); retry later");
     }
     w.queue.push_back(std::move(job));
   }
@@ -223,8 +235,10 @@ void RewardService::WorkerLoop(Worker* w) {
     try {
       Process(job);
     } catch (const std::exception& e) {
-      // Exceptions never cross the thread: the observation is answered with INTERNAL.
-      AnswerError(job.observation, msg::Status::kInternal, e.what());
+      // Exceptions never leave the worker (the answer itself was already published).
+      spdlog::error("worker: episode {}: {}", job.episode->key.ToString(), e.what());
+    } catch (...) {
+      spdlog::error("worker: episode {}: unknown exception", job.episode->key.ToString());
     }
     std::lock_guard<std::mutex> lock(w->mutex);
     w->busy_ns += SteadyNs() - start;
@@ -233,26 +247,46 @@ void RewardService::WorkerLoop(Worker* w) {
 
 void RewardService::Process(Job& job) {
   Episode& ep = *job.episode;
+  if (job.evict) {
+    if (!ep.ended) {
+      EndEpisode(job.episode,
+                 "was evicted after " + std::to_string(config_.idle_timeout_s) + " s idle");
+    }
+    return;
+  }
   const msg::Observation& obs = job.observation;
-  if (job.pre_status != msg::Status::kOk) {
-    AnswerError(obs, job.pre_status, job.pre_message);
-    return;
+  msg::Reward answer = job.pre_status != msg::Status::kOk
+                           ? Error(obs, job.pre_status, job.pre_message)
+                           : Answer(ep, obs);
+  const msg::Status status = answer.status;
+  Publish(std::move(answer));
+  // The last step ends the episode whatever its answer (unless it had already ended).
+  if (obs.last && !ep.ended && status != msg::Status::kEpisodeEnded) {
+    EndEpisode(job.episode, "ended at step " + std::to_string(obs.step));
   }
+}
+
+msg::Reward RewardService::Answer(Episode& ep, const msg::Observation& obs) {
+  try {
+    return ComputeReward(ep, obs);
+  } catch (const std::exception& e) {
+    return Error(obs, msg::Status::kInternal, e.what());
+  } catch (...) {
+    return Error(obs, msg::Status::kInternal, "unknown exception");
+  }
+}
+
+msg::Reward RewardService::ComputeReward(Episode& ep, const msg::Observation& obs) {
   if (ep.ended) {
-    AnswerError(obs, msg::Status::kEpisodeEnded,
-                "episode " + ep.key.ToString() + " already ended");
-    return;
+    return Error(obs, msg::Status::kEpisodeEnded,
+                 "episode " + ep.key.ToString() + " already ended");
   }
-  if (!ep.task_error.empty()) {
-    AnswerError(obs, msg::Status::kBadValue, ep.task_error);
-    return;
-  }
+  if (!ep.task_error.empty()) return Error(obs, msg::Status::kBadValue, ep.task_error);
   if (ep.last_step >= 0 && static_cast<int64_t>(obs.step) <= ep.last_step) {
-    AnswerError(obs, msg::Status::kStepOutOfOrder,
-                "step " + std::to_string(obs.step) +
-                    " is repeated or out of order: the last answered step was " +
-                    std::to_string(ep.last_step));
-    return;
+    return Error(obs, msg::Status::kStepOutOfOrder,
+                 "step " + std::to_string(obs.step) +
+                     " is repeated or out of order: the last answered step was " +
+                     std::to_string(ep.last_step));
   }
 
   // Decode and encode the views.
@@ -262,8 +296,7 @@ void RewardService::Process(Job& job) {
         obs, config_.views,
         ObservationLimits{config_.image_width, config_.image_height, config_.max_image_bytes});
   } catch (const ObservationError& e) {
-    AnswerError(obs, e.status(), e.what());
-    return;
+    return Error(obs, e.status(), e.what());
   }
   std::vector<const RgbImage*> ptrs;
   for (const RgbImage& im : images) ptrs.push_back(&im);
@@ -274,37 +307,14 @@ void RewardService::Process(Job& job) {
     const int64_t t0 = SteadyNs();
     PlanFrames plan;
     try {
-      PlanRequest request{ep.task.task_name, ep.task.text, ep.task.overrides.seed, &images, &z};
-      plan = plans_.MakePlan(request);
+      plan = plans_.MakePlan(
+          PlanRequest{ep.task.task_name, ep.task.text, ep.task.overrides.seed, &images, &z});
       ep.reward = std::make_unique<EpisodeReward>(plan.latents, ep.views, ep.params);
     } catch (const std::exception& e) {
-      AnswerError(obs, msg::Status::kPlanFailed, std::string("no plan: ") + e.what());
-      return;
+      return Error(obs, msg::Status::kPlanFailed, std::string("no plan: ") + e.what());
     }
-    const double generation_s = static_cast<double>(SteadyNs() - t0) * 1e-9;
     ++plans_made_;
-    if (sinks_.plan) {
-      msg::Plan out;
-      out.source = ep.key.source;
-      out.episode = ep.key.episode;
-      out.horizon = static_cast<uint32_t>(plan.latents.size());
-      out.view_names = config_.views;
-      for (const auto& frame : plan.images) {
-        for (size_t v = 0; v < frame.size(); ++v) {
-          msg::Image im;
-          im.name = config_.views[v];
-          im.width = static_cast<uint32_t>(frame[v].width);
-          im.height = static_cast<uint32_t>(frame[v].height);
-          im.encoding = msg::Encoding::kRgb8;
-          im.data = frame[v].pixels;
-          out.frames.push_back(std::move(im));
-        }
-      }
-      out.model_id = plan.model_id;
-      out.generation_s = generation_s;
-      out.stamp_ns = msg::NowNs();
-      sinks_.plan(out);
-    }
+    PublishPlan(ep, plan, static_cast<double>(SteadyNs() - t0) * 1e-9);
   }
 
   // The reward itself.
@@ -314,8 +324,7 @@ void RewardService::Process(Job& job) {
   try {
     r = ep.reward->Step(z, sparse);
   } catch (const InvalidArgument& e) {
-    AnswerError(obs, msg::Status::kBadValue, e.what());
-    return;
+    return Error(obs, msg::Status::kBadValue, e.what());
   }
   ep.last_step = obs.step;
   msg::Reward out;
@@ -331,14 +340,31 @@ void RewardService::Process(Job& job) {
   out.m = static_cast<uint32_t>(r.m);
   out.used_sparse = r.used_sparse;
   out.obs_stamp_ns = obs.stamp_ns;
-  ++rewards_ok_;
-  PublishReward(std::move(out));
-
-  if (obs.last) EndEpisode(job.episode, "ended at step " + std::to_string(obs.step));
+  return out;
 }
 
-void RewardService::AnswerError(const msg::Observation& obs, msg::Status status,
-                                const std::string& message) {
+void RewardService::PublishPlan(const Episode& ep, const PlanFrames& plan, double generation_s) {
+  if (!sinks_.plan) return;
+  msg::Plan out;
+  out.source = ep.key.source;
+  out.episode = ep.key.episode;
+  out.horizon = static_cast<uint32_t>(plan.latents.size());
+  out.view_names = config_.views;
+  for (const auto& frame : plan.images) {
+    for (size_t v = 0; v < frame.size(); ++v) {
+      out.frames.push_back(msg::Image{config_.views[v], static_cast<uint32_t>(frame[v].width),
+                                      static_cast<uint32_t>(frame[v].height),
+                                      msg::Encoding::kRgb8, frame[v].pixels});
+    }
+  }
+  out.model_id = plan.model_id;
+  out.generation_s = generation_s;
+  out.stamp_ns = msg::NowNs();
+  sinks_.plan(out);
+}
+
+msg::Reward RewardService::Error(const msg::Observation& obs, msg::Status status,
+                                 const std::string& message) {
   const EpisodeKey key{obs.source, obs.episode};
   // Logged once per episode and status (the set is bounded); the Reward always carries it.
   bool first = false;
@@ -358,11 +384,15 @@ void RewardService::AnswerError(const msg::Observation& obs, msg::Status status,
   out.status = status;
   out.message = message;
   out.obs_stamp_ns = obs.stamp_ns;
-  ++rewards_error_;
-  PublishReward(std::move(out));
+  return out;
 }
 
-void RewardService::PublishReward(msg::Reward reward) {
+void RewardService::Publish(msg::Reward reward) {
+  if (reward.status == msg::Status::kOk) {
+    ++rewards_ok_;
+  } else {
+    ++rewards_error_;
+  }
   reward.stamp_ns = msg::NowNs();
   if (sinks_.reward) sinks_.reward(reward);
 }
@@ -370,19 +400,20 @@ void RewardService::PublishReward(msg::Reward reward) {
 void RewardService::EndEpisode(const std::shared_ptr<Episode>& episode,
                                const std::string& reason) {
   episode->ended = true;
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto it = episodes_.find(episode->key);
-  if (it != episodes_.end() && it->second == episode) episodes_.erase(it);
-  RememberEnded(episode->key, reason);
-  spdlog::info("episode {} {}", episode->key.ToString(), reason);
-}
-
-void RewardService::RememberEnded(const EpisodeKey& key, const std::string& reason) {
-  if (ended_.emplace(key, reason).second) ended_order_.push_back(key);
-  while (static_cast<int>(ended_order_.size()) > config_.ended_memory) {
-    ended_.erase(ended_order_.front());
-    ended_order_.pop_front();
+  episode->reward.reset();  // the plan is no longer needed
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = episodes_.find(episode->key);
+    if (it != episodes_.end() && it->second == episode) episodes_.erase(it);
+    episode->end_reason = reason;
+    if (ended_.emplace(episode->key, episode).second) ended_order_.push_back(episode->key);
+    while (static_cast<int>(ended_order_.size()) > config_.ended_memory) {
+      ended_.erase(ended_order_.front());
+      ended_order_.pop_front();
+    }
   }
+  spdlog::info("episode {} {}", episode->key.ToString(), reason);
+  if (sinks_.episode_closed) sinks_.episode_closed(episode->key);
 }
 
 void RewardService::Tick() {
@@ -396,25 +427,24 @@ void RewardService::Tick() {
         // No Task in time: answer what was held, forget the episode (a later Task restarts it).
         for (Job& job : ep.pending) expired.push_back(std::move(job));
         it = episodes_.erase(it);
-      } else if (ep.has_task && now - ep.last_seen_ns > Seconds(config_.idle_timeout_s)) {
-        spdlog::info("episode {} evicted after {} s idle", ep.key.ToString(),
-                     config_.idle_timeout_s);
-        RememberEnded(ep.key, "was evicted after " + std::to_string(config_.idle_timeout_s) +
-                                  " s idle");
-        it = episodes_.erase(it);
-      } else {
-        ++it;
+        continue;
       }
+      if (ep.has_task && !ep.evicting && now - ep.last_seen_ns > Seconds(config_.idle_timeout_s)) {
+        // Idle: its worker ends it, after anything still queued for it.
+        ep.evicting = true;
+        Enqueue(Job{it->second, {}, msg::Status::kOk, {}, true});
+      }
+      ++it;
     }
   }
   for (Job& job : expired) {
     if (job.pre_status != msg::Status::kOk) {
-      AnswerError(job.observation, job.pre_status, job.pre_message);
+      Publish(Error(job.observation, job.pre_status, job.pre_message));
       continue;
     }
-    AnswerError(job.observation, msg::Status::kUnknownEpisode,
-                "unknown episode " + job.episode->key.ToString() + ": no Task arrived within " +
-                    std::to_string(config_.task_wait_s) + " s");
+    Publish(Error(job.observation, msg::Status::kUnknownEpisode,
+                  "unknown episode " + job.episode->key.ToString() + ": no Task arrived within " +
+                      std::to_string(config_.task_wait_s) + " s"));
   }
 }
 
@@ -423,6 +453,26 @@ void RewardService::Drain() {
     std::unique_lock<std::mutex> lock(w->mutex);
     w->idle.wait(lock, [&w] { return w->queue.empty() && !w->busy; });
   }
+}
+
+void RewardService::Shutdown() {
+  std::vector<Job> held;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto it = episodes_.begin(); it != episodes_.end();) {
+      if (!it->second->has_task) {
+        for (Job& job : it->second->pending) held.push_back(std::move(job));
+        it = episodes_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+  for (Job& job : held) {
+    Publish(Error(job.observation, msg::Status::kUnknownEpisode,
+                  "server stopping: no Task arrived for episode " + job.episode->key.ToString()));
+  }
+  Drain();
 }
 
 ServiceStats RewardService::stats() {

@@ -48,6 +48,9 @@ class RewardService {
   struct Sinks {
     std::function<void(const msg::Reward&)> reward;
     std::function<void(const msg::Plan&)> plan;
+    /// Called once when an episode ends or is evicted, after its last Reward (e.g. to dispose
+    /// its DDS instances so that writers do not keep them forever). May be empty.
+    std::function<void(const EpisodeKey&)> episode_closed;
   };
   using Clock = std::function<int64_t()>;
 
@@ -69,6 +72,9 @@ class RewardService {
   void Tick();
   /// Blocks until every queued observation has been answered (for tests and shutdown).
   void Drain();
+  /// For shutdown: answers every observation still waiting for its Task (UNKNOWN_EPISODE,
+  /// "server stopping"), then drains the queues. Later observations are still answered.
+  void Shutdown();
 
   ServiceStats stats();
   const ServerConfig& config() const { return config_; }
@@ -80,6 +86,7 @@ class RewardService {
     msg::Observation observation;
     msg::Status pre_status = msg::Status::kOk;  // answer with this without processing
     std::string pre_message;
+    bool evict = false;  // not an observation: end the idle episode (on its worker, in order)
   };
   struct Worker {
     std::thread thread;
@@ -94,13 +101,21 @@ class RewardService {
 
   void WorkerLoop(Worker* worker);
   void Process(Job& job);
+  // The answer to one observation of `ep` (never throws; a failure becomes INTERNAL).
+  msg::Reward Answer(Episode& ep, const msg::Observation& obs);
+  msg::Reward ComputeReward(Episode& ep, const msg::Observation& obs);
   void Enqueue(Job job);
   Worker& WorkerFor(const EpisodeKey& key);
-  // Answers an observation with an error status (logged once per episode and status).
-  void AnswerError(const msg::Observation& obs, msg::Status status, const std::string& message);
-  void PublishReward(msg::Reward reward);
+  // An error answer for `obs` (logged once per episode and status).
+  msg::Reward Error(const msg::Observation& obs, msg::Status status, const std::string& message);
+  void Publish(msg::Reward reward);
+  void PublishPlan(const Episode& ep, const PlanFrames& plan, double generation_s);
+  // Ends the episode (on its worker thread): forget it, remember the key, tell the sink.
   void EndEpisode(const std::shared_ptr<Episode>& episode, const std::string& reason);
-  void RememberEnded(const EpisodeKey& key, const std::string& reason);
+  // Jobs for an episode that carry no observation to process; they keep the answer order.
+  static Job Refusal(std::shared_ptr<Episode> ep, msg::Observation obs, msg::Status status,
+                     std::string message);
+  int CountWithObservations() const;  // requires mutex_
 
   ServerConfig config_;
   const ImageEncoder& encoder_;
@@ -110,7 +125,9 @@ class RewardService {
 
   std::mutex mutex_;  // guards episodes_, ended_, ended_order_
   std::unordered_map<EpisodeKey, std::shared_ptr<Episode>, EpisodeKeyHash> episodes_;
-  std::unordered_map<EpisodeKey, std::string, EpisodeKeyHash> ended_;
+  // Ended episodes (plan released), so late observations are answered in order on the
+  // episode's worker. Bounded by config.ended_memory, oldest forgotten first.
+  std::unordered_map<EpisodeKey, std::shared_ptr<Episode>, EpisodeKeyHash> ended_;
   std::deque<EpisodeKey> ended_order_;
 
   std::mutex log_mutex_;  // guards logged_

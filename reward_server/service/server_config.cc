@@ -110,13 +110,21 @@ void ServerConfig::Validate() const {
                      "idle_timeout_s must be > 0");
   TEVIR_THROW_UNLESS(std::isfinite(heartbeat_s) && heartbeat_s > 0, "heartbeat_s must be > 0");
   TEVIR_THROW_UNLESS(max_image_bytes > 0, "max_image_bytes must be > 0");
+  TEVIR_THROW_UNLESS(ended_memory >= 1, "ended_memory must be >= 1, got ", ended_memory);
   // Every task's parameters and weights must make a valid reward.
   ViewSet set{views, WeightsFor("")};
   set.Validate();
+  // The learned RND exploration term is not in this build: β must stay 0 (no silent zero).
+  auto check_beta = [](const RewardParams& p) {
+    TEVIR_THROW_UNLESS(p.beta == 0.0, "beta ", p.beta,
+                       " > 0 needs the learned RND exploration term, which this build lacks");
+  };
   defaults.params.Validate();
+  check_beta(defaults.params);
   for (const auto& [name, task] : tasks) {
     try {
       task.params.Validate();
+      check_beta(task.params);
       ViewSet{views, WeightsFor(name)}.Validate();
     } catch (const InvalidArgument& e) {
       TEVIR_THROW_UNLESS(false, "task '", name, "': ", e.what());

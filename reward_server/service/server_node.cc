@@ -40,21 +40,52 @@ struct ServerNode::Impl {
         waitset(participant),
         service(
             c, encoder, plans,
-            RewardService::Sinks{
-                [this](const msg::Reward& r) { WriteOrLog(reward_writer, r, "Reward"); },
-                [this](const msg::Plan& p) { WriteOrLog(plan_writer, p, "Plan"); }},
+            RewardService::Sinks{[this](const msg::Reward& r) { WriteReward(r); },
+                                 [this](const msg::Plan& p) { WritePlan(p); },
+                                 [this](const EpisodeKey& k) { CloseEpisode(k); }},
             &SteadyNs) {
     waitset.Attach(task_reader.read_condition(), kTaskToken);
     waitset.Attach(observation_reader.read_condition(), kObservationToken);
     waitset.Attach(stop_condition.handle(), kStopToken);
   }
 
-  template <typename W, typename M>
-  void WriteOrLog(W& writer, const M& m, const char* what) {
+  // A Reward write blocks up to 1 s when a reader is full; it is tried twice, then counted
+  // as dropped (ServerStatus.rewards_dropped) and logged.
+  void WriteReward(const msg::Reward& r) {
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      try {
+        reward_writer.Write(r);
+        return;
+      } catch (const std::exception& e) {
+        if (attempt == 1) {
+          ++rewards_dropped;
+          spdlog::error("dropped Reward {}#{} step {}: {}", r.source, r.episode, r.step, e.what());
+        }
+      }
+    }
+  }
+
+  void WritePlan(const msg::Plan& p) {
     try {
-      writer.Write(m);
+      plan_writer.Write(p);
     } catch (const std::exception& e) {
-      spdlog::error("cannot publish {} for {}#{}: {}", what, m.source, m.episode, e.what());
+      spdlog::error("cannot publish Plan for {}#{}: {}", p.source, p.episode, e.what());
+    }
+  }
+
+  // Disposes the episode's Plan and Reward instances so the writers do not keep them.
+  void CloseEpisode(const EpisodeKey& key) {
+    try {
+      msg::Plan plan;
+      plan.source = key.source;
+      plan.episode = key.episode;
+      plan_writer.Dispose(plan);
+      msg::Reward reward;
+      reward.source = key.source;
+      reward.episode = key.episode;
+      reward_writer.Dispose(reward);
+    } catch (const std::exception& e) {
+      spdlog::warn("cannot dispose instances of {}: {}", key.ToString(), e.what());
     }
   }
 
@@ -73,6 +104,7 @@ struct ServerNode::Impl {
     st.load = s.load;
     st.rewards_ok = s.rewards_ok;
     st.rewards_error = s.rewards_error;
+    st.rewards_dropped = rewards_dropped;
     try {
       status_writer.Write(st);
     } catch (const std::exception& e) {
@@ -96,6 +128,7 @@ struct ServerNode::Impl {
   dds::WaitSet waitset;
   RewardService service;
   std::atomic<bool> stop{false};
+  std::atomic<uint64_t> rewards_dropped{0};
   int64_t start_ns = SteadyNs();
 };
 
@@ -133,7 +166,7 @@ void ServerNode::Run() {
     }
   }
   spdlog::info("stopping: answering queued observations");
-  s.service.Drain();
+  s.service.Shutdown();
   s.Heartbeat();
   spdlog::info("stopped");
 }

@@ -51,6 +51,10 @@ class RewardServiceTest : public ::testing::Test {
                              [this](const msg::Plan& p) {
                                std::lock_guard<std::mutex> lock(mutex_);
                                plans_seen_.push_back(p);
+                             },
+                             [this](const EpisodeKey& k) {
+                               std::lock_guard<std::mutex> lock(mutex_);
+                               closed_.push_back(k);
                              }},
         [this] { return now_ns_.load(); });
   }
@@ -101,6 +105,7 @@ class RewardServiceTest : public ::testing::Test {
   std::mutex mutex_;
   std::vector<msg::Reward> rewards_;
   std::vector<msg::Plan> plans_seen_;
+  std::vector<EpisodeKey> closed_;
   std::atomic<int64_t> now_ns_{1'000'000'000};
 };
 
@@ -253,7 +258,9 @@ TEST_F(RewardServiceTest, EndedAndEvictedEpisodes) {
   service_->Drain();
   Advance(31.0);
   service_->Tick();
+  service_->Drain();  // eviction runs on the episode's worker
   EXPECT_EQ(service_->stats().episodes_active, 0u);
+  EXPECT_EQ(closed_.size(), 2u);
   service_->OnObservation(MakeObs("env", 7, 1));
   const auto rewards = Rewards();
   ASSERT_EQ(rewards.size(), 4u);
@@ -295,19 +302,77 @@ TEST_F(RewardServiceTest, TaskOverrides) {
   EXPECT_NE(by_episode[10][0].message.find("wrist"), std::string::npos);
 }
 
-// At max_episodes a new episode is answered BUSY; existing ones keep being served.
+// At max_episodes (counting episodes that have observations) a new episode is answered BUSY;
+// existing ones keep being served, and Task-only episodes do not count.
 TEST_F(RewardServiceTest, BusyAtCapacity) {
   config_.max_episodes = 2;
   Start();
-  service_->OnTask(MakeTask("a", 1));
-  service_->OnTask(MakeTask("b", 1));
-  service_->OnObservation(MakeObs("c", 1, 0));
+  for (const char* s : {"a", "b", "c", "d"}) service_->OnTask(MakeTask(s, 1));
   service_->OnObservation(MakeObs("a", 1, 0));
-  const auto rewards = Rewards();
-  ASSERT_EQ(rewards.size(), 2u);
+  service_->OnObservation(MakeObs("b", 1, 0));
+  service_->OnObservation(MakeObs("c", 1, 0));
+  service_->OnObservation(MakeObs("a", 1, 1));
+  auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 4u);
   for (const auto& r : rewards) {
     EXPECT_EQ(r.status, r.source == "c" ? Status::kBusy : Status::kOk) << r.source;
   }
+  // When an episode ends, the next one is admitted (its Task was kept).
+  msg::Observation last = MakeObs("a", 1, 2);
+  last.last = true;
+  service_->OnObservation(last);
+  service_->Drain();
+  service_->OnObservation(MakeObs("d", 1, 0));
+  rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 6u);
+  EXPECT_EQ(rewards.back().source, "d");
+  EXPECT_EQ(rewards.back().status, Status::kOk);
+}
+
+// Observations after the last step are answered EPISODE_ENDED in order, after the steps
+// queued before them, and the closed-episode sink fires once.
+TEST_F(RewardServiceTest, AnswersAfterLastStepStayInOrder) {
+  config_.workers = 1;
+  Start();
+  service_->OnTask(MakeTask("env", 11));
+  for (uint32_t t = 0; t < 6; ++t) {
+    msg::Observation o = MakeObs("env", 11, t);
+    o.last = (t == 3);
+    service_->OnObservation(o);
+  }
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 6u);
+  for (uint32_t t = 0; t < 6; ++t) {
+    EXPECT_EQ(rewards[t].step, t);
+    EXPECT_EQ(rewards[t].status, t <= 3 ? Status::kOk : Status::kEpisodeEnded);
+  }
+  ASSERT_EQ(closed_.size(), 1u);
+  EXPECT_EQ(closed_[0].episode, 11u);
+}
+
+// Observations still waiting for their Task are answered when the server shuts down.
+TEST_F(RewardServiceTest, ShutdownAnswersHeldObservations) {
+  Start();
+  service_->OnObservation(MakeObs("env", 12, 0));
+  service_->Shutdown();
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 1u);
+  EXPECT_EQ(rewards[0].status, Status::kUnknownEpisode);
+  EXPECT_NE(rewards[0].message.find("stopping"), std::string::npos);
+}
+
+// β > 0 is refused while the learned RND is not there, instead of silently giving 0.
+TEST_F(RewardServiceTest, BetaNeedsRnd) {
+  Start();
+  msg::Task t = MakeTask("env", 13);
+  t.overrides.has_beta = true;
+  t.overrides.beta = 0.5;
+  service_->OnTask(t);
+  service_->OnObservation(MakeObs("env", 13, 0));
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 1u);
+  EXPECT_EQ(rewards[0].status, Status::kBadValue);
+  EXPECT_NE(rewards[0].message.find("RND"), std::string::npos);
 }
 
 // Many sources at once, fed from several threads: every observation is answered exactly once
