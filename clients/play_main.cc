@@ -63,8 +63,8 @@ int Run(const RunOptions& o) {
     SyntheticScene scene(o.seed);
     for (int t = 0; t < o.steps; ++t) {
       const bool expert = o.policy == "expert";
-      const SceneState s = expert ? scene.ExpertState(static_cast<double>(t) / (o.steps - 1))
-                                  : scene.RandomState(t);
+      const SceneState s =
+          expert ? scene.ExpertState(static_cast<double>(t) / (o.steps - 1)) : scene.RandomState(t);
       frames.push_back(scene.Render(s));
       success.push_back(expert && t == o.steps - 1);
     }
@@ -109,7 +109,8 @@ int Run(const RunOptions& o) {
     obs.source = o.source;
     obs.episode = o.episode;
     obs.step = static_cast<uint32_t>(t);
-    for (size_t v = 0; v < views.size(); ++v) obs.views.push_back(ToWire(views[v], frames[t][v], o.png));
+    for (size_t v = 0; v < views.size(); ++v)
+      obs.views.push_back(ToWire(views[v], frames[t][v], o.png));
     obs.has_sparse = true;
     obs.sparse_reward = success[t] ? 1.0 : 0.0;
     obs.last = (t + 1 == frames.size());
@@ -182,10 +183,12 @@ int main(int argc, char** argv) {
   run->add_option("--episode", o.episode, "episode number");
   run->add_option("--task", o.task, "task name");
   run->add_option("--text", o.text, "instruction");
-  run->add_option("--demo", o.demo_dir, "play this demonstration folder")->check(CLI::ExistingDirectory);
+  run->add_option("--demo", o.demo_dir, "play this demonstration folder")
+      ->check(CLI::ExistingDirectory);
   run->add_option("--seed", o.seed, "synthetic scene seed");
   run->add_option("--steps", o.steps, "synthetic episode length")->check(CLI::Range(2, 100000));
-  run->add_option("--policy", o.policy, "synthetic policy")->check(CLI::IsMember({"expert", "random"}));
+  run->add_option("--policy", o.policy, "synthetic policy")
+      ->check(CLI::IsMember({"expert", "random"}));
   run->add_option("--timeout", o.timeout_s, "seconds to wait for the server and each reward");
   run->add_flag("--png", o.png, "send PNG-encoded views instead of raw RGB");
   run->add_flag("--json", o.json, "print the rewards as JSON");

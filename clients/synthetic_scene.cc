@@ -85,16 +85,22 @@ std::vector<RgbImage> SyntheticScene::Render(const SceneState& st) const {
   // top: looking down at the table.
   {
     cv::Mat m(size_, size_, CV_8UC3, Rgb(150 + tint_, 120 + tint_, 90));
-    const cv::Point c0(static_cast<int>((cabinet_x_ - 0.18) * n), static_cast<int>((cabinet_y_ - 0.1) * n));
-    const cv::Point c1(static_cast<int>((cabinet_x_ + 0.18) * n), static_cast<int>((cabinet_y_ + 0.1) * n));
+    const cv::Point c0(static_cast<int>((cabinet_x_ - 0.18) * n),
+                       static_cast<int>((cabinet_y_ - 0.1) * n));
+    const cv::Point c1(static_cast<int>((cabinet_x_ + 0.18) * n),
+                       static_cast<int>((cabinet_y_ + 0.1) * n));
     cv::rectangle(m, c0, c1, Rgb(90, 90, 100), cv::FILLED);
     // The drawer box slides towards +y.
     const double dy = 0.22 * st.drawer_open;
-    cv::rectangle(m, cv::Point(static_cast<int>((cabinet_x_ - 0.14) * n), static_cast<int>((cabinet_y_ - 0.06 + dy) * n)),
-                  cv::Point(static_cast<int>((cabinet_x_ + 0.14) * n), static_cast<int>((cabinet_y_ + 0.1 + dy) * n)),
+    cv::rectangle(m,
+                  cv::Point(static_cast<int>((cabinet_x_ - 0.14) * n),
+                            static_cast<int>((cabinet_y_ - 0.06 + dy) * n)),
+                  cv::Point(static_cast<int>((cabinet_x_ + 0.14) * n),
+                            static_cast<int>((cabinet_y_ + 0.1 + dy) * n)),
                   Rgb(200, 60 + tint_, 50), cv::FILLED);
     cv::circle(m, cv::Point(static_cast<int>(st.gripper_x * n), static_cast<int>(st.gripper_y * n)),
-               std::max(2, static_cast<int>((0.05 + 0.05 * st.gripper_z) * n)), Rgb(30, 30, 40), cv::FILLED);
+               std::max(2, static_cast<int>((0.05 + 0.05 * st.gripper_z) * n)), Rgb(30, 30, 40),
+               cv::FILLED);
     out.push_back(FromMat(m));
   }
   // left: from the side; y is depth, z is up (image rows grow downwards).
@@ -103,16 +109,19 @@ std::vector<RgbImage> SyntheticScene::Render(const SceneState& st) const {
     cv::rectangle(m, cv::Point(0, static_cast<int>(0.7 * n)), cv::Point(size_, size_),
                   Rgb(150 + tint_, 120 + tint_, 90), cv::FILLED);
     const double front = cabinet_y_ + 0.1;
-    cv::rectangle(m, cv::Point(static_cast<int>((cabinet_y_ - 0.1) * n), static_cast<int>(0.35 * n)),
-                  cv::Point(static_cast<int>(front * n), static_cast<int>(0.7 * n)), Rgb(90, 90, 100), cv::FILLED);
+    cv::rectangle(m,
+                  cv::Point(static_cast<int>((cabinet_y_ - 0.1) * n), static_cast<int>(0.35 * n)),
+                  cv::Point(static_cast<int>(front * n), static_cast<int>(0.7 * n)),
+                  Rgb(90, 90, 100), cv::FILLED);
     const double dy = 0.22 * st.drawer_open;
-    cv::rectangle(m, cv::Point(static_cast<int>((cabinet_y_ - 0.06 + dy) * n), static_cast<int>(0.5 * n)),
-                  cv::Point(static_cast<int>((front + dy) * n), static_cast<int>(0.62 * n)),
-                  Rgb(200, 60 + tint_, 50), cv::FILLED);
+    cv::rectangle(
+        m, cv::Point(static_cast<int>((cabinet_y_ - 0.06 + dy) * n), static_cast<int>(0.5 * n)),
+        cv::Point(static_cast<int>((front + dy) * n), static_cast<int>(0.62 * n)),
+        Rgb(200, 60 + tint_, 50), cv::FILLED);
     const int gz = static_cast<int>((0.7 - 0.6 * st.gripper_z) * n);
     const int gy = static_cast<int>(st.gripper_y * n);
-    cv::rectangle(m, cv::Point(gy - thick * 2, gz - static_cast<int>(0.25 * n)), cv::Point(gy + thick * 2, gz),
-                  Rgb(30, 30, 40), cv::FILLED);
+    cv::rectangle(m, cv::Point(gy - thick * 2, gz - static_cast<int>(0.25 * n)),
+                  cv::Point(gy + thick * 2, gz), Rgb(30, 30, 40), cv::FILLED);
     out.push_back(FromMat(m));
   }
   // close: a zoomed top view centred on the drawer handle.
@@ -124,12 +133,14 @@ std::vector<RgbImage> SyntheticScene::Render(const SceneState& st) const {
     auto px = [&](double x) { return static_cast<int>((0.5 + (x - cx) * zoom) * n); };
     auto py = [&](double y) { return static_cast<int>((0.5 + (y - cy) * zoom) * n); };
     const double dy = 0.22 * st.drawer_open;
-    cv::rectangle(m, cv::Point(px(cx - 0.14), py(cy - 0.18 + dy)), cv::Point(px(cx + 0.14), py(cy - 0.02 + dy)),
-                  Rgb(200, 60 + tint_, 50), cv::FILLED);
-    cv::rectangle(m, cv::Point(px(cx - 0.05), py(cy - 0.02 + dy)), cv::Point(px(cx + 0.05), py(cy + 0.01 + dy)),
-                  Rgb(230, 230, 60), cv::FILLED);
+    cv::rectangle(m, cv::Point(px(cx - 0.14), py(cy - 0.18 + dy)),
+                  cv::Point(px(cx + 0.14), py(cy - 0.02 + dy)), Rgb(200, 60 + tint_, 50),
+                  cv::FILLED);
+    cv::rectangle(m, cv::Point(px(cx - 0.05), py(cy - 0.02 + dy)),
+                  cv::Point(px(cx + 0.05), py(cy + 0.01 + dy)), Rgb(230, 230, 60), cv::FILLED);
     cv::circle(m, cv::Point(px(st.gripper_x), py(st.gripper_y)),
-               std::max(2, static_cast<int>((0.04 + 0.04 * st.gripper_z) * zoom * n)), Rgb(30, 30, 40), cv::FILLED);
+               std::max(2, static_cast<int>((0.04 + 0.04 * st.gripper_z) * zoom * n)),
+               Rgb(30, 30, 40), cv::FILLED);
     out.push_back(FromMat(m));
   }
   return out;

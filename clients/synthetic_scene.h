@@ -16,7 +16,7 @@ namespace tevir {
 struct SceneState {
   double gripper_x = 0.0;  ///< table coordinates, [0, 1]
   double gripper_y = 0.0;
-  double gripper_z = 0.0;  ///< height above the table, [0, 1]
+  double gripper_z = 0.0;    ///< height above the table, [0, 1]
   double drawer_open = 0.0;  ///< 0 closed .. 1 fully open
 };
 

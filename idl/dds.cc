@@ -393,8 +393,8 @@ std::string Participant::TopicName(const std::string& short_name) const {
 }
 
 template <typename M>
-Writer<M>::Writer(const Participant& participant, const std::string& short_name,
-                  QosProfile profile, const std::string& partition) {
+Writer<M>::Writer(const Participant& participant, const std::string& short_name, QosProfile profile,
+                  const std::string& partition) {
   QosPtr qos = MakeQos(profile);
   topic_ = Entity(TEVIR_DDS_CHECK(dds_create_topic(participant.handle(), Wire<M>::desc(),
                                                    participant.TopicName(short_name).c_str(),
@@ -434,8 +434,8 @@ bool Writer<M>::WaitForReaders(int count, std::chrono::milliseconds timeout) con
 }
 
 template <typename M>
-Reader<M>::Reader(const Participant& participant, const std::string& short_name,
-                  QosProfile profile, const std::string& partition) {
+Reader<M>::Reader(const Participant& participant, const std::string& short_name, QosProfile profile,
+                  const std::string& partition) {
   QosPtr qos = MakeQos(profile);
   topic_ = Entity(TEVIR_DDS_CHECK(dds_create_topic(participant.handle(), Wire<M>::desc(),
                                                    participant.TopicName(short_name).c_str(),
@@ -498,7 +498,8 @@ WaitSet::WaitSet(const Participant& participant)
     : entity_(TEVIR_DDS_CHECK(dds_create_waitset(participant.handle()))) {}
 
 void WaitSet::Attach(int32_t condition, int64_t token) {
-  TEVIR_DDS_CHECK(dds_waitset_attach(entity_.handle(), condition, static_cast<dds_attach_t>(token)));
+  TEVIR_DDS_CHECK(
+      dds_waitset_attach(entity_.handle(), condition, static_cast<dds_attach_t>(token)));
 }
 
 std::vector<int64_t> WaitSet::Wait(std::chrono::nanoseconds timeout) {

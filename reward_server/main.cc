@@ -13,9 +13,9 @@
 #include <iostream>
 #include <thread>
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
 
 #include "reward_server/core/check.h"
 #include "reward_server/service/score.h"

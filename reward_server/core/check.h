@@ -33,18 +33,18 @@ std::string Concat(const Args&... args) {
 
 /// Checks a precondition at an API boundary; always on. Throws tevir::InvalidArgument whose
 /// message names the failed condition, followed by the streamed context arguments.
-#define TEVIR_THROW_UNLESS(cond, ...)                                                  \
-  do {                                                                                 \
-    if (!(cond)) {                                                                     \
-      throw ::tevir::InvalidArgument(::tevir::internal::Concat(__VA_ARGS__));           \
-    }                                                                                  \
+#define TEVIR_THROW_UNLESS(cond, ...)                                         \
+  do {                                                                        \
+    if (!(cond)) {                                                            \
+      throw ::tevir::InvalidArgument(::tevir::internal::Concat(__VA_ARGS__)); \
+    }                                                                         \
   } while (false)
 
 /// Checks an internal invariant; always on. Throws tevir::InternalError with the location.
-#define TEVIR_DEMAND(cond)                                                                  \
-  do {                                                                                      \
-    if (!(cond)) {                                                                          \
-      throw ::tevir::InternalError(::tevir::internal::Concat(__FILE__, ":", __LINE__,       \
-                                                             ": invariant failed: ", #cond)); \
-    }                                                                                       \
+#define TEVIR_DEMAND(cond)                                                                    \
+  do {                                                                                        \
+    if (!(cond)) {                                                                            \
+      throw ::tevir::InternalError(                                                           \
+          ::tevir::internal::Concat(__FILE__, ":", __LINE__, ": invariant failed: ", #cond)); \
+    }                                                                                         \
   } while (false)

@@ -16,12 +16,9 @@ void RewardParams::Validate() const {
                      beta);
 }
 
-EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views,
-                             RewardParams params, ExplorationTerm* exploration)
-    : plan_(std::move(plan)),
-      views_(std::move(views)),
-      params_(params),
-      exploration_(exploration) {
+EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, RewardParams params,
+                             ExplorationTerm* exploration)
+    : plan_(std::move(plan)), views_(std::move(views)), params_(params), exploration_(exploration) {
   views_.Validate();
   params_.Validate();
   TEVIR_THROW_UNLESS(!plan_.empty(), "a plan needs H >= 1 frames");
@@ -43,8 +40,7 @@ void EpisodeReward::CheckLatent(const MultiViewLatent& z) const {
                      " views, the plan has ", views_.size());
   for (int v = 0; v < views_.size(); ++v) {
     TEVIR_THROW_UNLESS(z[v].size() == plan_[0][v].size(), "view '", views_.names[v],
-                       "' latent has size ", z[v].size(), ", the plan's has ",
-                       plan_[0][v].size());
+                       "' latent has size ", z[v].size(), ", the plan's has ", plan_[0][v].size());
     TEVIR_THROW_UNLESS(z[v].allFinite(), "view '", views_.names[v],
                        "' latent is not finite (NaN or Inf)");
   }
@@ -69,13 +65,14 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
     if (h == m_ - 1) sim_last_unlocked = s;
   }
   out.dist = best;
-  out.final_similarity = (m_ == horizon_h) ? sim_last_unlocked
-                                           : ViewSimilarity(z, plan_[horizon_h - 1], views_.weights);
+  out.final_similarity = (m_ == horizon_h)
+                             ? sim_last_unlocked
+                             : ViewSimilarity(z, plan_[horizon_h - 1], views_.weights);
 
   // Progress: α h* plus the success term (indicator on the final frame, or the sparse reward).
   out.used_sparse = params_.use_sparse && sparse.has_value();
-  const double success = out.used_sparse ? *sparse
-                                         : (out.final_similarity > params_.theta ? 1.0 : 0.0);
+  const double success =
+      out.used_sparse ? *sparse : (out.final_similarity > params_.theta ? 1.0 : 0.0);
   out.prog = params_.alpha * out.h_star + success;
 
   // Exploration: β · novelty, skipped entirely when β is 0.

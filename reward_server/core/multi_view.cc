@@ -9,15 +9,15 @@ namespace tevir {
 
 void ViewSet::Validate() const {
   TEVIR_THROW_UNLESS(!names.empty(), "a view set needs at least one view");
-  TEVIR_THROW_UNLESS(names.size() == weights.size(), "view set has ", names.size(),
-                     " names but ", weights.size(), " weights");
+  TEVIR_THROW_UNLESS(names.size() == weights.size(), "view set has ", names.size(), " names but ",
+                     weights.size(), " weights");
   std::set<std::string> seen;
   double sum = 0.0;
   for (size_t i = 0; i < names.size(); ++i) {
     TEVIR_THROW_UNLESS(!names[i].empty(), "view ", i, " has an empty name");
     TEVIR_THROW_UNLESS(seen.insert(names[i]).second, "view '", names[i], "' appears twice");
-    TEVIR_THROW_UNLESS(std::isfinite(weights[i]) && weights[i] >= 0.0, "weight of view '",
-                       names[i], "' must be finite and >= 0, got ", weights[i]);
+    TEVIR_THROW_UNLESS(std::isfinite(weights[i]) && weights[i] >= 0.0, "weight of view '", names[i],
+                       "' must be finite and >= 0, got ", weights[i]);
     sum += weights[i];
   }
   TEVIR_THROW_UNLESS(sum > 0.0, "view weights must not all be zero");

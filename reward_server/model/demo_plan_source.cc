@@ -18,11 +18,10 @@ DemoPlanSource::DemoPlanSource(const std::map<std::string, std::string>& demos,
     for (const int k : KeyFrameIndices(demo.last_useful_step(), horizon)) {
       std::vector<const RgbImage*> frame;
       for (const RgbImage& image : demo.frames[k]) {
-        TEVIR_THROW_UNLESS(image.width == encoder.input_width() &&
-                               image.height == encoder.input_height(),
-                           "demonstration '", dir, "' has ", image.width, "x", image.height,
-                           " frames, the encoder takes ", encoder.input_width(), "x",
-                           encoder.input_height());
+        TEVIR_THROW_UNLESS(
+            image.width == encoder.input_width() && image.height == encoder.input_height(),
+            "demonstration '", dir, "' has ", image.width, "x", image.height,
+            " frames, the encoder takes ", encoder.input_width(), "x", encoder.input_height());
         frame.push_back(&image);
       }
       plan.latents.push_back(encoder.EncodeViews(frame));

@@ -45,11 +45,10 @@ Demonstration LoadDemonstration(const std::string& dir, const std::vector<std::s
     for (const std::string& view : views) {
       RgbImage image = ReadImageFile((fs::path(dir) / view / FrameName(t)).string());
       if (!demo.frames.empty() && !demo.frames[0].empty()) {
-        TEVIR_THROW_UNLESS(image.width == demo.frames[0][0].width &&
-                               image.height == demo.frames[0][0].height,
-                           "frame ", t, " of view '", view, "' is ", image.width, "x",
-                           image.height, ", frame 0 is ", demo.frames[0][0].width, "x",
-                           demo.frames[0][0].height);
+        TEVIR_THROW_UNLESS(
+            image.width == demo.frames[0][0].width && image.height == demo.frames[0][0].height,
+            "frame ", t, " of view '", view, "' is ", image.width, "x", image.height,
+            ", frame 0 is ", demo.frames[0][0].width, "x", demo.frames[0][0].height);
       }
       demo.frames[t].push_back(std::move(image));
     }

@@ -11,10 +11,10 @@ namespace tevir {
 ///   DIR/<view>/000000.png, 000001.png, ...   one PNG per step and view
 ///   DIR/episode.json                        optional; {"success_step": N, "text": ..., ...}
 struct Demonstration {
-  std::vector<std::string> views;          ///< view names, in the order asked for
+  std::vector<std::string> views;             ///< view names, in the order asked for
   std::vector<std::vector<RgbImage>> frames;  ///< frames[t][v]
-  int success_step = -1;                   ///< first successful step, -1 if unknown
-  std::string text;                        ///< instruction, if episode.json gives one
+  int success_step = -1;                      ///< first successful step, -1 if unknown
+  std::string text;                           ///< instruction, if episode.json gives one
   int last_useful_step() const {
     return success_step >= 0 ? success_step : static_cast<int>(frames.size()) - 1;
   }

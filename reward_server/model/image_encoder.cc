@@ -15,8 +15,8 @@ MultiViewLatent ImageEncoder::EncodeViews(const std::vector<const RgbImage*>& vi
 
 PixelEncoder::PixelEncoder(int input_width, int input_height, int side)
     : input_width_(input_width), input_height_(input_height), side_(side) {
-  TEVIR_THROW_UNLESS(input_width > 0 && input_height > 0, "encoder input size must be positive, got ",
-                     input_width, "x", input_height);
+  TEVIR_THROW_UNLESS(input_width > 0 && input_height > 0,
+                     "encoder input size must be positive, got ", input_width, "x", input_height);
   TEVIR_THROW_UNLESS(side > 0 && side <= input_width && side <= input_height,
                      "pixel encoder side must be in [1, input size], got ", side);
 }
@@ -26,9 +26,9 @@ std::string PixelEncoder::id() const {
 }
 
 Eigen::VectorXf PixelEncoder::Encode(const RgbImage& image) const {
-  TEVIR_THROW_UNLESS(image.width == input_width_ && image.height == input_height_,
-                     "image is ", image.width, "x", image.height, ", the encoder takes ",
-                     input_width_, "x", input_height_);
+  TEVIR_THROW_UNLESS(image.width == input_width_ && image.height == input_height_, "image is ",
+                     image.width, "x", image.height, ", the encoder takes ", input_width_, "x",
+                     input_height_);
   TEVIR_THROW_UNLESS(image.pixels.size() == static_cast<size_t>(image.width) * image.height * 3,
                      "image buffer has ", image.pixels.size(), " bytes for ", image.width, "x",
                      image.height, " RGB");

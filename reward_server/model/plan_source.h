@@ -20,9 +20,9 @@ struct PlanRequest {
 
 /// H key frames: latents for the reward and images for people to look at.
 struct PlanFrames {
-  std::vector<MultiViewLatent> latents;         ///< latents[h][v]
-  std::vector<std::vector<RgbImage>> images;    ///< images[h][v], RGB
-  std::string model_id;                         ///< what made the plan
+  std::vector<MultiViewLatent> latents;       ///< latents[h][v]
+  std::vector<std::vector<RgbImage>> images;  ///< images[h][v], RGB
+  std::string model_id;                       ///< what made the plan
 };
 
 /// Produces the plan ẑ_0..ẑ_{H-1} of an episode. ẑ_0 is always the episode's first

@@ -40,8 +40,8 @@ RgbImage DecodeCompressed(const std::vector<uint8_t>& bytes) {
   const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
                        const_cast<uint8_t*>(bytes.data()));
   const cv::Mat bgr = cv::imdecode(buffer, cv::IMREAD_COLOR);
-  TEVIR_THROW_UNLESS(!bgr.empty(), "bytes are not a decodable PNG or JPEG image (",
-                     bytes.size(), " bytes)");
+  TEVIR_THROW_UNLESS(!bgr.empty(), "bytes are not a decodable PNG or JPEG image (", bytes.size(),
+                     " bytes)");
   return FromBgr(bgr);
 }
 

@@ -50,10 +50,10 @@ RgbImage DecodeView(const msg::Image& view, const ObservationLimits& limits) {
                                               static_cast<int>(view.encoding)));
   }
   if (image.width != limits.width || image.height != limits.height) {
-    throw ObservationError(Status::kBadImage,
-                           internal::Concat("view '", view.name, "' is ", image.width, "x",
-                                            image.height, ", the server expects ", limits.width,
-                                            "x", limits.height));
+    throw ObservationError(
+        Status::kBadImage,
+        internal::Concat("view '", view.name, "' is ", image.width, "x", image.height,
+                         ", the server expects ", limits.width, "x", limits.height));
   }
   return image;
 }
@@ -65,8 +65,8 @@ std::vector<RgbImage> DecodeObservation(const msg::Observation& obs,
                                         const ObservationLimits& limits) {
   using msg::Status;
   if (obs.has_sparse && !std::isfinite(obs.sparse_reward)) {
-    throw ObservationError(Status::kBadValue,
-                           internal::Concat("sparse_reward is not finite (", obs.sparse_reward, ")"));
+    throw ObservationError(Status::kBadValue, internal::Concat("sparse_reward is not finite (",
+                                                               obs.sparse_reward, ")"));
   }
   for (size_t i = 0; i < obs.state.size(); ++i) {
     if (!std::isfinite(obs.state[i])) {
@@ -87,9 +87,9 @@ std::vector<RgbImage> DecodeObservation(const msg::Observation& obs,
       found = &v;
     }
     if (found == nullptr) {
-      throw ObservationError(Status::kMissingView,
-                             internal::Concat("observation has no view '", name, "' (it has ",
-                                              ViewNames(obs), ")"));
+      throw ObservationError(
+          Status::kMissingView,
+          internal::Concat("observation has no view '", name, "' (it has ", ViewNames(obs), ")"));
     }
     out.push_back(DecodeView(*found, limits));
   }

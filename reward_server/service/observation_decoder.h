@@ -22,7 +22,7 @@ class ObservationError : public std::runtime_error {
 
 /// Limits an observation must respect.
 struct ObservationLimits {
-  int width = 64;                 ///< every view, after decoding, in pixels
+  int width = 64;  ///< every view, after decoding, in pixels
   int height = 64;
   size_t max_image_bytes = 1 << 20;  ///< encoded bytes per view
 };

@@ -64,8 +64,7 @@ RewardService::RewardService(ServerConfig config, const ImageEncoder& encoder,
   TEVIR_THROW_UNLESS(encoder.input_width() == config_.image_width &&
                          encoder.input_height() == config_.image_height,
                      "encoder takes ", encoder.input_width(), "x", encoder.input_height(),
-                     " images, the config says ", config_.image_width, "x",
-                     config_.image_height);
+                     " images, the config says ", config_.image_width, "x", config_.image_height);
   TEVIR_THROW_UNLESS(plans.horizon() == config_.horizon, "plan source horizon ", plans.horizon(),
                      " differs from the config's ", config_.horizon);
   last_stats_ns_ = SteadyNs();
@@ -193,10 +192,10 @@ void RewardService::OnObservation(msg::Observation observation) {
   }
   // Hold it until the Task arrives (or task_wait_s passes, see Tick).
   if (static_cast<int>(episode->pending.size()) >= config_.max_pending_per_episode) {
-    episode->pending.push_back(
-        Refusal(episode, std::move(observation), msg::Status::kBusy,
-                "too many observations (" + std::to_string(config_.max_pending_per_episode) +
-                    ") waiting for this episode's Task"));
+    episode->pending.push_back(Refusal(episode, std::move(observation), msg::Status::kBusy,
+                                       "too many observations (" +
+                                           std::to_string(config_.max_pending_per_episode) +
+                                           ") waiting for this episode's Task"));
   } else {
     episode->pending.push_back(Job{episode, std::move(observation), msg::Status::kOk, {}, false});
   }
@@ -353,8 +352,8 @@ void RewardService::PublishPlan(const Episode& ep, const PlanFrames& plan, doubl
   for (const auto& frame : plan.images) {
     for (size_t v = 0; v < frame.size(); ++v) {
       out.frames.push_back(msg::Image{config_.views[v], static_cast<uint32_t>(frame[v].width),
-                                      static_cast<uint32_t>(frame[v].height),
-                                      msg::Encoding::kRgb8, frame[v].pixels});
+                                      static_cast<uint32_t>(frame[v].height), msg::Encoding::kRgb8,
+                                      frame[v].pixels});
     }
   }
   out.model_id = plan.model_id;
@@ -397,8 +396,7 @@ void RewardService::Publish(msg::Reward reward) {
   if (sinks_.reward) sinks_.reward(reward);
 }
 
-void RewardService::EndEpisode(const std::shared_ptr<Episode>& episode,
-                               const std::string& reason) {
+void RewardService::EndEpisode(const std::shared_ptr<Episode>& episode, const std::string& reason) {
   episode->ended = true;
   episode->reward.reset();  // the plan is no longer needed
   {

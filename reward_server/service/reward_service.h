@@ -28,7 +28,7 @@ struct ServiceStats {
   uint32_t episodes_waiting = 0;  ///< episodes with observations but no Task yet
   uint32_t queue_depth = 0;       ///< observations queued for the workers
   uint32_t workers = 0;
-  double load = 0.0;              ///< busy fraction of the workers since the previous call
+  double load = 0.0;  ///< busy fraction of the workers since the previous call
   uint64_t rewards_ok = 0;
   uint64_t rewards_error = 0;
   uint64_t plans = 0;

@@ -47,10 +47,11 @@ MultiViewLatent ReadFrame(const json& frame, const std::vector<std::string>& vie
 }  // namespace
 
 json ScoreTrajectory(const json& input) {
-  TEVIR_THROW_UNLESS(input.is_object(), "input must be a JSON object with params, plan, trajectory");
+  TEVIR_THROW_UNLESS(input.is_object(),
+                     "input must be a JSON object with params, plan, trajectory");
   for (const char* key : {"plan", "trajectory"}) {
-    TEVIR_THROW_UNLESS(input.contains(key) && input[key].is_array(), "input needs an array '",
-                       key, "'");
+    TEVIR_THROW_UNLESS(input.contains(key) && input[key].is_array(), "input needs an array '", key,
+                       "'");
   }
   const json& plan_j = input["plan"];
   const json& traj_j = input["trajectory"];
@@ -69,7 +70,8 @@ json ScoreTrajectory(const json& input) {
   }
   if (params_j.contains("weights")) {
     const json& w = params_j["weights"];
-    TEVIR_THROW_UNLESS(w.is_object() && !w.empty(), "params.weights must map view names to numbers");
+    TEVIR_THROW_UNLESS(w.is_object() && !w.empty(),
+                       "params.weights must map view names to numbers");
     for (const auto& [name, value] : w.items()) {
       views.names.push_back(name);
       views.weights.push_back(Number(value, "params.weights." + name));

@@ -38,12 +38,11 @@ struct ServerNode::Impl {
         status_writer(participant, dds::kServerStatusTopic, dds::QosProfile::kStatus),
         stop_condition(participant),
         waitset(participant),
-        service(
-            c, encoder, plans,
-            RewardService::Sinks{[this](const msg::Reward& r) { WriteReward(r); },
-                                 [this](const msg::Plan& p) { WritePlan(p); },
-                                 [this](const EpisodeKey& k) { CloseEpisode(k); }},
-            &SteadyNs) {
+        service(c, encoder, plans,
+                RewardService::Sinks{[this](const msg::Reward& r) { WriteReward(r); },
+                                     [this](const msg::Plan& p) { WritePlan(p); },
+                                     [this](const EpisodeKey& k) { CloseEpisode(k); }},
+                &SteadyNs) {
     waitset.Attach(task_reader.read_condition(), kTaskToken);
     waitset.Attach(observation_reader.read_condition(), kObservationToken);
     waitset.Attach(stop_condition.handle(), kStopToken);

@@ -36,7 +36,7 @@ Result RunCommand(const std::string& command) {
 // `score` prints one JSON object per step, matching the fixture of docs/reward.md.
 TEST(ServerMainTest, ScoresFixtureFile) {
   const Result r = RunCommand(std::string(TEVIR_SERVER_BIN) + " score " + TEVIR_TEST_DATA +
-                       "/score_fixture.json");
+                              "/score_fixture.json");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json out = nlohmann::json::parse(r.out);
   ASSERT_EQ(out.size(), 4u);

@@ -23,9 +23,7 @@ TEST(SimilarityTest, CosineBasics) {
 }
 
 // A zero vector has no direction: its cosine with anything is 0 (documented convention).
-TEST(SimilarityTest, ZeroVectorGivesZero) {
-  EXPECT_EQ(Cosine(V({0, 0}), V({1, 2})), 0.0);
-}
+TEST(SimilarityTest, ZeroVectorGivesZero) { EXPECT_EQ(Cosine(V({0, 0}), V({1, 2})), 0.0); }
 
 // Size mismatches are caller errors.
 TEST(SimilarityTest, SizeMismatchThrows) {

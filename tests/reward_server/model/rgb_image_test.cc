@@ -10,7 +10,7 @@ namespace {
 // PNG encoding round-trips exactly and keeps RGB channel order.
 TEST(RgbImageTest, PngRoundTripKeepsChannelOrder) {
   RgbImage im(4, 2);
-  im.pixels[0] = 255;  // pixel (0,0) pure red
+  im.pixels[0] = 255;          // pixel (0,0) pure red
   im.pixels[3 * 5 + 2] = 200;  // pixel (1,1) blue
   const RgbImage back = DecodeCompressed(EncodePng(im));
   EXPECT_EQ(back.width, 4);

@@ -49,7 +49,8 @@ TEST(ObservationDecoderTest, DecodesPng) {
   im.pixels[5] = 9;
   obs.views[1].encoding = msg::Encoding::kPng;
   obs.views[1].data = EncodePng(im);
-  EXPECT_EQ(DecodeObservation(obs, {"left", "top"}, ObservationLimits{8, 8, 1 << 20})[1].pixels[5], 9);
+  EXPECT_EQ(DecodeObservation(obs, {"left", "top"}, ObservationLimits{8, 8, 1 << 20})[1].pixels[5],
+            9);
 }
 
 // Each malformed input maps to its status.

@@ -40,8 +40,8 @@ class RewardServiceTest : public ::testing::Test {
 
   void Start() {
     encoder_ = std::make_unique<PixelEncoder>(64, 64, 16);
-    plans_ = std::make_unique<DemoPlanSource>(config_.demos, config_.views, config_.horizon,
-                                              *encoder_);
+    plans_ =
+        std::make_unique<DemoPlanSource>(config_.demos, config_.views, config_.horizon, *encoder_);
     service_ = std::make_unique<RewardService>(
         config_, *encoder_, *plans_,
         RewardService::Sinks{[this](const msg::Reward& r) {

@@ -34,8 +34,7 @@ using msg::Status;
 constexpr uint32_t kDomain = 21;
 constexpr int kSteps = 24;
 
-msg::Observation Frame(const std::string& source, uint64_t episode, uint32_t step,
-                       uint64_t seed) {
+msg::Observation Frame(const std::string& source, uint64_t episode, uint32_t step, uint64_t seed) {
   const SyntheticScene scene(seed);
   const auto images = scene.Render(scene.ExpertState(static_cast<double>(step) / (kSteps - 1)));
   msg::Observation o;
@@ -58,13 +57,13 @@ class ServerIntegrationTest : public ::testing::Test {
     fs::create_directories(dir_);
     SaveDemonstration((dir_ / "demo").string(), SyntheticScene(0).ExpertDemo(kSteps));
     tag_ = "tevir-it-" + std::to_string(::getpid());
-    std::ofstream(dir_ / "server.yaml") << "server_id: it-server\n"
-                                        << "dds: {domain_id: " << kDomain << ", tag: " << tag_
-                                        << "}\n"
-                                        << "plan_source: {kind: demo, horizon: 8, demos: "
-                                           "{default: demo}}\n"
-                                        << "limits: {task_wait_s: 1.0}\n"
-                                        << "heartbeat_s: 0.2\n";
+    std::ofstream(dir_ / "server.yaml")
+        << "server_id: it-server\n"
+        << "dds: {domain_id: " << kDomain << ", tag: " << tag_ << "}\n"
+        << "plan_source: {kind: demo, horizon: 8, demos: "
+           "{default: demo}}\n"
+        << "limits: {task_wait_s: 1.0}\n"
+        << "heartbeat_s: 0.2\n";
     const std::string log = (dir_ / "server.log").string();
     const std::string config = (dir_ / "server.yaml").string();
     posix_spawn_file_actions_t actions;
@@ -140,7 +139,7 @@ TEST_F(ServerIntegrationTest, ServesRewardsAndAnswersBadInput) {
   obs.Write(o);  // BAD_VALUE
   o = Frame("it", 2, 4, 5);
   o.views[2].data.resize(3 << 20);
-  obs.Write(o);  // TOO_LARGE
+  obs.Write(o);                     // TOO_LARGE
   obs.Write(Frame("it", 2, 5, 5));  // OK
   obs.Write(Frame("it", 2, 5, 5));  // STEP_OUT_OF_ORDER
   o = Frame("it", 2, 6, 5);
@@ -151,7 +150,7 @@ TEST_F(ServerIntegrationTest, ServesRewardsAndAnswersBadInput) {
     v.data = EncodePng(im);
   }
   o.last = true;
-  obs.Write(o);  // OK, PNG views, last step
+  obs.Write(o);                     // OK, PNG views, last step
   obs.Write(Frame("it", 2, 7, 5));  // EPISODE_ENDED
 
   // Episode 3: never gets a Task.
@@ -205,9 +204,9 @@ TEST_F(ServerIntegrationTest, ServesRewardsAndAnswersBadInput) {
 
   // Episode 2: one answer per observation, in order, with the right status.
   const std::vector<Status> expected = {
-      Status::kBadImage, Status::kMissingView, Status::kBadImage, Status::kBadValue,
-      Status::kTooLarge, Status::kOk,          Status::kStepOutOfOrder, Status::kOk,
-      Status::kEpisodeEnded};
+      Status::kBadImage,       Status::kMissingView, Status::kBadImage,
+      Status::kBadValue,       Status::kTooLarge,    Status::kOk,
+      Status::kStepOutOfOrder, Status::kOk,          Status::kEpisodeEnded};
   ASSERT_EQ(got[2].size(), expected.size());
   for (size_t i = 0; i < expected.size(); ++i) {
     EXPECT_EQ(got[2][i].status, expected[i])
