@@ -8,7 +8,12 @@ function(tevir_test name)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   tevir_warnings(${name})
-  set(labels unit ${T_LABELS})
+  # A list value must reach set_tests_properties with its ';' escaped.
+  if(T_LABELS)
+    list(JOIN T_LABELS "\\;" labels)
+  else()
+    set(labels unit)
+  endif()
   gtest_discover_tests(${name}
     PROPERTIES LABELS "${labels}" TIMEOUT 120
     DISCOVERY_TIMEOUT 60)
