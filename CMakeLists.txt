@@ -35,6 +35,7 @@ include_directories(${CMAKE_SOURCE_DIR})
 
 add_subdirectory(idl)
 add_subdirectory(reward_server)
+add_subdirectory(sim_bridge)
 add_subdirectory(clients)
 
 if(TEVIR_BUILD_TESTS)

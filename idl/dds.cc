@@ -279,6 +279,32 @@ struct Wire<msg::Action> {
 };
 
 template <>
+struct Wire<msg::SimStatus> {
+  using C = tevir_msg_SimStatus;
+  static const dds_topic_descriptor_t* desc() { return &tevir_msg_SimStatus_desc; }
+  static void ToC(const msg::SimStatus& in, C* out, Scratch*) {
+    out->source = Borrow(in.source);
+    out->episode = in.episode;
+    out->step = in.step;
+    out->command = Borrow(in.command);
+    out->status = static_cast<tevir_msg_StatusCode>(in.status);
+    out->message = Borrow(in.message);
+    out->stamp_ns = in.stamp_ns;
+  }
+  static msg::SimStatus FromC(const C& in) {
+    msg::SimStatus out;
+    out.source = Own(in.source);
+    out.episode = in.episode;
+    out.step = in.step;
+    out.command = Own(in.command);
+    out.status = static_cast<msg::Status>(in.status);
+    out.message = Own(in.message);
+    out.stamp_ns = in.stamp_ns;
+    return out;
+  }
+};
+
+template <>
 struct Wire<msg::ServerStatus> {
   using C = tevir_msg_ServerStatus;
   static const dds_topic_descriptor_t* desc() { return &tevir_msg_ServerStatus_desc; }
@@ -519,6 +545,7 @@ template class Writer<msg::Plan>;
 template class Writer<msg::Reset>;
 template class Writer<msg::Action>;
 template class Writer<msg::ServerStatus>;
+template class Writer<msg::SimStatus>;
 template class Reader<msg::Task>;
 template class Reader<msg::Observation>;
 template class Reader<msg::Reward>;
@@ -526,5 +553,6 @@ template class Reader<msg::Plan>;
 template class Reader<msg::Reset>;
 template class Reader<msg::Action>;
 template class Reader<msg::ServerStatus>;
+template class Reader<msg::SimStatus>;
 
 }  // namespace tevir::dds

@@ -66,6 +66,7 @@ inline constexpr const char* kPlanTopic = "plan";
 inline constexpr const char* kResetTopic = "reset";
 inline constexpr const char* kActionTopic = "action";
 inline constexpr const char* kServerStatusTopic = "server_status";
+inline constexpr const char* kSimStatusTopic = "sim_status";
 
 /// Writes messages of type M (one of the tevir::msg structs) on one topic.
 template <typename M>

@@ -128,6 +128,17 @@ struct Action {
   int64_t stamp_ns = 0;
 };
 
+/// Sim bridge: a Reset or Action that could not be carried out.
+struct SimStatus {
+  std::string source;
+  uint64_t episode = 0;
+  uint32_t step = 0;
+  std::string command;  ///< "reset" or "action"
+  Status status = Status::kOk;
+  std::string message;
+  int64_t stamp_ns = 0;
+};
+
 struct ServerStatus {
   std::string server_id;
   std::string version;

@@ -67,3 +67,25 @@ target_compile_definitions(server_main_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>"
   TEVIR_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(server_main_test tevir-server)
+
+tevir_test(sim_env_test
+  SOURCES sim_bridge/sim_env_test.cc
+  LIBS tevir_sim_physics)
+
+tevir_test(renderer_test
+  SOURCES sim_bridge/renderer_test.cc
+  LIBS tevir_sim_render
+  LABELS egl)
+
+tevir_test(sim_tools_test
+  SOURCES
+    sim_bridge/collector_test.cc
+    sim_bridge/contact_sheet_test.cc
+    sim_bridge/evaluate_test.cc
+  LIBS tevir_sim
+  LABELS egl)
+
+tevir_test(bridge_node_test
+  SOURCES sim_bridge/bridge_node_test.cc
+  LIBS tevir_sim
+  LABELS dds egl)

@@ -1,0 +1,85 @@
+#include "sim_bridge/collector.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "reward_server/core/check.h"
+#include "reward_server/model/demonstration.h"
+#include "sim_bridge/renderer.h"
+
+namespace tevir::sim {
+
+std::vector<CollectSummary> CollectDataset(
+    const CollectOptions& options,
+    const std::function<void(const std::string&, int, int)>& progress) {
+  namespace fs = std::filesystem;
+  TEVIR_THROW_UNLESS(!options.out_dir.empty(), "collect needs an output folder");
+  TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
+  const std::vector<std::string> views = {"left", "top", "close"};
+  std::vector<CollectSummary> summaries;
+  for (const std::string& task : options.tasks) {
+    SimEnv env(task, options.sim);
+    Renderer renderer(env.model(), options.image_size, options.image_size, views);
+    CollectSummary summary;
+    summary.task = task;
+    double success_steps = 0.0;
+    for (int e = 0; e < options.episodes; ++e) {
+      const uint64_t seed = options.first_seed + static_cast<uint64_t>(e);
+      env.Reset(seed);
+      Demonstration demo;
+      demo.views = views;
+      demo.text = env.text();
+      nlohmann::json steps = nlohmann::json::array();
+      auto record = [&](const std::array<double, 4>* action) {
+        demo.frames.push_back(renderer.Render(env.model(), env.data()));
+        nlohmann::json s = {
+            {"step", env.step()}, {"state", env.State()}, {"success", env.success()}};
+        if (action != nullptr) s["action"] = *action;
+        steps.push_back(s);
+      };
+      record(nullptr);
+      while (!env.done()) {
+        const std::array<double, 4> a = env.ExpertAction();
+        env.Step(a);
+        record(&a);
+        if (options.after_success >= 0 && env.first_success_step() >= 0 &&
+            env.step() - env.first_success_step() >= options.after_success) {
+          break;
+        }
+      }
+      demo.success_step = env.first_success_step();
+      char name[16];
+      std::snprintf(name, sizeof(name), "%06llu", static_cast<unsigned long long>(seed));
+      const fs::path dir = fs::path(options.out_dir) / task / name;
+      SaveDemonstration(dir.string(), demo);
+      // Extend episode.json with the task, seed and per-step record.
+      nlohmann::json meta = {{"task", task},
+                             {"seed", seed},
+                             {"text", env.text()},
+                             {"success_step", demo.success_step},
+                             {"views", views},
+                             {"steps", demo.frames.size()},
+                             {"image_size", options.image_size},
+                             {"action_repeat", options.sim.action_repeat},
+                             {"trajectory", steps}};
+      std::ofstream out(dir / "episode.json");
+      out << meta.dump() << "\n";
+      TEVIR_THROW_UNLESS(out.good(), "cannot write ", (dir / "episode.json").string());
+      ++summary.episodes;
+      summary.frames += demo.frames.size();
+      if (demo.success_step >= 0) {
+        ++summary.successes;
+        success_steps += demo.success_step;
+      }
+      if (progress) progress(task, e + 1, options.episodes);
+    }
+    summary.mean_success_step = summary.successes > 0 ? success_steps / summary.successes : 0.0;
+    summaries.push_back(summary);
+  }
+  return summaries;
+}
+
+}  // namespace tevir::sim
