@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -157,6 +158,34 @@ TEST_F(BridgeNodeTest, ResetStorm) {
   EXPECT_EQ(obs.back().episode, 100u + kResets - 1);
   Act("bt/0", 100 + kResets - 1, 1);
   ASSERT_EQ(Wait(*obs_, 1).size(), 1u);
+}
+
+// Two bridges (as two processes would be) on one domain, told apart by their source prefix:
+// each answers only its own sources.
+TEST_F(BridgeNodeTest, BridgesShareADomainBySource) {
+  BridgeConfig other = config_;
+  other.prefix = "other";
+  other.envs = 1;
+  BridgeNode second(other);
+  std::thread second_thread([&second] { second.Run(); });
+  ASSERT_TRUE(resets_->WaitForReaders(2, 10s));
+  Reset("other/0", 1, "window-open");
+  Reset("bt/1", 2, "door-open");
+  auto obs = Wait(*obs_, 2);
+  ASSERT_EQ(obs.size(), 2u);
+  std::map<std::string, uint64_t> by_source;
+  for (const auto& o : obs) by_source[o.source] = o.episode;
+  EXPECT_EQ(by_source["other/0"], 1u);
+  EXPECT_EQ(by_source["bt/1"], 2u);
+  // No bridge claims the other's sources, so nothing else is published.
+  std::this_thread::sleep_for(200ms);
+  std::vector<msg::SimStatus> st;
+  status_->Take(&st);
+  EXPECT_TRUE(st.empty());
+  obs_->Take(&obs);
+  EXPECT_EQ(obs.size(), 2u);
+  second.Stop();
+  second_thread.join();
 }
 
 }  // namespace
