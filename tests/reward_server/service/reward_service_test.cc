@@ -262,12 +262,17 @@ TEST_F(RewardServiceTest, EndedAndEvictedEpisodes) {
   EXPECT_EQ(service_->stats().episodes_active, 0u);
   EXPECT_EQ(closed_.size(), 2u);
   service_->OnObservation(MakeObs("env", 7, 1));
-  const auto rewards = Rewards();
-  ASSERT_EQ(rewards.size(), 4u);
-  EXPECT_EQ(rewards[1].status, Status::kEpisodeEnded);
-  EXPECT_NE(rewards[1].message.find("ended at step 0"), std::string::npos);
-  EXPECT_EQ(rewards[3].status, Status::kEpisodeEnded);
-  EXPECT_NE(rewards[3].message.find("evicted"), std::string::npos);
+  // Episodes 6 and 7 run on different workers: compare answers per episode.
+  std::map<uint64_t, std::vector<msg::Reward>> by_episode;
+  for (const auto& r : Rewards()) by_episode[r.episode].push_back(r);
+  ASSERT_EQ(by_episode[6].size(), 2u);
+  ASSERT_EQ(by_episode[7].size(), 2u);
+  EXPECT_EQ(by_episode[6][0].status, Status::kOk);
+  EXPECT_EQ(by_episode[6][1].status, Status::kEpisodeEnded);
+  EXPECT_NE(by_episode[6][1].message.find("ended at step 0"), std::string::npos);
+  EXPECT_EQ(by_episode[7][0].status, Status::kOk);
+  EXPECT_EQ(by_episode[7][1].status, Status::kEpisodeEnded);
+  EXPECT_NE(by_episode[7][1].message.find("evicted"), std::string::npos);
 }
 
 // Per-episode overrides change the reward; invalid ones are answered BAD_VALUE.
