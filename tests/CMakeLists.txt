@@ -89,3 +89,8 @@ tevir_test(bridge_node_test
   SOURCES sim_bridge/bridge_node_test.cc
   LIBS tevir_sim
   LABELS dds egl)
+
+tevir_test(raw_topic_test
+  SOURCES idl/raw_topic_test.cc
+  LIBS tevir_dds
+  LABELS dds)

@@ -1,0 +1,96 @@
+#pragma once
+
+// Serialized (CDR) access to the protocol's topics, for record and replay: samples are taken
+// and written as the bytes that travel on the wire, so a replay is exact.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <chrono>
+
+#include "idl/dds.h"
+
+namespace tevir::dds {
+
+/// The protocol's topics, for tools that handle every topic alike.
+enum class TopicKind { kTask, kObservation, kReward, kPlan, kReset, kAction, kServerStatus, kSimStatus };
+
+struct TopicInfo {
+  TopicKind kind;
+  const char* short_name;  ///< e.g. "observation" (the full name adds the config's prefix)
+  const char* type_name;   ///< IDL type, e.g. "tevir_msg::Observation"
+  QosProfile profile;      ///< the QoS every tevir peer offers on it
+};
+
+/// All topics of the protocol.
+const std::vector<TopicInfo>& AllTopics();
+/// The topic with this short name, or null.
+const TopicInfo* FindTopic(const std::string& short_name);
+/// Human-readable QoS of a profile (JSON), as stored in bags.
+std::string DescribeQos(QosProfile profile);
+
+/// One serialized sample: CDR bytes with their 4-byte encapsulation header, as on the wire.
+struct RawSample {
+  std::vector<uint8_t> cdr;
+  int64_t source_ns = 0;   ///< the writer's source timestamp
+  int64_t receive_ns = 0;  ///< when this process took it (system clock)
+  std::string source;      ///< key: source (or server_id for ServerStatus)
+  uint64_t episode = 0;    ///< key: episode (0 for ServerStatus)
+};
+
+/// Takes samples of one topic as CDR bytes (reliable; the topic's own QoS profile).
+class RawReader {
+ public:
+  RawReader(const Participant& participant, TopicKind kind);
+  ~RawReader();
+  /// Appends up to `max` valid samples; never blocks.
+  size_t Take(std::vector<RawSample>* out, size_t max = 256);
+  int32_t read_condition() const { return condition_.handle(); }
+  int MatchedWriters() const;
+  TopicKind kind() const { return kind_; }
+
+ private:
+  TopicKind kind_;
+  Entity topic_;
+  Entity subscriber_;
+  Entity reader_;
+  Entity condition_;
+};
+
+struct SertypeRef;
+
+/// Writes CDR bytes to one topic, keeping the recorded source timestamp.
+class RawWriter {
+ public:
+  RawWriter(const Participant& participant, TopicKind kind);
+  ~RawWriter();
+  /// Publishes `cdr` (as RawReader took it). Throws DdsError, or InvalidArgument for bytes
+  /// that are not a sample of this topic's type.
+  void Write(const std::vector<uint8_t>& cdr, int64_t source_ns);
+  bool WaitForReaders(int count, std::chrono::milliseconds timeout) const;
+
+ private:
+  TopicKind kind_;
+  std::unique_ptr<SertypeRef> sertype_;
+  Entity topic_;
+  Entity publisher_;
+  Entity writer_;
+};
+
+/// Decodes CDR bytes of a topic into the C++ messages (for info and export).
+class CdrDecoder {
+ public:
+  CdrDecoder(const Participant& participant, TopicKind kind);
+  ~CdrDecoder();
+  /// Throws InvalidArgument if the bytes do not decode as M (M must match the topic).
+  template <typename M>
+  M Decode(const std::vector<uint8_t>& cdr) const;
+
+ private:
+  TopicKind kind_;
+  std::unique_ptr<SertypeRef> sertype_;
+};
+
+}  // namespace tevir::dds
