@@ -578,8 +578,8 @@ std::string DescribeQos(QosProfile profile) {
     case QosProfile::kReward:
     case QosProfile::kCommand:
       return R"({"reliability":"reliable","durability":"volatile","history":"keep_all","max_samples":)" +
-             std::to_string(kMaxQueuedSamples) +
-             R"(,"max_samples_per_instance":)" + std::to_string(kMaxQueuedSamplesPerInstance) + "}";
+             std::to_string(kMaxQueuedSamples) + R"(,"max_samples_per_instance":)" +
+             std::to_string(kMaxQueuedSamplesPerInstance) + "}";
     case QosProfile::kStatus:
       return R"({"reliability":"reliable","durability":"volatile","history":"keep_last","depth":1,"liveliness_lease_s":3})";
   }
@@ -597,14 +597,22 @@ const TopicInfo& Info(TopicKind kind) {
 
 const dds_topic_descriptor_t* Descriptor(TopicKind kind) {
   switch (kind) {
-    case TopicKind::kTask: return Wire<msg::Task>::desc();
-    case TopicKind::kObservation: return Wire<msg::Observation>::desc();
-    case TopicKind::kReward: return Wire<msg::Reward>::desc();
-    case TopicKind::kPlan: return Wire<msg::Plan>::desc();
-    case TopicKind::kReset: return Wire<msg::Reset>::desc();
-    case TopicKind::kAction: return Wire<msg::Action>::desc();
-    case TopicKind::kServerStatus: return Wire<msg::ServerStatus>::desc();
-    case TopicKind::kSimStatus: return Wire<msg::SimStatus>::desc();
+    case TopicKind::kTask:
+      return Wire<msg::Task>::desc();
+    case TopicKind::kObservation:
+      return Wire<msg::Observation>::desc();
+    case TopicKind::kReward:
+      return Wire<msg::Reward>::desc();
+    case TopicKind::kPlan:
+      return Wire<msg::Plan>::desc();
+    case TopicKind::kReset:
+      return Wire<msg::Reset>::desc();
+    case TopicKind::kAction:
+      return Wire<msg::Action>::desc();
+    case TopicKind::kServerStatus:
+      return Wire<msg::ServerStatus>::desc();
+    case TopicKind::kSimStatus:
+      return Wire<msg::SimStatus>::desc();
   }
   throw InternalError("unknown topic kind");
 }
@@ -650,13 +658,15 @@ M SerdataToMessage(const ddsi_serdata* sd) {
 struct SertypeRef {
   SertypeRef(const Participant& participant, TopicKind kind) {
     static std::atomic<int> counter{0};
-    const std::string name = "tevir_probe_" + std::to_string(::getpid()) + "_" +
-                             std::to_string(counter++);
+    const std::string name =
+        "tevir_probe_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
     QosPtr qos = MakeQos(QosProfile::kObservation);
-    Entity topic(TEVIR_DDS_CHECK(
-        dds_create_topic(participant.handle(), Descriptor(kind), name.c_str(), qos.get(), nullptr)));
-    Entity reader(TEVIR_DDS_CHECK(dds_create_reader(participant.handle(), topic.handle(), qos.get(), nullptr)));
-    Entity writer(TEVIR_DDS_CHECK(dds_create_writer(participant.handle(), topic.handle(), qos.get(), nullptr)));
+    Entity topic(TEVIR_DDS_CHECK(dds_create_topic(participant.handle(), Descriptor(kind),
+                                                  name.c_str(), qos.get(), nullptr)));
+    Entity reader(TEVIR_DDS_CHECK(
+        dds_create_reader(participant.handle(), topic.handle(), qos.get(), nullptr)));
+    Entity writer(TEVIR_DDS_CHECK(
+        dds_create_writer(participant.handle(), topic.handle(), qos.get(), nullptr)));
     // A default sample (empty strings and sequences).
     Scratch scratch;
     auto write_default = [&](auto tag) {
@@ -667,14 +677,30 @@ struct SertypeRef {
       TEVIR_DDS_CHECK(dds_write(writer.handle(), &c));
     };
     switch (kind) {
-      case TopicKind::kTask: write_default(msg::Task{}); break;
-      case TopicKind::kObservation: write_default(msg::Observation{}); break;
-      case TopicKind::kReward: write_default(msg::Reward{}); break;
-      case TopicKind::kPlan: write_default(msg::Plan{}); break;
-      case TopicKind::kReset: write_default(msg::Reset{}); break;
-      case TopicKind::kAction: write_default(msg::Action{}); break;
-      case TopicKind::kServerStatus: write_default(msg::ServerStatus{}); break;
-      case TopicKind::kSimStatus: write_default(msg::SimStatus{}); break;
+      case TopicKind::kTask:
+        write_default(msg::Task{});
+        break;
+      case TopicKind::kObservation:
+        write_default(msg::Observation{});
+        break;
+      case TopicKind::kReward:
+        write_default(msg::Reward{});
+        break;
+      case TopicKind::kPlan:
+        write_default(msg::Plan{});
+        break;
+      case TopicKind::kReset:
+        write_default(msg::Reset{});
+        break;
+      case TopicKind::kAction:
+        write_default(msg::Action{});
+        break;
+      case TopicKind::kServerStatus:
+        write_default(msg::ServerStatus{});
+        break;
+      case TopicKind::kSimStatus:
+        write_default(msg::SimStatus{});
+        break;
     }
     ddsi_serdata* sd = nullptr;
     dds_sample_info_t info;

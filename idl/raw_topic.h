@@ -15,7 +15,16 @@
 namespace tevir::dds {
 
 /// The protocol's topics, for tools that handle every topic alike.
-enum class TopicKind { kTask, kObservation, kReward, kPlan, kReset, kAction, kServerStatus, kSimStatus };
+enum class TopicKind {
+  kTask,
+  kObservation,
+  kReward,
+  kPlan,
+  kReset,
+  kAction,
+  kServerStatus,
+  kSimStatus
+};
 
 struct TopicInfo {
   TopicKind kind;

@@ -94,3 +94,16 @@ tevir_test(raw_topic_test
   SOURCES idl/raw_topic_test.cc
   LIBS tevir_dds
   LABELS dds)
+
+tevir_test(bag_file_test
+  SOURCES clients/bag/bag_file_test.cc
+  LIBS tevir_bag)
+
+tevir_test(bag_dds_test
+  SOURCES
+    clients/bag/crash_test.cc
+    clients/bag/recorder_player_test.cc
+  LIBS tevir_bag
+  LABELS dds)
+target_compile_definitions(bag_dds_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>")
+add_dependencies(bag_dds_test tevir-bag)

@@ -1,10 +1,6 @@
 // End-to-end over loopback DDS: starts the real tevir-server process, plays demonstration
 // frames to it as a client would, and checks every Reward.
 
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -21,8 +17,7 @@
 #include "reward_server/core/episode_reward.h"
 #include "reward_server/model/demo_plan_source.h"
 #include "reward_server/service/server_config.h"
-
-extern char** environ;
+#include "tests/support/child_process.h"
 
 namespace tevir {
 namespace {
@@ -64,36 +59,22 @@ class ServerIntegrationTest : public ::testing::Test {
            "{default: demo}}\n"
         << "limits: {task_wait_s: 1.0}\n"
         << "heartbeat_s: 0.2\n";
-    const std::string log = (dir_ / "server.log").string();
-    const std::string config = (dir_ / "server.yaml").string();
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    std::vector<std::string> args = {TEVIR_SERVER_BIN, "serve", "--config", config};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ASSERT_EQ(posix_spawn(&pid_, TEVIR_SERVER_BIN, &actions, nullptr, argv.data(), environ), 0);
-    posix_spawn_file_actions_destroy(&actions);
+    server_ = std::make_unique<testing::ChildProcess>(
+        std::vector<std::string>{TEVIR_SERVER_BIN, "serve", "--config",
+                                 (dir_ / "server.yaml").string()},
+        (dir_ / "server.log").string());
   }
 
   void TearDown() override {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
+    server_.reset();
     fs::remove_all(dir_);
   }
 
-  std::string ServerLog() {
-    std::ifstream in(dir_ / "server.log");
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  }
+  std::string ServerLog() { return server_->Log(); }
 
   fs::path dir_;
   std::string tag_;
-  pid_t pid_ = -1;
+  std::unique_ptr<testing::ChildProcess> server_;
 };
 
 TEST_F(ServerIntegrationTest, ServesRewardsAndAnswersBadInput) {
@@ -255,17 +236,10 @@ TEST_F(ServerIntegrationTest, ServesRewardsAndAnswersBadInput) {
   EXPECT_GE(beats.back().rewards_ok, 1u);
 
   // SIGTERM stops it cleanly.
-  ASSERT_EQ(kill(pid_, SIGTERM), 0);
-  int wstatus = 0;
-  pid_t done = 0;
-  for (int i = 0; i < 200 && done == 0; ++i) {
-    done = waitpid(pid_, &wstatus, WNOHANG);
-    if (done == 0) std::this_thread::sleep_for(50ms);
-  }
-  ASSERT_EQ(done, pid_) << "server did not stop within 10 s of SIGTERM";
-  pid_ = -1;
-  EXPECT_TRUE(WIFEXITED(wstatus));
-  EXPECT_EQ(WEXITSTATUS(wstatus), 0) << ServerLog();
+  const std::optional<int> wstatus = server_->Signal(SIGTERM, 10s);
+  ASSERT_TRUE(wstatus.has_value()) << "server did not stop within 10 s of SIGTERM";
+  EXPECT_TRUE(WIFEXITED(*wstatus));
+  EXPECT_EQ(WEXITSTATUS(*wstatus), 0) << ServerLog();
   EXPECT_NE(ServerLog().find("stopped"), std::string::npos);
 }
 

@@ -1,0 +1,278 @@
+// tevir-bag: record and replay tevir topics (docs/bags.md).
+//
+//   tevir-bag record --out FILE [--topics T,...] [--domain D] [--tag T] [--duration S]
+//   tevir-bag play FILE [--rate X] [--start-offset S] [--loop] [--topics T,...] [--domain D]
+//   tevir-bag info FILE [--json]
+//   tevir-bag export FILE --episode SOURCE/EPISODE --out DIR
+//   tevir-bag publish-load --rate HZ --seconds S [--domain D]   synthetic observations (benchmark)
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "clients/bag/bag_file.h"
+#include "clients/bag/exporter.h"
+#include "clients/bag/player.h"
+#include "clients/bag/recorder.h"
+#include "clients/synthetic_scene.h"
+#include "idl/dds.h"
+#include "reward_server/core/check.h"
+
+namespace {
+
+using namespace tevir;
+
+std::atomic<bool>* g_stop = nullptr;
+void OnSignal(int) {
+  if (g_stop != nullptr) g_stop->store(true);
+}
+
+std::vector<std::string> Split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+// Runs `body` with a stop flag that SIGINT/SIGTERM set, and a watcher thread that forwards it
+// to `stop` (the handler itself only stores to an atomic).
+template <typename Body, typename Stop>
+auto WithSignals(Body body, Stop stop) {
+  std::atomic<bool> flag{false};
+  std::atomic<bool> finished{false};
+  g_stop = &flag;
+  struct sigaction action {};
+  action.sa_handler = OnSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+  std::thread watcher([&] {
+    while (!finished) {
+      if (flag) {
+        stop();
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  struct Join {
+    std::atomic<bool>& finished;
+    std::thread& t;
+    ~Join() {
+      finished = true;
+      t.join();
+    }
+  } join{finished, watcher};
+  return body();
+}
+
+std::string Seconds(int64_t ns) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.3f s", static_cast<double>(ns) * 1e-9);
+  return buf;
+}
+
+int Info(const std::string& file, bool json) {
+  const bag::BagReader reader(file);
+  const bag::BagSummary s = reader.Summary();
+  if (json) {
+    nlohmann::json topics = nlohmann::json::array();
+    for (const auto& t : s.topics) {
+      topics.push_back({{"name", t.topic.name},
+                        {"type", t.topic.type},
+                        {"serialization_format", t.topic.serialization_format},
+                        {"offered_qos", nlohmann::json::parse(t.topic.offered_qos)},
+                        {"count", t.count},
+                        {"bytes", t.bytes}});
+    }
+    nlohmann::json out = {{"file", file},
+                          {"messages", s.messages},
+                          {"start_ns", s.start_ns},
+                          {"end_ns", s.end_ns},
+                          {"duration_s", static_cast<double>(s.end_ns - s.start_ns) * 1e-9},
+                          {"file_bytes", s.file_bytes},
+                          {"topics", topics},
+                          {"episodes", s.episodes}};
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("file:      %s (%.1f MB)\n", file.c_str(), static_cast<double>(s.file_bytes) / 1e6);
+  std::printf("messages:  %lld\n", static_cast<long long>(s.messages));
+  std::printf("duration:  %s\n", Seconds(s.end_ns - s.start_ns).c_str());
+  std::printf("%-24s %-26s %9s %12s  qos\n", "topic", "type", "count", "bytes");
+  for (const auto& t : s.topics) {
+    std::printf("%-24s %-26s %9lld %12lld  %s\n", t.topic.name.c_str(), t.topic.type.c_str(),
+                static_cast<long long>(t.count), static_cast<long long>(t.bytes),
+                t.topic.offered_qos.c_str());
+  }
+  std::printf("episodes:  %zu\n", s.episodes.size());
+  for (const auto& [key, n] : s.episodes) {
+    std::printf("  %-30s %lld messages\n", key.c_str(), static_cast<long long>(n));
+  }
+  return 0;
+}
+
+// Publishes synthetic three-view 64x64 observations at a fixed rate (for the load benchmark).
+int PublishLoad(const dds::DdsConfig& config, double rate_hz, double seconds) {
+  dds::Participant participant(config);
+  dds::Writer<msg::Observation> writer(participant, dds::kObservationTopic,
+                                       dds::QosProfile::kObservation);
+  if (!writer.WaitForReaders(1, std::chrono::seconds(10))) {
+    std::cerr << "tevir-bag publish-load: no reader (start tevir-bag record first)\n";
+    return 3;
+  }
+  const SyntheticScene scene(1);
+  std::vector<std::vector<RgbImage>> frames;
+  for (int i = 0; i < 50; ++i) frames.push_back(scene.Render(scene.ExpertState(i / 49.0)));
+  const auto names = SyntheticScene::views();
+  const auto start = std::chrono::steady_clock::now();
+  const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / rate_hz));
+  int64_t published = 0;
+  for (int64_t i = 0;; ++i) {
+    const auto due = start + i * period;
+    if (std::chrono::duration<double>(due - start).count() >= seconds) break;
+    std::this_thread::sleep_until(due);
+    msg::Observation o;
+    o.source = "load";
+    o.episode = static_cast<uint64_t>(i / 150);
+    o.step = static_cast<uint32_t>(i % 150);
+    const auto& f = frames[static_cast<size_t>(i % 50)];
+    for (size_t v = 0; v < f.size(); ++v) {
+      o.views.push_back(msg::Image{names[v], 64, 64, msg::Encoding::kRgb8, f[v].pixels});
+    }
+    o.stamp_ns = msg::NowNs();
+    writer.Write(o);
+    ++published;
+  }
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("published %lld observations in %.1f s (%.1f/s)\n", static_cast<long long>(published),
+              elapsed, static_cast<double>(published) / elapsed);
+  std::this_thread::sleep_for(std::chrono::seconds(1));  // let reliable delivery finish
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tevir-bag: record, inspect, export and replay tevir topics"};
+  app.require_subcommand(1);
+  dds::DdsConfig dds_config;
+  auto add_dds = [&](CLI::App* c) {
+    c->add_option("--domain", dds_config.domain_id, "DDS domain id");
+    c->add_option("--tag", dds_config.tag, "DDS discovery tag");
+    c->add_option("--interface", dds_config.interface, "network interface (default lo)");
+    c->add_option("--prefix", dds_config.topic_prefix, "topic name prefix");
+  };
+
+  bag::RecordOptions rec;
+  std::string rec_topics;
+  CLI::App* record = app.add_subcommand("record", "record topics into a new bag file");
+  record->add_option("--out,-o", rec.out, "bag file to create")->required();
+  record->add_option("--topics", rec_topics, "comma-separated short names (default: all)");
+  record->add_option("--duration", rec.duration_s, "stop after this many seconds");
+  add_dds(record);
+
+  bag::PlayOptions play;
+  std::string play_topics;
+  CLI::App* pl = app.add_subcommand("play", "republish a bag");
+  pl->add_option("file", play.file, "bag file")->required()->check(CLI::ExistingFile);
+  pl->add_option("--rate,-r", play.rate, "time scale (0: as fast as possible)");
+  pl->add_option("--start-offset", play.start_offset_s, "skip this many seconds");
+  pl->add_flag("--loop,-l", play.loop, "play again at the end until interrupted");
+  pl->add_option("--topics", play_topics, "comma-separated short names (default: all)");
+  pl->add_option("--wait-for-readers", play.wait_for_readers_s, "seconds to wait for readers");
+  add_dds(pl);
+
+  std::string info_file;
+  bool info_json = false;
+  CLI::App* in = app.add_subcommand("info", "what a bag holds");
+  in->add_option("file", info_file, "bag file")->required()->check(CLI::ExistingFile);
+  in->add_flag("--json", info_json, "print JSON");
+
+  std::string export_file;
+  std::string export_episode;
+  std::string export_out;
+  CLI::App* ex = app.add_subcommand("export", "one episode's frames (PNG) and rewards (CSV)");
+  ex->add_option("file", export_file, "bag file")->required()->check(CLI::ExistingFile);
+  ex->add_option("--episode", export_episode, "SOURCE/EPISODE, e.g. sim/0/3")->required();
+  ex->add_option("--out", export_out, "output folder")->required();
+
+  double load_rate = 250.0;
+  double load_seconds = 60.0;
+  CLI::App* load = app.add_subcommand("publish-load", "publish synthetic observations at a rate");
+  load->add_option("--rate", load_rate, "observations per second");
+  load->add_option("--seconds", load_seconds, "duration");
+  add_dds(load);
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*record) {
+      rec.dds = dds_config;
+      rec.topics = Split(rec_topics);
+      bag::Recorder recorder(rec);
+      const bag::RecordCounts counts = WithSignals(
+          [&] {
+            return recorder.Run([](const bag::RecordCounts& c, double s) {
+              std::fprintf(stderr, "[%6.1f s]", s);
+              for (const auto& [t, n] : c) {
+                if (n > 0) std::fprintf(stderr, " %s %lld", t.c_str(), static_cast<long long>(n));
+              }
+              std::fprintf(stderr, "\n");
+            });
+          },
+          [&] { recorder.Stop(); });
+      std::printf("recorded to %s:\n", rec.out.c_str());
+      for (const auto& [t, n] : counts)
+        std::printf("  %-16s %lld\n", t.c_str(), static_cast<long long>(n));
+      return 0;
+    }
+    if (*pl) {
+      play.dds = dds_config;
+      play.topics = Split(play_topics);
+      bag::Player player(play);
+      const auto published = WithSignals(
+          [&] {
+            return player.Run([](int64_t done, int64_t total) {
+              std::fprintf(stderr, "\rplayed %lld/%lld", static_cast<long long>(done),
+                           static_cast<long long>(total));
+            });
+          },
+          [&] { player.Stop(); });
+      std::fprintf(stderr, "\n");
+      for (const auto& [t, n] : published)
+        std::printf("  %-16s %lld\n", t.c_str(), static_cast<long long>(n));
+      return 0;
+    }
+    if (*in) return Info(info_file, info_json);
+    if (*ex) {
+      const size_t slash = export_episode.rfind('/');
+      TEVIR_THROW_UNLESS(slash != std::string::npos && slash + 1 < export_episode.size(),
+                         "--episode must be SOURCE/EPISODE, got '", export_episode, "'");
+      const std::string source = export_episode.substr(0, slash);
+      const uint64_t episode = std::stoull(export_episode.substr(slash + 1));
+      const bag::ExportResult r = bag::ExportEpisode(export_file, source, episode, export_out);
+      std::printf("wrote %lld frames and %lld rewards of %s#%llu to %s\n",
+                  static_cast<long long>(r.frames), static_cast<long long>(r.rewards),
+                  source.c_str(), static_cast<unsigned long long>(episode), export_out.c_str());
+      return 0;
+    }
+    if (*load) return PublishLoad(dds_config, load_rate, load_seconds);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tevir-bag: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

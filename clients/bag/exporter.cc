@@ -1,0 +1,96 @@
+#include "clients/bag/exporter.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "clients/bag/bag_file.h"
+#include "idl/raw_topic.h"
+#include "reward_server/core/check.h"
+#include "reward_server/model/rgb_image.h"
+
+namespace tevir::bag {
+namespace {
+
+int64_t TopicId(const BagReader& reader, const char* short_name) {
+  const std::string suffix = std::string("/") + short_name;
+  for (const BagTopic& t : reader.topics()) {
+    if (t.name.size() >= suffix.size() &&
+        t.name.compare(t.name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      return t.id;
+    }
+  }
+  return -1;
+}
+
+std::string Csv(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) out += (c == '"') ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+}  // namespace
+
+ExportResult ExportEpisode(const std::string& file, const std::string& source, uint64_t episode,
+                           const std::string& out_dir) {
+  namespace fs = std::filesystem;
+  const BagReader reader(file);
+  // Decoding needs Cyclone's type objects: a private loopback participant (nothing is sent).
+  dds::DdsConfig config = dds::TestConfig(230);
+  config.tag = "tevir-bag-export-" + std::to_string(::getpid());
+  dds::Participant participant(config);
+  ExportResult result;
+  const int64_t obs_topic = TopicId(reader, dds::kObservationTopic);
+  const int64_t reward_topic = TopicId(reader, dds::kRewardTopic);
+  const std::vector<BagMessage> observations =
+      obs_topic >= 0 ? reader.Episode(obs_topic, source, episode) : std::vector<BagMessage>{};
+  const std::vector<BagMessage> rewards =
+      reward_topic >= 0 ? reader.Episode(reward_topic, source, episode) : std::vector<BagMessage>{};
+  TEVIR_THROW_UNLESS(!observations.empty() || !rewards.empty(),
+                     "the bag has no observation or reward of episode ", source, "/", episode);
+  fs::create_directories(out_dir);
+  if (!observations.empty()) {
+    const dds::CdrDecoder decoder(participant, dds::TopicKind::kObservation);
+    for (const BagMessage& m : observations) {
+      const msg::Observation o = decoder.Decode<msg::Observation>(m.data);
+      for (const msg::Image& v : o.views) {
+        RgbImage image;
+        if (v.encoding == msg::Encoding::kRgb8) {
+          TEVIR_THROW_UNLESS(v.data.size() == static_cast<size_t>(v.width) * v.height * 3, "step ",
+                             o.step, " view '", v.name, "': bad RGB8 size");
+          image.width = static_cast<int>(v.width);
+          image.height = static_cast<int>(v.height);
+          image.pixels = v.data;
+        } else {
+          image = DecodeCompressed(v.data);
+        }
+        const fs::path dir = fs::path(out_dir) / v.name;
+        fs::create_directories(dir);
+        char name[32];
+        std::snprintf(name, sizeof(name), "%06u.png", o.step);
+        WriteImageFile((dir / name).string(), image);
+      }
+      ++result.frames;
+    }
+  }
+  std::ofstream csv(fs::path(out_dir) / "rewards.csv");
+  csv << "step,status,total,dist,prog,expl,h_star,m,latency_ms,message\n";
+  if (!rewards.empty()) {
+    const dds::CdrDecoder decoder(participant, dds::TopicKind::kReward);
+    for (const BagMessage& m : rewards) {
+      const msg::Reward r = decoder.Decode<msg::Reward>(m.data);
+      const double latency_ms =
+          r.obs_stamp_ns > 0 ? static_cast<double>(r.stamp_ns - r.obs_stamp_ns) * 1e-6 : 0.0;
+      csv << r.step << "," << msg::StatusName(r.status) << "," << r.total << "," << r.dist << ","
+          << r.prog << "," << r.expl << "," << r.h_star << "," << r.m << "," << latency_ms << ","
+          << Csv(r.message) << "\n";
+      ++result.rewards;
+    }
+  }
+  TEVIR_THROW_UNLESS(csv.good(), "cannot write rewards.csv in '", out_dir, "'");
+  return result;
+}
+
+}  // namespace tevir::bag

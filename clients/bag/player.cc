@@ -1,0 +1,103 @@
+#include "clients/bag/player.h"
+
+#include <chrono>
+#include <memory>
+#include <thread>
+
+#include "clients/bag/bag_file.h"
+#include "idl/raw_topic.h"
+#include "reward_server/core/check.h"
+
+namespace tevir::bag {
+
+Player::Player(PlayOptions options) : options_(std::move(options)) {
+  TEVIR_THROW_UNLESS(options_.rate >= 0.0, "rate must be >= 0, got ", options_.rate);
+  TEVIR_THROW_UNLESS(options_.start_offset_s >= 0.0, "start offset must be >= 0");
+  for (const std::string& t : options_.topics) {
+    TEVIR_THROW_UNLESS(dds::FindTopic(t) != nullptr, "unknown topic '", t, "'");
+  }
+}
+
+std::map<std::string, int64_t> Player::Run(const std::function<void(int64_t, int64_t)>& progress) {
+  const BagReader reader(options_.file);
+  const BagSummary summary = reader.Summary();
+  dds::Participant participant(options_.dds);
+
+  // A writer per recorded topic we play; topic names are matched by their short name.
+  struct Target {
+    std::string short_name;
+    std::unique_ptr<dds::RawWriter> writer;
+  };
+  std::map<int64_t, Target> targets;
+  std::vector<int64_t> ids;
+  int64_t total = 0;
+  for (const TopicSummary& ts : summary.topics) {
+    const std::string& name = ts.topic.name;
+    const dds::TopicInfo* info = nullptr;
+    for (const dds::TopicInfo& t : dds::AllTopics()) {
+      const std::string suffix = std::string("/") + t.short_name;
+      if (name == t.short_name ||
+          (name.size() >= suffix.size() &&
+           name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0 &&
+           ts.topic.type == t.type_name)) {
+        info = &t;
+      }
+    }
+    TEVIR_THROW_UNLESS(info != nullptr, "bag topic '", name, "' (", ts.topic.type,
+                       ") is not a tevir topic");
+    if (ts.count == 0) continue;  // nothing to play on it
+    if (!options_.topics.empty() && std::find(options_.topics.begin(), options_.topics.end(),
+                                              info->short_name) == options_.topics.end()) {
+      continue;
+    }
+    targets[ts.topic.id] =
+        Target{info->short_name, std::make_unique<dds::RawWriter>(participant, info->kind)};
+    ids.push_back(ts.topic.id);
+    total += ts.count;
+  }
+  std::map<std::string, int64_t> published;
+  for (const auto& [id, t] : targets) published[t.short_name] = 0;
+  if (targets.empty()) return published;
+
+  // Publishing before discovery would lose volatile samples: wait (bounded, for all topics
+  // together) until every topic has a reader.
+  const auto wait_end =
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>(options_.wait_for_readers_s * 1000));
+  for (auto& [id, t] : targets) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        wait_end - std::chrono::steady_clock::now());
+    if (left.count() <= 0 || !t.writer->WaitForReaders(1, left)) break;
+  }
+
+  const int64_t begin_ns = summary.start_ns + static_cast<int64_t>(options_.start_offset_s * 1e9);
+  int64_t done = 0;
+  do {
+    const auto wall_start = std::chrono::steady_clock::now();
+    reader.ForEach(ids, begin_ns, [&](const BagMessage& m) {
+      if (stop_) return false;
+      if (options_.rate > 0) {
+        const auto due =
+            wall_start + std::chrono::nanoseconds(static_cast<int64_t>(
+                             static_cast<double>(m.timestamp - begin_ns) / options_.rate));
+        std::this_thread::sleep_until(due);
+      }
+      Target& t = targets.at(m.topic_id);
+      t.writer->Write(m.data, m.source_timestamp);
+      ++published[t.short_name];
+      ++done;
+      if (progress && done % 100 == 0) progress(done, total);
+      return true;
+    });
+  } while (options_.loop && !stop_);
+  if (progress) progress(done, total);
+  // Let reliable delivery finish and late joiners pick up durable samples.
+  const auto linger_end = std::chrono::steady_clock::now() +
+                          std::chrono::milliseconds(static_cast<int64_t>(options_.linger_s * 1000));
+  while (!stop_ && std::chrono::steady_clock::now() < linger_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return published;
+}
+
+}  // namespace tevir::bag
