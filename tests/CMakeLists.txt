@@ -103,7 +103,9 @@ tevir_test(bag_dds_test
   SOURCES
     clients/bag/crash_test.cc
     clients/bag/recorder_player_test.cc
-  LIBS tevir_bag
+    clients/bag/relabel_test.cc
+  LIBS tevir_bag tevir_clients
   LABELS dds)
-target_compile_definitions(bag_dds_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>")
-add_dependencies(bag_dds_test tevir-bag)
+target_compile_definitions(bag_dds_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>"
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
+add_dependencies(bag_dds_test tevir-bag tevir-server)
