@@ -234,6 +234,11 @@ void BridgeNode::Run() {
     s.action_reader.Take(&actions, 1024);
     for (const msg::Action& a : actions) s.HandleAction(a);
   }
+  // The renderers' GL contexts are current on this thread: release them here.
+  for (auto& [name, slot] : s.slots) {
+    slot.renderer.reset();
+    slot.active = false;
+  }
   spdlog::info("tevir-sim stopped");
 }
 

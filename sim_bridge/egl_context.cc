@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
 #include <vector>
 
 namespace tevir::sim {
@@ -66,24 +67,69 @@ EGLDisplay SurfacelessDisplay() {
   return EGL_NO_DISPLAY;
 }
 
+// EGL displays are per-process objects (the same handle for every eglGetPlatformDisplay of a
+// platform), and eglTerminate ends them for every context: one display is shared by all
+// EglContexts and terminated when the last one goes.
+struct SharedDisplay {
+  std::mutex mutex;
+  EGLDisplay display = EGL_NO_DISPLAY;
+  std::string platform;
+  int users = 0;
+};
+
+SharedDisplay& Shared() {
+  static SharedDisplay shared;
+  return shared;
+}
+
+EGLDisplay AcquireDisplay(std::string* platform) {
+  SharedDisplay& s = Shared();
+  std::lock_guard<std::mutex> lock(s.mutex);
+  if (s.users == 0) {
+    const char* forced = std::getenv("TEVIR_EGL_PLATFORM");
+    const std::string want = forced == nullptr ? "" : forced;
+    EGLDisplay display = EGL_NO_DISPLAY;
+    if (want.empty() || want == "device") {
+      display = DeviceDisplay();
+      s.platform = "device";
+    }
+    if (display == EGL_NO_DISPLAY && (want.empty() || want == "surfaceless")) {
+      display = SurfacelessDisplay();
+      s.platform = "surfaceless";
+    }
+    TEVIR_EGL_CHECK(display != EGL_NO_DISPLAY,
+                    "eglInitialize (no EGL device or surfaceless display)");
+    s.display = display;
+  }
+  ++s.users;
+  *platform = s.platform;
+  return s.display;
+}
+
+void ReleaseDisplay() {
+  SharedDisplay& s = Shared();
+  std::lock_guard<std::mutex> lock(s.mutex);
+  if (--s.users == 0) {
+    eglTerminate(s.display);
+    s.display = EGL_NO_DISPLAY;
+  }
+}
+
 }  // namespace
 
 EglContext::EglContext() {
-  const char* forced = std::getenv("TEVIR_EGL_PLATFORM");
-  const std::string want = forced == nullptr ? "" : forced;
-  EGLDisplay display = EGL_NO_DISPLAY;
-  if (want.empty() || want == "device") {
-    display = DeviceDisplay();
-    platform_ = "device";
+  display_ = AcquireDisplay(&platform_);
+  try {
+    Create();
+  } catch (...) {
+    if (context_ != nullptr) eglDestroyContext(display_, context_);
+    ReleaseDisplay();
+    throw;
   }
-  if (display == EGL_NO_DISPLAY && (want.empty() || want == "surfaceless")) {
-    display = SurfacelessDisplay();
-    platform_ = "surfaceless";
-  }
-  TEVIR_EGL_CHECK(display != EGL_NO_DISPLAY,
-                  "eglInitialize (no EGL device or surfaceless display)");
-  display_ = display;
+}
 
+void EglContext::Create() {
+  EGLDisplay display = display_;
   // No window: ask for pbuffer-capable configs (the default surface type is a window).
   const EGLint config_attribs[] = {EGL_SURFACE_TYPE,
                                    EGL_PBUFFER_BIT,
@@ -117,9 +163,11 @@ EglContext::EglContext() {
 
 EglContext::~EglContext() {
   if (display_ != nullptr) {
-    eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    if (eglGetCurrentContext() == context_) {
+      eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    }
     if (context_ != nullptr) eglDestroyContext(display_, context_);
-    eglTerminate(display_);
+    ReleaseDisplay();
   }
 }
 

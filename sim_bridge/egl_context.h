@@ -30,7 +30,8 @@ class EglContext {
   const std::string& renderer() const { return renderer_; }
 
  private:
-  void* display_ = nullptr;  // EGLDisplay
+  void Create();
+  void* display_ = nullptr;  // EGLDisplay, shared by every EglContext of the process
   void* context_ = nullptr;  // EGLContext
   std::string platform_;
   std::string renderer_;

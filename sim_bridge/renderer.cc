@@ -74,7 +74,24 @@ Renderer::Renderer(const mjModel* model, int width, int height, std::vector<std:
 }
 
 Renderer::~Renderer() {
-  impl_.reset();  // frees GL objects while the EGL context is still alive
+  // MuJoCo's GL objects belong to this renderer's context: make it current before freeing
+  // them (another renderer's context may be current on this thread). If the context is still
+  // current on another thread (a misuse: destroy a renderer on the thread that renders), the
+  // GL objects are left to the context's destruction rather than freed in a wrong context.
+  bool current = false;
+  try {
+    if (egl_) {
+      egl_->MakeCurrent();
+      current = true;
+    }
+  } catch (const EglError&) {
+  }
+  if (current) {
+    impl_.reset();
+  } else if (impl_) {
+    mjv_freeScene(&impl_->scene);
+    impl_.release();  // its GL names die with the context
+  }
   egl_.reset();
 }
 

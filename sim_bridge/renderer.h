@@ -15,7 +15,7 @@ namespace tevir::sim {
 /// Renders named fixed cameras of a MuJoCo model into width x height RGB images, the right
 /// way up (MuJoCo reads rows bottom to top; they are flipped). All cameras of one call are
 /// drawn side by side into one offscreen buffer and read back with a single readPixels.
-/// Owns its EGL context and MuJoCo render context; use from one thread.
+/// Owns its EGL context and MuJoCo render context; create, use and destroy it on one thread.
 class Renderer {
  public:
   /// Throws InvalidArgument for a camera name the model lacks, EglError without EGL.

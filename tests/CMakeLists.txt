@@ -8,15 +8,24 @@ function(tevir_test name)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   tevir_warnings(${name})
-  # A list value must reach set_tests_properties with its ';' escaped.
+  set(labels unit)
   if(T_LABELS)
-    list(JOIN T_LABELS "\\;" labels)
-  else()
-    set(labels unit)
+    set(labels ${T_LABELS})
   endif()
-  gtest_discover_tests(${name}
-    PROPERTIES LABELS "${labels}" TIMEOUT 120
-    DISCOVERY_TIMEOUT 60)
+  set(environment "")
+  if(TEVIR_SANITIZE AND "egl" IN_LIST labels)
+    # Mesa's dlopen'ed llvmpipe driver keeps allocations at exit that LeakSanitizer reports
+    # (no symbols once it is unloaded); leak checks are off for the rendering tests only, the
+    # address and undefined-behaviour checks stay on.
+    set(environment "LSAN_OPTIONS=detect_leaks=0")
+  endif()
+  # Tests are listed from the sources at configure time, so that their properties (a list of
+  # labels among them) can be set directly.
+  gtest_add_tests(TARGET ${name} SOURCES ${T_SOURCES} TEST_LIST tests)
+  set_tests_properties(${tests} PROPERTIES LABELS "${labels}" TIMEOUT 120)
+  if(environment)
+    set_tests_properties(${tests} PROPERTIES ENVIRONMENT "${environment}")
+  endif()
 endfunction()
 
 tevir_test(core_test

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <memory>
 
 #include <gtest/gtest.h>
 
@@ -106,6 +107,20 @@ TEST(RendererTest, Deterministic) {
   Renderer renderer(model.m, 32, 32, {"front"});
   EXPECT_EQ(renderer.Render(model.m, model.d)[0].pixels,
             renderer.Render(model.m, model.d)[0].pixels);
+}
+
+// Several renderers share the process's EGL display: destroying one leaves the others working
+// (each frees its GL objects in its own context).
+TEST(RendererTest, RenderersAreIndependent) {
+  Model model;
+  auto first = std::make_unique<Renderer>(model.m, 32, 32, std::vector<std::string>{"front"});
+  Renderer second(model.m, 32, 32, {"front"});
+  const std::vector<uint8_t> before = second.Render(model.m, model.d)[0].pixels;
+  EXPECT_EQ(first->Render(model.m, model.d)[0].pixels, before);
+  first.reset();
+  EXPECT_EQ(second.Render(model.m, model.d)[0].pixels, before);
+  Renderer third(model.m, 32, 32, {"front"});
+  EXPECT_EQ(third.Render(model.m, model.d)[0].pixels, before);
 }
 
 }  // namespace
