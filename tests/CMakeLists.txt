@@ -83,7 +83,7 @@ tevir_test(sim_env_test
 
 tevir_test(renderer_test
   SOURCES sim_bridge/renderer_test.cc
-  LIBS tevir_sim_render
+  LIBS tevir_sim_render tevir_sim_physics
   LABELS egl)
 
 tevir_test(sim_tools_test

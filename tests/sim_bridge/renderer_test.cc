@@ -11,6 +11,7 @@
 
 #include "reward_server/core/check.h"
 #include "sim_bridge/mujoco_error.h"
+#include "sim_bridge/sim_env.h"
 
 namespace tevir::sim {
 namespace {
@@ -121,6 +122,28 @@ TEST(RendererTest, RenderersAreIndependent) {
   EXPECT_EQ(second.Render(model.m, model.d)[0].pixels, before);
   Renderer third(model.m, 32, 32, {"front"});
   EXPECT_EQ(third.Render(model.m, model.d)[0].pixels, before);
+}
+
+// Every task's scene renders 64×64 views from "left", "top" and "close" that are not blank and
+// differ from each other, with no MuJoCo warning.
+TEST(RendererTest, RendersEveryTaskScene) {
+  for (const std::string& task : TaskNames()) {
+    SimEnv env(task);
+    env.Reset(1);
+    Renderer renderer(env.model(), 64, 64, {"left", "top", "close"});
+    const std::vector<RgbImage> views = renderer.Render(env.model(), env.data());
+    ASSERT_EQ(views.size(), 3u) << task;
+    for (const RgbImage& v : views) {
+      EXPECT_EQ(v.width, 64) << task;
+      EXPECT_EQ(v.height, 64) << task;
+      const auto [mn, mx] = std::minmax_element(v.pixels.begin(), v.pixels.end());
+      EXPECT_GT(*mx - *mn, 80) << task << ": blank view";
+    }
+    EXPECT_NE(views[0].pixels, views[1].pixels) << task;
+    EXPECT_NE(views[1].pixels, views[2].pixels) << task;
+    EXPECT_NE(views[0].pixels, views[2].pixels) << task;
+  }
+  EXPECT_EQ(MujocoWarningCount(), 0) << LastMujocoWarning();
 }
 
 }  // namespace
