@@ -7,7 +7,8 @@ add_library(tevir_dds STATIC
   dds_config.cc
   dds_error.cc
   messages.cc
-  qos.cc)
+  qos.cc
+  stop_signals.cc)
 target_link_libraries(tevir_dds PRIVATE tevir_idl_gen PUBLIC tevir_core CycloneDDS::ddsc Threads::Threads)
 target_include_directories(tevir_dds PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/..)
 tevir_warnings(tevir_dds)

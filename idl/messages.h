@@ -157,5 +157,7 @@ struct ServerStatus {
 
 /// Nanoseconds since the Unix epoch, from the system clock (what stamp_ns fields carry).
 int64_t NowNs();
+/// Nanoseconds of the monotonic clock (for durations and deadlines; not for the wire).
+int64_t SteadyNs();
 
 }  // namespace tevir::msg

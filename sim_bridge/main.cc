@@ -6,9 +6,6 @@
 //   tevir-sim bench [--json]                                          observations per second
 //   tevir-sim contact-sheet --out FILE.png                            all tasks, reset and success
 
-#include <signal.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -20,6 +17,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "idl/stop_signals.h"
 #include "reward_server/core/check.h"
 #include "sim_bridge/bench.h"
 #include "sim_bridge/bridge_node.h"
@@ -31,15 +29,6 @@
 namespace {
 
 using namespace tevir::sim;
-
-int g_signal_pipe[2] = {-1, -1};
-
-void OnSignal(int sig) {
-  const int saved_errno = errno;
-  const unsigned char byte = static_cast<unsigned char>(sig);
-  [[maybe_unused]] const ssize_t n = write(g_signal_pipe[1], &byte, 1);
-  errno = saved_errno;
-}
 
 std::vector<std::string> ParseTasks(const std::string& spec) {
   if (spec == "all") return TaskNames();
@@ -57,29 +46,8 @@ std::vector<std::string> ParseTasks(const std::string& spec) {
 }
 
 int Serve(const BridgeConfig& config) {
-  TEVIR_THROW_UNLESS(pipe(g_signal_pipe) == 0, "cannot create the signal pipe");
-  struct sigaction action {};
-  action.sa_handler = OnSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
   BridgeNode node(config);
-  std::thread signal_thread([&node] {
-    unsigned char sig = 0;
-    ssize_t n = 0;
-    while ((n = read(g_signal_pipe[0], &sig, 1)) < 0 && errno == EINTR) {
-    }
-    if (n > 0 && sig != 0) spdlog::info("signal {} received", static_cast<int>(sig));
-    node.Stop();
-  });
-  struct JoinGuard {
-    std::thread& thread;
-    ~JoinGuard() {
-      const unsigned char done = 0;
-      [[maybe_unused]] const ssize_t n = write(g_signal_pipe[1], &done, 1);
-      thread.join();
-    }
-  } guard{signal_thread};
+  const tevir::StopSignals signals([&node] { node.Stop(); });
   node.Run();
   return 0;
 }

@@ -118,3 +118,7 @@ tevir_test(bag_dds_test
 target_compile_definitions(bag_dds_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>"
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
 add_dependencies(bag_dds_test tevir-bag tevir-server)
+
+tevir_test(stop_signals_test
+  SOURCES idl/stop_signals_test.cc
+  LIBS tevir_dds)

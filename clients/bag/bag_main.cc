@@ -6,9 +6,6 @@
 //   tevir-bag export FILE --episode SOURCE/EPISODE --out DIR
 //   tevir-bag publish-load --rate HZ --seconds S [--domain D]   synthetic observations (benchmark)
 
-#include <signal.h>
-#include <unistd.h>
-
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -25,16 +22,12 @@
 #include "clients/bag/recorder.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
+#include "idl/stop_signals.h"
 #include "reward_server/core/check.h"
 
 namespace {
 
 using namespace tevir;
-
-std::atomic<bool>* g_stop = nullptr;
-void OnSignal(int) {
-  if (g_stop != nullptr) g_stop->store(true);
-}
 
 std::vector<std::string> Split(const std::string& s) {
   std::vector<std::string> out;
@@ -46,35 +39,10 @@ std::vector<std::string> Split(const std::string& s) {
   return out;
 }
 
-// Runs `body` with a stop flag that SIGINT/SIGTERM set, and a watcher thread that forwards it
-// to `stop` (the handler itself only stores to an atomic).
+// Runs `body` while SIGINT/SIGTERM call `stop`.
 template <typename Body, typename Stop>
 auto WithSignals(Body body, Stop stop) {
-  std::atomic<bool> flag{false};
-  std::atomic<bool> finished{false};
-  g_stop = &flag;
-  struct sigaction action {};
-  action.sa_handler = OnSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-  std::thread watcher([&] {
-    while (!finished) {
-      if (flag) {
-        stop();
-        return;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-  });
-  struct Join {
-    std::atomic<bool>& finished;
-    std::thread& t;
-    ~Join() {
-      finished = true;
-      t.join();
-    }
-  } join{finished, watcher};
+  const StopSignals signals(stop);
   return body();
 }
 

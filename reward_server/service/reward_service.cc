@@ -13,12 +13,6 @@
 namespace tevir {
 namespace {
 
-int64_t SteadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 int64_t Seconds(double s) { return static_cast<int64_t>(s * 1e9); }
 
 // Task-only episodes (no observation yet) may exceed max_episodes up to this factor: a server
@@ -67,7 +61,7 @@ RewardService::RewardService(ServerConfig config, const ImageEncoder& encoder,
                      " images, the config says ", config_.image_width, "x", config_.image_height);
   TEVIR_THROW_UNLESS(plans.horizon() == config_.horizon, "plan source horizon ", plans.horizon(),
                      " differs from the config's ", config_.horizon);
-  last_stats_ns_ = SteadyNs();
+  last_stats_ns_ = msg::SteadyNs();
   for (int i = 0; i < config_.workers; ++i) workers_.push_back(std::make_unique<Worker>());
   for (auto& w : workers_) {
     Worker* raw = w.get();
@@ -230,7 +224,7 @@ void RewardService::WorkerLoop(Worker* w) {
       w->queue.pop_front();
       w->busy = true;
     }
-    const int64_t start = SteadyNs();
+    const int64_t start = msg::SteadyNs();
     try {
       Process(job);
     } catch (const std::exception& e) {
@@ -240,7 +234,7 @@ void RewardService::WorkerLoop(Worker* w) {
       spdlog::error("worker: episode {}: unknown exception", job.episode->key.ToString());
     }
     std::lock_guard<std::mutex> lock(w->mutex);
-    w->busy_ns += SteadyNs() - start;
+    w->busy_ns += msg::SteadyNs() - start;
   }
 }
 
@@ -303,7 +297,7 @@ msg::Reward RewardService::ComputeReward(Episode& ep, const msg::Observation& ob
 
   // The first usable observation of the episode builds the plan.
   if (!ep.reward) {
-    const int64_t t0 = SteadyNs();
+    const int64_t t0 = msg::SteadyNs();
     PlanFrames plan;
     try {
       plan = plans_.MakePlan(
@@ -313,7 +307,7 @@ msg::Reward RewardService::ComputeReward(Episode& ep, const msg::Observation& ob
       return Error(obs, msg::Status::kPlanFailed, std::string("no plan: ") + e.what());
     }
     ++plans_made_;
-    PublishPlan(ep, plan, static_cast<double>(SteadyNs() - t0) * 1e-9);
+    PublishPlan(ep, plan, static_cast<double>(msg::SteadyNs() - t0) * 1e-9);
   }
 
   // The reward itself.
@@ -491,7 +485,7 @@ ServiceStats RewardService::stats() {
     s.queue_depth += static_cast<uint32_t>(w->queue.size());
     busy += w->busy_ns;
   }
-  const int64_t now = SteadyNs();
+  const int64_t now = msg::SteadyNs();
   const int64_t span = now - last_stats_ns_;
   if (span > 0) {
     s.load = static_cast<double>(busy - last_busy_ns_) /

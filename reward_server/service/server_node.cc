@@ -13,12 +13,6 @@
 namespace tevir {
 namespace {
 
-int64_t SteadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 constexpr int64_t kTaskToken = 1;
 constexpr int64_t kObservationToken = 2;
 constexpr int64_t kStopToken = 3;
@@ -42,7 +36,7 @@ struct ServerNode::Impl {
                 RewardService::Sinks{[this](const msg::Reward& r) { WriteReward(r); },
                                      [this](const msg::Plan& p) { WritePlan(p); },
                                      [this](const EpisodeKey& k) { CloseEpisode(k); }},
-                &SteadyNs) {
+                &msg::SteadyNs) {
     waitset.Attach(task_reader.read_condition(), kTaskToken);
     waitset.Attach(observation_reader.read_condition(), kObservationToken);
     waitset.Attach(stop_condition.handle(), kStopToken);
@@ -95,7 +89,7 @@ struct ServerNode::Impl {
     st.version = TEVIR_VERSION;
     st.model_id = "demo:" + encoder.id();
     st.stamp_ns = msg::NowNs();
-    st.uptime_s = static_cast<double>(SteadyNs() - start_ns) * 1e-9;
+    st.uptime_s = static_cast<double>(msg::SteadyNs() - start_ns) * 1e-9;
     st.episodes_active = s.episodes_active;
     st.episodes_waiting = s.episodes_waiting;
     st.queue_depth = s.queue_depth;
@@ -128,7 +122,7 @@ struct ServerNode::Impl {
   RewardService service;
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> rewards_dropped{0};
-  int64_t start_ns = SteadyNs();
+  int64_t start_ns = msg::SteadyNs();
 };
 
 ServerNode::ServerNode(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {}
@@ -146,7 +140,7 @@ void ServerNode::Run() {
                s.config.server_id, s.config.dds.domain_id, s.config.dds.interface,
                s.config.dds.topic_prefix, s.config.workers);
   const int64_t heartbeat_ns = static_cast<int64_t>(s.config.heartbeat_s * 1e9);
-  int64_t next_heartbeat = SteadyNs();
+  int64_t next_heartbeat = msg::SteadyNs();
   std::vector<msg::Task> tasks;
   std::vector<msg::Observation> observations;
   while (!s.stop) {
@@ -159,9 +153,9 @@ void ServerNode::Run() {
     s.observation_reader.Take(&observations, 256);
     for (msg::Observation& o : observations) s.service.OnObservation(std::move(o));
     s.service.Tick();
-    if (SteadyNs() >= next_heartbeat) {
+    if (msg::SteadyNs() >= next_heartbeat) {
       s.Heartbeat();
-      next_heartbeat = SteadyNs() + heartbeat_ns;
+      next_heartbeat = msg::SteadyNs() + heartbeat_ns;
     }
   }
   spdlog::info("stopping: answering queued observations");
