@@ -745,16 +745,26 @@ size_t RawReader::Take(std::vector<RawSample>* out, size_t max) {
     const int64_t now = msg::NowNs();
     for (dds_return_t i = 0; i < n; ++i) {
       ddsi_serdata* sd = sds[i];
-      if (infos[i].valid_data) {
+      const bool disposed =
+          !infos[i].valid_data && infos[i].instance_state == DDS_IST_NOT_ALIVE_DISPOSED;
+      if (infos[i].valid_data || disposed) {
         RawSample s;
-        s.cdr.resize(ddsi_serdata_size(sd));
-        ddsi_serdata_to_ser(sd, 0, s.cdr.size(), s.cdr.data());
+        if (infos[i].valid_data) {
+          s.cdr.resize(ddsi_serdata_size(sd));
+          ddsi_serdata_to_ser(sd, 0, s.cdr.size(), s.cdr.data());
+        }
+        s.disposed = disposed;
         s.source_ns = infos[i].source_timestamp;
         s.receive_ns = now;
+        // The key: from the data, or for a disposal (which may carry only a key hash) from
+        // the reader's instance.
         CSample sample(desc);
-        if (ddsi_serdata_to_sample(sd, sample.data, nullptr, nullptr)) {
-          ReadKey(kind_, sample.data, &s.source, &s.episode);
-        }
+        const bool have_key =
+            infos[i].valid_data
+                ? ddsi_serdata_to_sample(sd, sample.data, nullptr, nullptr)
+                : dds_instance_get_key(reader_.handle(), infos[i].instance_handle, sample.data) ==
+                      DDS_RETCODE_OK;
+        if (have_key) ReadKey(kind_, sample.data, &s.source, &s.episode);
         out->push_back(std::move(s));
         ++appended;
       }
@@ -798,6 +808,52 @@ void RawWriter::Write(const std::vector<uint8_t>& cdr, int64_t source_ns) {
   sd->timestamp.v = source_ns;
   // forwardcdr keeps the serdata's (recorded) source timestamp; it consumes the reference.
   TEVIR_DDS_CHECK(dds_forwardcdr(writer_.handle(), sd));
+}
+
+void RawWriter::Dispose(const std::string& source, uint64_t episode) {
+  // A sample of the topic's type with only the key set.
+  auto dispose = [&](auto message) {
+    using M = decltype(message);
+    typename Wire<M>::C c{};
+    Scratch scratch;
+    Wire<M>::ToC(message, &c, &scratch);
+    TEVIR_DDS_CHECK(dds_dispose(writer_.handle(), &c));
+    TEVIR_DDS_CHECK(dds_unregister_instance(writer_.handle(), &c));
+  };
+  auto keyed = [&](auto message) {
+    message.source = source;
+    message.episode = episode;
+    dispose(message);
+  };
+  switch (kind_) {
+    case TopicKind::kTask:
+      keyed(msg::Task{});
+      break;
+    case TopicKind::kObservation:
+      keyed(msg::Observation{});
+      break;
+    case TopicKind::kReward:
+      keyed(msg::Reward{});
+      break;
+    case TopicKind::kPlan:
+      keyed(msg::Plan{});
+      break;
+    case TopicKind::kReset:
+      keyed(msg::Reset{});
+      break;
+    case TopicKind::kAction:
+      keyed(msg::Action{});
+      break;
+    case TopicKind::kSimStatus:
+      keyed(msg::SimStatus{});
+      break;
+    case TopicKind::kServerStatus: {
+      msg::ServerStatus m;
+      m.server_id = source;
+      dispose(m);
+      break;
+    }
+  }
 }
 
 bool RawWriter::WaitForReaders(int count, std::chrono::milliseconds timeout) const {

@@ -47,6 +47,7 @@ struct RawSample {
   int64_t receive_ns = 0;  ///< when this process took it (system clock)
   std::string source;      ///< key: source (or server_id for ServerStatus)
   uint64_t episode = 0;    ///< key: episode (0 for ServerStatus)
+  bool disposed = false;   ///< the writer disposed this instance (no data: cdr is empty)
 };
 
 /// Takes samples of one topic as CDR bytes (reliable; the topic's own QoS profile).
@@ -54,7 +55,7 @@ class RawReader {
  public:
   RawReader(const Participant& participant, TopicKind kind);
   ~RawReader();
-  /// Appends up to `max` valid samples; never blocks.
+  /// Appends up to `max` samples (data, and disposals of instances); never blocks.
   size_t Take(std::vector<RawSample>* out, size_t max = 256);
   int32_t read_condition() const { return condition_.handle(); }
   int MatchedWriters() const;
@@ -78,6 +79,8 @@ class RawWriter {
   /// Publishes `cdr` (as RawReader took it). Throws DdsError, or InvalidArgument for bytes
   /// that are not a sample of this topic's type.
   void Write(const std::vector<uint8_t>& cdr, int64_t source_ns);
+  /// Disposes and unregisters the instance with this key (as the recorded writer did).
+  void Dispose(const std::string& source, uint64_t episode);
   bool WaitForReaders(int count, std::chrono::milliseconds timeout) const;
 
  private:

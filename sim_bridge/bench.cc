@@ -61,17 +61,30 @@ BenchResult RunBench(const std::string& task, int image_size, double seconds, ui
   std::atomic<bool> done{false};
   std::atomic<int64_t> received{0};
   std::thread taker([&] {
-    std::vector<msg::Observation> got;
-    for (;;) {
-      got.clear();
-      const size_t k = reader.Take(&got, 256);
-      received += static_cast<int64_t>(k);
-      if (k == 0) {
-        if (done) break;
-        std::this_thread::sleep_for(std::chrono::microseconds(200));
+    try {
+      std::vector<msg::Observation> got;
+      for (;;) {
+        got.clear();
+        const size_t k = reader.Take(&got, 256);
+        received += static_cast<int64_t>(k);
+        if (k == 0) {
+          if (done) break;
+          std::this_thread::sleep_for(std::chrono::microseconds(200));
+        }
       }
+    } catch (const std::exception&) {
+      // The count so far stands; the main thread reports received < published.
     }
   });
+  // Whatever the loop below throws, the taker is stopped and joined first.
+  struct StopTaker {
+    std::atomic<bool>& done;
+    std::thread& thread;
+    ~StopTaker() {
+      done = true;
+      if (thread.joinable()) thread.join();
+    }
+  } stop_taker{done, taker};
   static const char* kViews[] = {"left", "top", "close"};
   n = 0;
   t0 = Clock::now();

@@ -18,6 +18,7 @@ namespace {
 constexpr int64_t kResetToken = 1;
 constexpr int64_t kActionToken = 2;
 constexpr int64_t kStopToken = 3;
+constexpr uint32_t kMaxSteps = 100000;  // per episode, from a Reset
 
 // One environment instance: its env, its renderer (tied to the env's model) and episode.
 struct Slot {
@@ -108,17 +109,28 @@ struct BridgeNode::Impl {
              "unknown task '" + r.task_name + "'");
       return;
     }
+    if (r.max_steps > kMaxSteps) {
+      Answer(r.source, r.episode, 0, "reset", msg::Status::kBadValue,
+             "max_steps " + std::to_string(r.max_steps) + " is over the limit " +
+                 std::to_string(kMaxSteps));
+      return;
+    }
     try {
       if (slot.active) task_writer.Dispose(slot.task);
+      slot.active = false;
       SimOptions options = config.sim;
       if (r.max_steps > 0) options.max_steps = static_cast<int>(r.max_steps);
-      if (!slot.env || slot.env->task_name() != r.task_name ||
+      if (!slot.env || !slot.renderer || slot.env->task_name() != r.task_name ||
           slot.env->options().max_steps != options.max_steps) {
+        // Both or neither: a failure leaves the slot without an env, never half-built.
         slot.renderer.reset();
-        slot.env = std::make_unique<SimEnv>(r.task_name, options);
-        slot.renderer =
-            std::make_unique<Renderer>(slot.env->model(), config.image_size, config.image_size,
+        slot.env.reset();
+        auto env = std::make_unique<SimEnv>(r.task_name, options);
+        auto renderer =
+            std::make_unique<Renderer>(env->model(), config.image_size, config.image_size,
                                        std::vector<std::string>{"left", "top", "close"});
+        slot.env = std::move(env);
+        slot.renderer = std::move(renderer);
       }
       slot.env->Reset(r.seed);
       slot.task = msg::Task{};

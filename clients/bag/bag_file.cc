@@ -40,16 +40,31 @@ BagMessage ReadMessage(sqlite3_stmt* s) {
   m.source_timestamp = sqlite3_column_int64(s, 4);
   m.source = Text(s, 5);
   m.episode = static_cast<uint64_t>(sqlite3_column_int64(s, 6));
+  m.disposed = sqlite3_column_int(s, 7) != 0;
   return m;
 }
 
 constexpr const char* kMessageColumns =
-    "messages.id, topic_id, timestamp, data, source_timestamp, source, episode";
+    "messages.id, topic_id, timestamp, data, source_timestamp, source, episode, disposed";
 
 }  // namespace
 
 BagWriter::BagWriter(const std::string& path, const std::string& metadata_json) {
   if (std::filesystem::exists(path)) throw BagError("'" + path + "' exists; not overwriting it");
+  try {
+    Create(path, metadata_json);
+  } catch (...) {
+    sqlite3_finalize(insert_);
+    sqlite3_close(db_);
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+    std::filesystem::remove(path + "-wal", ec);
+    std::filesystem::remove(path + "-shm", ec);
+    throw;
+  }
+}
+
+void BagWriter::Create(const std::string& path, const std::string& metadata_json) {
   Check(sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr),
         db_, "cannot create '" + path + "'");
   // rosbag2's "resilient" preset: committed transactions survive a crash of the process.
@@ -70,7 +85,7 @@ BagWriter::BagWriter(const std::string& path, const std::string& metadata_json) 
   Exec(
       "CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, "
       "timestamp INTEGER NOT NULL, data BLOB NOT NULL, source_timestamp INTEGER NOT NULL, "
-      "source TEXT NOT NULL, episode INTEGER NOT NULL)");
+      "source TEXT NOT NULL, episode INTEGER NOT NULL, disposed INTEGER NOT NULL)");
   Exec("CREATE INDEX timestamp_idx ON messages (timestamp ASC)");
   Exec("INSERT INTO schema VALUES (" + std::to_string(kSchemaVersion) + ", '" + kDistro + "')");
   {
@@ -80,7 +95,7 @@ BagWriter::BagWriter(const std::string& path, const std::string& metadata_json) 
   }
   Check(sqlite3_prepare_v2(db_,
                            "INSERT INTO messages(topic_id, timestamp, data, source_timestamp, "
-                           "source, episode) VALUES (?, ?, ?, ?, ?, ?)",
+                           "source, episode, disposed) VALUES (?, ?, ?, ?, ?, ?, ?)",
                            -1, &insert_, nullptr),
         db_, "prepare insert");
 }
@@ -88,6 +103,8 @@ BagWriter::BagWriter(const std::string& path, const std::string& metadata_json) 
 BagWriter::~BagWriter() {
   try {
     Commit();
+    // A cleanly closed bag is one self-contained file (no -wal/-shm needed to read it).
+    Exec("PRAGMA journal_mode=DELETE");
   } catch (const BagError&) {
     // Nothing more can be saved; the file keeps what was committed.
   }
@@ -130,10 +147,15 @@ void BagWriter::Write(const BagMessage& m) {
   }
   sqlite3_bind_int64(insert_, 1, m.topic_id);
   sqlite3_bind_int64(insert_, 2, m.timestamp);
-  sqlite3_bind_blob(insert_, 3, m.data.data(), static_cast<int>(m.data.size()), SQLITE_STATIC);
+  if (m.data.empty()) {
+    sqlite3_bind_zeroblob(insert_, 3, 0);  // a null pointer would bind NULL
+  } else {
+    sqlite3_bind_blob(insert_, 3, m.data.data(), static_cast<int>(m.data.size()), SQLITE_STATIC);
+  }
   sqlite3_bind_int64(insert_, 4, m.source_timestamp);
   sqlite3_bind_text(insert_, 5, m.source.c_str(), -1, SQLITE_STATIC);
   sqlite3_bind_int64(insert_, 6, static_cast<int64_t>(m.episode));
+  sqlite3_bind_int(insert_, 7, m.disposed ? 1 : 0);
   const int rc = sqlite3_step(insert_);
   sqlite3_reset(insert_);
   sqlite3_clear_bindings(insert_);

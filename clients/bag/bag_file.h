@@ -41,7 +41,8 @@ struct BagMessage {
   int64_t source_timestamp = 0;  ///< the writer's source timestamp, ns
   std::string source;
   uint64_t episode = 0;
-  std::vector<uint8_t> data;  ///< CDR bytes as received
+  std::vector<uint8_t> data;  ///< CDR bytes as received (empty when disposed)
+  bool disposed = false;      ///< the instance was disposed (a lifecycle event, no data)
 };
 
 /// Per-topic totals.
@@ -83,6 +84,7 @@ class BagWriter {
   int64_t uncommitted() const { return uncommitted_; }
 
  private:
+  void Create(const std::string& path, const std::string& metadata_json);
   void Exec(const std::string& sql);
   sqlite3* db_ = nullptr;
   sqlite3_stmt* insert_ = nullptr;

@@ -14,15 +14,26 @@
 namespace tevir::bag {
 namespace {
 
-int64_t TopicId(const BagReader& reader, const char* short_name) {
-  const std::string suffix = std::string("/") + short_name;
-  for (const BagTopic& t : reader.topics()) {
-    if (t.name.size() >= suffix.size() &&
-        t.name.compare(t.name.size() - suffix.size(), suffix.size(), suffix) == 0) {
-      return t.id;
+// The bag topic of a tevir type (by type, whatever topic prefix the recording used).
+int64_t TopicId(const BagReader& reader, dds::TopicKind kind) {
+  for (const dds::TopicInfo& info : dds::AllTopics()) {
+    if (info.kind != kind) continue;
+    for (const BagTopic& t : reader.topics()) {
+      if (t.type == info.type_name) return t.id;
     }
   }
   return -1;
+}
+
+// The data samples of one episode on one topic (disposals carry no data).
+std::vector<BagMessage> Samples(const BagReader& reader, int64_t topic, const std::string& source,
+                                uint64_t episode) {
+  std::vector<BagMessage> out;
+  if (topic < 0) return out;
+  for (BagMessage& m : reader.Episode(topic, source, episode)) {
+    if (!m.disposed) out.push_back(std::move(m));
+  }
+  return out;
 }
 
 std::string Csv(const std::string& s) {
@@ -42,12 +53,10 @@ ExportResult ExportEpisode(const std::string& file, const std::string& source, u
   config.tag = "tevir-bag-export-" + std::to_string(::getpid());
   dds::Participant participant(config);
   ExportResult result;
-  const int64_t obs_topic = TopicId(reader, dds::kObservationTopic);
-  const int64_t reward_topic = TopicId(reader, dds::kRewardTopic);
   const std::vector<BagMessage> observations =
-      obs_topic >= 0 ? reader.Episode(obs_topic, source, episode) : std::vector<BagMessage>{};
+      Samples(reader, TopicId(reader, dds::TopicKind::kObservation), source, episode);
   const std::vector<BagMessage> rewards =
-      reward_topic >= 0 ? reader.Episode(reward_topic, source, episode) : std::vector<BagMessage>{};
+      Samples(reader, TopicId(reader, dds::TopicKind::kReward), source, episode);
   TEVIR_THROW_UNLESS(!observations.empty() || !rewards.empty(),
                      "the bag has no observation or reward of episode ", source, "/", episode);
   fs::create_directories(out_dir);

@@ -1,10 +1,14 @@
 #include "clients/bag/player.h"
 
+#include <dds/dds.h>
+
+#include <algorithm>
 #include <chrono>
 #include <memory>
 #include <thread>
 
 #include "clients/bag/bag_file.h"
+#include "idl/dds_error.h"
 #include "idl/raw_topic.h"
 #include "reward_server/core/check.h"
 
@@ -71,25 +75,46 @@ std::map<std::string, int64_t> Player::Run(const std::function<void(int64_t, int
   }
 
   const int64_t begin_ns = summary.start_ns + static_cast<int64_t>(options_.start_offset_s * 1e9);
+  TEVIR_THROW_UNLESS(begin_ns <= summary.end_ns, "start offset ", options_.start_offset_s,
+                     " s is past the end of the recording (",
+                     static_cast<double>(summary.end_ns - summary.start_ns) * 1e-9, " s)");
   int64_t done = 0;
-  do {
+  for (;;) {
+    const int64_t done_before = done;
     const auto wall_start = std::chrono::steady_clock::now();
     reader.ForEach(ids, begin_ns, [&](const BagMessage& m) {
-      if (stop_) return false;
       if (options_.rate > 0) {
+        // Wait for the sample's time in slices, so that Stop() is heard during long gaps.
         const auto due =
             wall_start + std::chrono::nanoseconds(static_cast<int64_t>(
                              static_cast<double>(m.timestamp - begin_ns) / options_.rate));
-        std::this_thread::sleep_until(due);
+        while (!stop_ && std::chrono::steady_clock::now() < due) {
+          std::this_thread::sleep_until(
+              std::min(due, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
+        }
       }
+      if (stop_) return false;
       Target& t = targets.at(m.topic_id);
-      t.writer->Write(m.data, m.source_timestamp);
+      if (m.disposed) {
+        t.writer->Dispose(m.source, m.episode);
+      } else {
+        // A full reader makes the write time out after 1 s: keep trying (lossless) until stopped.
+        for (;;) {
+          try {
+            t.writer->Write(m.data, m.source_timestamp);
+            break;
+          } catch (const dds::DdsError& e) {
+            if (e.return_code() != DDS_RETCODE_TIMEOUT || stop_) throw;
+          }
+        }
+      }
       ++published[t.short_name];
       ++done;
       if (progress && done % 100 == 0) progress(done, total);
       return true;
     });
-  } while (options_.loop && !stop_);
+    if (!options_.loop || stop_ || done == done_before) break;
+  }
   if (progress) progress(done, total);
   // Let reliable delivery finish and late joiners pick up durable samples.
   const auto linger_end = std::chrono::steady_clock::now() +

@@ -66,8 +66,8 @@ RecordCounts Recorder::Run(const std::function<void(const RecordCounts&, double)
       batch.clear();
       s.reader->Take(&batch, 1024);
       for (const dds::RawSample& r : batch) {
-        writer.Write(
-            BagMessage{0, s.topic_id, r.receive_ns, r.source_ns, r.source, r.episode, r.cdr});
+        writer.Write(BagMessage{0, s.topic_id, r.receive_ns, r.source_ns, r.source, r.episode,
+                                r.cdr, r.disposed});
       }
       counts[s.info->short_name] += static_cast<int64_t>(batch.size());
     }

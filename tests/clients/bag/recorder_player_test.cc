@@ -1,5 +1,6 @@
 #include <chrono>
 #include <filesystem>
+#include <set>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -15,21 +16,22 @@ namespace {
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-// CDR bytes per topic name suffix, in bag order.
+// CDR bytes of the data samples per topic name suffix, in bag order.
 std::map<std::string, std::vector<std::vector<uint8_t>>> BytesByTopic(const std::string& path) {
   const BagReader r(path);
   std::map<int64_t, std::string> names;
   for (const BagTopic& t : r.topics()) names[t.id] = t.name.substr(t.name.find('/') + 1);
   std::map<std::string, std::vector<std::vector<uint8_t>>> out;
   r.ForEach({}, 0, [&](const BagMessage& m) {
-    out[names[m.topic_id]].push_back(m.data);
+    if (!m.disposed) out[names[m.topic_id]].push_back(m.data);
     return true;
   });
   return out;
 }
 
 // Record, play into another prefix while recording again: every topic's samples come back
-// byte-identical and in order, and the replayed Task is durable for a late joiner.
+// byte-identical and in order, disposals included, and a replayed Task that is still live is
+// durable for a late joiner while a disposed one is not.
 TEST(RecorderPlayerTest, RecordPlayRecordIsByteIdentical) {
   const fs::path dir = fs::temp_directory_path() / ("tevir_bag_rt_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -54,6 +56,7 @@ TEST(RecorderPlayerTest, RecordPlayRecordIsByteIdentical) {
     ASSERT_TRUE(obs.WaitForReaders(1, 10s));
     ASSERT_TRUE(rewards.WaitForReaders(1, 10s));
     tasks.Write(msg::Task{"env", 1, "drawer-open", "Open a drawer.", {}, msg::NowNs()});
+    tasks.Write(msg::Task{"env", 2, "door-open", "Open a door.", {}, msg::NowNs()});
     for (uint32_t s = 0; s < 50; ++s) {
       msg::Observation o;
       o.source = "env";
@@ -71,10 +74,12 @@ TEST(RecorderPlayerTest, RecordPlayRecordIsByteIdentical) {
       rewards.Write(r);
       std::this_thread::sleep_for(1ms);
     }
+    tasks.Dispose(msg::Task{"env", 1, "", "", {}, 0});  // the episode is over
     std::this_thread::sleep_for(300ms);
+    // Stop recording while the publisher is alive: its exit would dispose episode 2's Task.
+    first.Stop();
+    rec1.join();
   }
-  first.Stop();
-  rec1.join();
 
   // 2. Play it into prefix B while a second recorder listens there.
   ro.dds = b;
@@ -105,8 +110,12 @@ TEST(RecorderPlayerTest, RecordPlayRecordIsByteIdentical) {
   std::this_thread::sleep_for(200ms);
   second.Stop();
   rec2.join();
+  // Episode 1's Task was disposed in the recording, so only episode 2's is still durable.
+  std::this_thread::sleep_for(100ms);
+  late_tasks.Take(&got);
   ASSERT_EQ(got.size(), 1u);
-  EXPECT_EQ(got[0].text, "Open a drawer.");
+  EXPECT_EQ(got[0].episode, 2u);
+  EXPECT_EQ(got[0].text, "Open a door.");
   EXPECT_EQ(published["observation"], 50);
 
   const auto before = BytesByTopic((dir / "first.db3").string());
@@ -116,6 +125,20 @@ TEST(RecorderPlayerTest, RecordPlayRecordIsByteIdentical) {
     EXPECT_EQ(before.at(topic), after.at(topic)) << topic;
   }
   EXPECT_EQ(before.at("observation").size(), 50u);
+  // Episode 1's disposal is recorded, replayed and recorded again. (The second bag may also
+  // hold episode 2's disposal: the player's writer disposes its instances when it goes, as the
+  // original publisher would have.)
+  auto disposed = [](const std::string& path) {
+    const BagReader r(path);
+    std::set<uint64_t> episodes;
+    r.ForEach({}, 0, [&](const BagMessage& m) {
+      if (m.disposed) episodes.insert(m.episode);
+      return true;
+    });
+    return episodes;
+  };
+  EXPECT_EQ(disposed((dir / "first.db3").string()), std::set<uint64_t>{1});
+  EXPECT_EQ(disposed((dir / "second.db3").string()).count(1), 1u);
   fs::remove_all(dir);
 }
 
