@@ -1,6 +1,6 @@
 # Client-side tools. The full client library and evaluation worker grow here.
-add_library(tevir_clients STATIC synthetic_scene.cc)
-target_link_libraries(tevir_clients PUBLIC tevir_model)
+add_library(tevir_clients STATIC observation.cc synthetic_scene.cc)
+target_link_libraries(tevir_clients PUBLIC tevir_model tevir_dds)
 tevir_warnings(tevir_clients)
 
 add_executable(tevir-play play_main.cc)

@@ -20,6 +20,7 @@
 #include "clients/bag/exporter.h"
 #include "clients/bag/player.h"
 #include "clients/bag/recorder.h"
+#include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
 #include "idl/stop_signals.h"
@@ -112,16 +113,9 @@ int PublishLoad(const dds::DdsConfig& config, double rate_hz, double seconds) {
     const auto due = start + i * period;
     if (std::chrono::duration<double>(due - start).count() >= seconds) break;
     std::this_thread::sleep_until(due);
-    msg::Observation o;
-    o.source = "load";
-    o.episode = static_cast<uint64_t>(i / 150);
-    o.step = static_cast<uint32_t>(i % 150);
-    const auto& f = frames[static_cast<size_t>(i % 50)];
-    for (size_t v = 0; v < f.size(); ++v) {
-      o.views.push_back(msg::Image{names[v], 64, 64, msg::Encoding::kRgb8, f[v].pixels});
-    }
-    o.stamp_ns = msg::NowNs();
-    writer.Write(o);
+    writer.Write(MakeObservation("load", static_cast<uint64_t>(i / 150),
+                                 static_cast<uint32_t>(i % 150), names,
+                                 frames[static_cast<size_t>(i % 50)]));
     ++published;
   }
   const double elapsed =

@@ -11,6 +11,7 @@
 #include "clients/bag/bag_file.h"
 #include "clients/bag/player.h"
 #include "clients/bag/recorder.h"
+#include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
 #include "idl/raw_topic.h"
@@ -81,17 +82,9 @@ TEST(RelabelTest, ReplayIntoFreshServerReproducesRewards) {
       tasks.Write(msg::Task{"worker", e, "drawer-open", "Open a drawer.", {}, msg::NowNs()});
       const SyntheticScene scene(10 + e);
       for (uint32_t s = 0; s < kSteps; ++s) {
-        const auto images = scene.Render(scene.ExpertState(s / (kSteps - 1.0)));
-        msg::Observation o;
-        o.source = "worker";
-        o.episode = e;
-        o.step = s;
-        const auto names = SyntheticScene::views();
-        for (size_t v = 0; v < images.size(); ++v) {
-          o.views.push_back({names[v], 64, 64, msg::Encoding::kRgb8, images[v].pixels});
-        }
+        msg::Observation o = MakeObservation("worker", e, s, SyntheticScene::views(),
+                                             scene.Render(scene.ExpertState(s / (kSteps - 1.0))));
         o.last = (s + 1 == kSteps);
-        o.stamp_ns = msg::NowNs();
         obs.Write(o);
       }
     }

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "reward_server/core/episode_reward.h"
 #include "reward_server/model/demo_plan_source.h"
@@ -71,20 +72,9 @@ class RewardServiceTest : public ::testing::Test {
   static msg::Observation MakeObs(const std::string& source, uint64_t episode, uint32_t step,
                                   uint64_t seed = 4, int steps = 24) {
     const SyntheticScene scene(seed);
-    const auto images = scene.Render(scene.ExpertState(static_cast<double>(step) / (steps - 1)));
-    msg::Observation o;
-    o.source = source;
-    o.episode = episode;
-    o.step = step;
-    const auto names = SyntheticScene::views();
-    for (size_t v = 0; v < images.size(); ++v) {
-      msg::Image im;
-      im.name = names[v];
-      im.width = 64;
-      im.height = 64;
-      im.data = images[v].pixels;
-      o.views.push_back(im);
-    }
+    msg::Observation o =
+        MakeObservation(source, episode, step, SyntheticScene::views(),
+                        scene.Render(scene.ExpertState(static_cast<double>(step) / (steps - 1))));
     o.stamp_ns = 1000 + step;
     return o;
   }

@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
 #include "reward_server/core/episode_reward.h"
@@ -31,17 +32,8 @@ constexpr int kSteps = 24;
 
 msg::Observation Frame(const std::string& source, uint64_t episode, uint32_t step, uint64_t seed) {
   const SyntheticScene scene(seed);
-  const auto images = scene.Render(scene.ExpertState(static_cast<double>(step) / (kSteps - 1)));
-  msg::Observation o;
-  o.source = source;
-  o.episode = episode;
-  o.step = step;
-  const auto names = SyntheticScene::views();
-  for (size_t v = 0; v < images.size(); ++v) {
-    o.views.push_back({names[v], 64, 64, msg::Encoding::kRgb8, images[v].pixels});
-  }
-  o.stamp_ns = msg::NowNs();
-  return o;
+  return MakeObservation(source, episode, step, SyntheticScene::views(),
+                         scene.Render(scene.ExpertState(static_cast<double>(step) / (kSteps - 1))));
 }
 
 class ServerIntegrationTest : public ::testing::Test {
