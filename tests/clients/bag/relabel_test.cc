@@ -105,6 +105,7 @@ TEST(RelabelTest, ReplayIntoFreshServerReproducesRewards) {
       if (t.type == "tevir_msg::Reward") reward_topic = t.id;
     }
     reader.ForEach({reward_topic}, 0, [&](const BagMessage& m) {
+      if (m.disposed) return true;  // the server disposes an episode's Reward instance at its end
       const msg::Reward r = decoder.Decode<msg::Reward>(m.data);
       recorded[{r.episode, r.step}] = r;
       return true;
