@@ -41,8 +41,11 @@ tevir_test(model_test
     reward_server/model/demo_plan_source_test.cc
     reward_server/model/demonstration_test.cc
     reward_server/model/image_encoder_test.cc
+    reward_server/model/paraphrases_test.cc
     reward_server/model/rgb_image_test.cc
+    reward_server/model/word_tokenizer_test.cc
   LIBS tevir_model tevir_clients)
+target_compile_definitions(model_test PRIVATE TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 tevir_test(clients_test
   SOURCES clients/synthetic_scene_test.cc

@@ -4,8 +4,10 @@ add_library(tevir_model STATIC
   demo_plan_source.cc
   demonstration.cc
   image_encoder.cc
-  rgb_image.cc)
+  paraphrases.cc
+  rgb_image.cc
+  word_tokenizer.cc)
 target_link_libraries(tevir_model PUBLIC tevir_core opencv_core opencv_imgproc opencv_imgcodecs
-  PRIVATE nlohmann_json::nlohmann_json)
+  nlohmann_json::nlohmann_json)
 target_include_directories(tevir_model SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 tevir_warnings(tevir_model)
