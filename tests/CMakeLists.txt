@@ -125,3 +125,7 @@ add_dependencies(bag_dds_test tevir-bag tevir-server)
 tevir_test(stop_signals_test
   SOURCES idl/stop_signals_test.cc
   LIBS tevir_dds)
+
+tevir_test(torch_model_test
+  SOURCES reward_server/model/vq_autoencoder_test.cc
+  LIBS tevir_torch_model tevir_clients)

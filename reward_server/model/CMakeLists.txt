@@ -11,3 +11,9 @@ target_link_libraries(tevir_model PUBLIC tevir_core opencv_core opencv_imgproc o
   nlohmann_json::nlohmann_json)
 target_include_directories(tevir_model SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 tevir_warnings(tevir_model)
+
+# The learned models (libtorch). Torch headers stay inside these sources.
+find_package(Torch REQUIRED)
+add_library(tevir_torch_model STATIC vq_autoencoder.cc)
+target_link_libraries(tevir_torch_model PUBLIC tevir_model PRIVATE ${TORCH_LIBRARIES})
+tevir_warnings(tevir_torch_model)

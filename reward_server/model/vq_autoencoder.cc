@@ -1,0 +1,255 @@
+#include "reward_server/model/vq_autoencoder.h"
+
+#include <torch/torch.h>
+
+#include <cstring>
+#include <filesystem>
+
+#include "reward_server/core/check.h"
+
+namespace tevir {
+namespace {
+
+constexpr int64_t kCheckpointMagic = 0x7465766972565131;  // "tevirVQ1"
+
+// N×H×W×3 uint8 images → N×3×H×W floats in [0, 1].
+torch::Tensor ToTensor(const std::vector<const RgbImage*>& images, int size) {
+  TEVIR_THROW_UNLESS(!images.empty(), "no images");
+  auto t = torch::empty({static_cast<int64_t>(images.size()), size, size, 3}, torch::kUInt8);
+  for (size_t i = 0; i < images.size(); ++i) {
+    const RgbImage& im = *images[i];
+    TEVIR_THROW_UNLESS(im.width == size && im.height == size &&
+                           im.pixels.size() == static_cast<size_t>(size) * size * 3,
+                       "image ", i, " is ", im.width, "x", im.height, ", the autoencoder takes ",
+                       size, "x", size, " RGB");
+    std::memcpy(t[static_cast<int64_t>(i)].data_ptr<uint8_t>(), im.pixels.data(), im.pixels.size());
+  }
+  return t.permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
+}
+
+struct VqNet : torch::nn::Module {
+  explicit VqNet(const VqConfig& c) : config(c) {
+    encoder = register_module("encoder", torch::nn::Sequential());
+    encoder->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(3, c.channels, 3).padding(1)));
+    encoder->push_back(torch::nn::ReLU());
+    for (int i = 0; i < c.downsamples; ++i) {
+      encoder->push_back(torch::nn::Conv2d(
+          torch::nn::Conv2dOptions(c.channels, c.channels, 4).stride(2).padding(1)));
+      encoder->push_back(torch::nn::ReLU());
+    }
+    encoder->push_back(
+        torch::nn::Conv2d(torch::nn::Conv2dOptions(c.channels, c.latent_channels, 1)));
+    codebook = register_parameter(
+        "codebook", torch::randn({c.codebook_size, c.latent_channels}) * (1.0 / c.codebook_size));
+    decoder = register_module("decoder", torch::nn::Sequential());
+    decoder->push_back(
+        torch::nn::Conv2d(torch::nn::Conv2dOptions(c.latent_channels, c.channels, 3).padding(1)));
+    decoder->push_back(torch::nn::ReLU());
+    for (int i = 0; i < c.downsamples; ++i) {
+      decoder->push_back(torch::nn::ConvTranspose2d(
+          torch::nn::ConvTranspose2dOptions(c.channels, c.channels, 4).stride(2).padding(1)));
+      decoder->push_back(torch::nn::ReLU());
+    }
+    decoder->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(c.channels, 3, 3).padding(1)));
+  }
+
+  // Nearest codebook vectors of z_e (N×D×g×g): returns (z_q with the straight-through
+  // gradient, the selected codes e).
+  std::pair<torch::Tensor, torch::Tensor> Quantize(const torch::Tensor& z_e) const {
+    const auto n = z_e.size(0);
+    const auto g = z_e.size(2);
+    auto flat = z_e.permute({0, 2, 3, 1}).reshape({-1, config.latent_channels});
+    auto distances = flat.pow(2).sum(1, true) - 2 * flat.matmul(codebook.t()) +
+                     codebook.pow(2).sum(1).unsqueeze(0);
+    auto index = distances.argmin(1);
+    auto e = codebook.index_select(0, index)
+                 .reshape({n, g, g, config.latent_channels})
+                 .permute({0, 3, 1, 2});
+    return {z_e + (e - z_e).detach(), e};
+  }
+
+  torch::Tensor Decode(const torch::Tensor& z_q) { return torch::sigmoid(decoder->forward(z_q)); }
+
+  VqConfig config;
+  torch::nn::Sequential encoder{nullptr};
+  torch::nn::Sequential decoder{nullptr};
+  torch::Tensor codebook;
+};
+
+// Latents are cell-major (y, x, channel): N×D×g×g ↔ N×(g·g·D).
+torch::Tensor ToFlat(const torch::Tensor& z) {
+  return z.permute({0, 2, 3, 1}).reshape({z.size(0), -1}).contiguous();
+}
+
+}  // namespace
+
+void VqConfig::Validate() const {
+  TEVIR_THROW_UNLESS(image_size >= 8 && image_size <= 1024, "image_size must be in [8, 1024]");
+  TEVIR_THROW_UNLESS(downsamples >= 1 && (image_size >> downsamples) >= 1 &&
+                         ((image_size >> downsamples) << downsamples) == image_size,
+                     "image_size ", image_size, " is not divisible by 2^", downsamples);
+  TEVIR_THROW_UNLESS(channels >= 1 && latent_channels >= 1 && codebook_size >= 2,
+                     "channels, latent_channels must be >= 1 and codebook_size >= 2");
+  TEVIR_THROW_UNLESS(commitment >= 0 && learning_rate > 0, "bad commitment or learning rate");
+}
+
+struct VqAutoencoder::Impl {
+  explicit Impl(const VqConfig& c)
+      : net(std::make_shared<VqNet>(c)),
+        optimizer(net->parameters(), torch::optim::AdamOptions(c.learning_rate)) {}
+  std::shared_ptr<VqNet> net;
+  torch::optim::Adam optimizer;
+};
+
+VqAutoencoder::VqAutoencoder(const VqConfig& config, uint64_t seed) : config_(config) {
+  config_.Validate();
+  torch::manual_seed(seed);  // libtorch's generator is global: the seed makes the init reproducible
+  impl_ = std::make_unique<Impl>(config_);
+}
+
+VqAutoencoder::~VqAutoencoder() = default;
+VqAutoencoder::VqAutoencoder(VqAutoencoder&&) noexcept = default;
+VqAutoencoder& VqAutoencoder::operator=(VqAutoencoder&&) noexcept = default;
+
+int64_t VqAutoencoder::parameter_count() const {
+  int64_t n = 0;
+  for (const auto& p : impl_->net->parameters()) n += p.numel();
+  return n;
+}
+
+std::vector<Eigen::VectorXf> VqAutoencoder::Encode(
+    const std::vector<const RgbImage*>& images) const {
+  torch::NoGradGuard no_grad;
+  auto x = ToTensor(images, config_.image_size);
+  auto z = ToFlat(impl_->net->Quantize(impl_->net->encoder->forward(x)).second);
+  std::vector<Eigen::VectorXf> out;
+  for (int64_t i = 0; i < z.size(0); ++i) {
+    Eigen::VectorXf v(z.size(1));
+    std::memcpy(v.data(), z[i].data_ptr<float>(), sizeof(float) * static_cast<size_t>(z.size(1)));
+    out.push_back(std::move(v));
+  }
+  return out;
+}
+
+std::vector<RgbImage> VqAutoencoder::Decode(const std::vector<Eigen::VectorXf>& latents) const {
+  TEVIR_THROW_UNLESS(!latents.empty(), "no latents");
+  torch::NoGradGuard no_grad;
+  const int g = config_.grid();
+  auto z = torch::empty({static_cast<int64_t>(latents.size()), config_.latent_dim()});
+  for (size_t i = 0; i < latents.size(); ++i) {
+    TEVIR_THROW_UNLESS(latents[i].size() == config_.latent_dim(), "latent ", i, " has ",
+                       latents[i].size(), " values, expected ", config_.latent_dim());
+    std::memcpy(z[static_cast<int64_t>(i)].data_ptr<float>(), latents[i].data(),
+                sizeof(float) * static_cast<size_t>(config_.latent_dim()));
+  }
+  z = z.reshape({-1, g, g, config_.latent_channels}).permute({0, 3, 1, 2});
+  auto pixels = impl_->net->Decode(z)
+                    .mul(255.0)
+                    .round()
+                    .clamp(0, 255)
+                    .to(torch::kUInt8)
+                    .permute({0, 2, 3, 1})
+                    .contiguous();
+  std::vector<RgbImage> out;
+  for (int64_t i = 0; i < pixels.size(0); ++i) {
+    RgbImage im(config_.image_size, config_.image_size);
+    std::memcpy(im.pixels.data(), pixels[i].data_ptr<uint8_t>(), im.pixels.size());
+    out.push_back(std::move(im));
+  }
+  return out;
+}
+
+VqLosses VqAutoencoder::TrainStep(const std::vector<const RgbImage*>& batch) {
+  VqNet& net = *impl_->net;
+  auto x = ToTensor(batch, config_.image_size);
+  auto z_e = net.encoder->forward(x);
+  auto [z_q, e] = net.Quantize(z_e);
+  auto reconstruction = torch::mse_loss(net.Decode(z_q), x);
+  auto codebook = torch::mse_loss(e, z_e.detach());
+  auto commitment = torch::mse_loss(z_e, e.detach());
+  auto total = reconstruction + codebook + config_.commitment * commitment;
+  impl_->optimizer.zero_grad();
+  total.backward();
+  impl_->optimizer.step();
+  return VqLosses{reconstruction.item<double>(), codebook.item<double>(), commitment.item<double>(),
+                  total.item<double>()};
+}
+
+void VqAutoencoder::Save(const std::string& path) const {
+  torch::serialize::OutputArchive archive;
+  impl_->net->save(archive);
+  archive.write("tevir_magic", torch::tensor({kCheckpointMagic}, torch::kInt64));
+  archive.write("config", torch::tensor({static_cast<int64_t>(config_.image_size),
+                                         static_cast<int64_t>(config_.channels),
+                                         static_cast<int64_t>(config_.latent_channels),
+                                         static_cast<int64_t>(config_.codebook_size),
+                                         static_cast<int64_t>(config_.downsamples)},
+                                        torch::kInt64));
+  archive.write("loss_weights",
+                torch::tensor({config_.commitment, config_.learning_rate}, torch::kFloat64));
+  try {
+    archive.save_to(path);
+  } catch (const c10::Error& e) {
+    TEVIR_THROW_UNLESS(false, "cannot write autoencoder checkpoint '", path,
+                       "': ", e.what_without_backtrace());
+  }
+}
+
+VqAutoencoder VqAutoencoder::Load(const std::string& path) {
+  TEVIR_THROW_UNLESS(std::filesystem::exists(path), "autoencoder checkpoint '", path,
+                     "' does not exist");
+  torch::serialize::InputArchive archive;
+  torch::Tensor magic;
+  torch::Tensor sizes;
+  torch::Tensor weights;
+  try {
+    archive.load_from(path);
+    archive.read("tevir_magic", magic);
+    archive.read("config", sizes);
+    archive.read("loss_weights", weights);
+  } catch (const c10::Error& e) {
+    TEVIR_THROW_UNLESS(false, "'", path,
+                       "' is not a tevir autoencoder checkpoint: ", e.what_without_backtrace());
+  }
+  TEVIR_THROW_UNLESS(magic.numel() == 1 && magic.item<int64_t>() == kCheckpointMagic, "'", path,
+                     "' is not a tevir autoencoder checkpoint (wrong magic)");
+  TEVIR_THROW_UNLESS(sizes.numel() == 5 && weights.numel() == 2, "'", path,
+                     "' has a malformed config record");
+  VqConfig c;
+  c.image_size = static_cast<int>(sizes[0].item<int64_t>());
+  c.channels = static_cast<int>(sizes[1].item<int64_t>());
+  c.latent_channels = static_cast<int>(sizes[2].item<int64_t>());
+  c.codebook_size = static_cast<int>(sizes[3].item<int64_t>());
+  c.downsamples = static_cast<int>(sizes[4].item<int64_t>());
+  c.commitment = weights[0].item<double>();
+  c.learning_rate = weights[1].item<double>();
+  VqAutoencoder model(c, 0);
+  try {
+    model.impl_->net->load(archive);
+  } catch (const c10::Error& e) {
+    TEVIR_THROW_UNLESS(false, "'", path,
+                       "': weights do not fit the recorded sizes: ", e.what_without_backtrace());
+  }
+  return model;
+}
+
+VqImageEncoder::VqImageEncoder(std::shared_ptr<const VqAutoencoder> model)
+    : model_(std::move(model)) {
+  TEVIR_THROW_UNLESS(model_ != nullptr, "VqImageEncoder needs a model");
+}
+
+std::string VqImageEncoder::id() const {
+  const VqConfig& c = model_->config();
+  return "vq-" + std::to_string(c.grid()) + "x" + std::to_string(c.grid()) + "x" +
+         std::to_string(c.latent_channels) + "-k" + std::to_string(c.codebook_size);
+}
+
+Eigen::VectorXf VqImageEncoder::Encode(const RgbImage& image) const {
+  return model_->Encode({&image})[0];
+}
+
+MultiViewLatent VqImageEncoder::EncodeViews(const std::vector<const RgbImage*>& views) const {
+  return model_->Encode(views);  // one batch for all views
+}
+
+}  // namespace tevir

@@ -1,0 +1,115 @@
+#include "reward_server/model/vq_autoencoder.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "clients/synthetic_scene.h"
+#include "reward_server/core/check.h"
+
+namespace tevir {
+namespace {
+
+VqConfig Small() {
+  VqConfig c;
+  c.channels = 16;
+  c.latent_channels = 4;
+  c.codebook_size = 32;
+  return c;
+}
+
+std::vector<RgbImage> Frames(int n) {
+  std::vector<RgbImage> out;
+  for (int i = 0; i < n; ++i) {
+    const SyntheticScene scene(static_cast<uint64_t>(i));
+    for (RgbImage& im : scene.Render(scene.ExpertState(i / std::max(1.0, n - 1.0)))) {
+      out.push_back(std::move(im));
+    }
+  }
+  return out;
+}
+
+std::vector<const RgbImage*> Ptrs(const std::vector<RgbImage>& v) {
+  std::vector<const RgbImage*> out;
+  for (const RgbImage& im : v) out.push_back(&im);
+  return out;
+}
+
+// Latents have grid² · D values made of codebook entries, decoded images the input size, and
+// encoding is deterministic.
+TEST(VqAutoencoderTest, Shapes) {
+  const VqAutoencoder model(Small(), 1);
+  EXPECT_EQ(model.config().grid(), 8);
+  EXPECT_EQ(model.config().latent_dim(), 8 * 8 * 4);
+  EXPECT_GT(model.parameter_count(), 1000);
+  const std::vector<RgbImage> images = Frames(2);
+  const auto z = model.Encode(Ptrs(images));
+  ASSERT_EQ(z.size(), images.size());
+  EXPECT_EQ(z[0].size(), 256);
+  EXPECT_TRUE(z[0].isApprox(model.Encode({&images[0]})[0]));
+  const auto back = model.Decode(z);
+  ASSERT_EQ(back.size(), images.size());
+  EXPECT_EQ(back[0].width, 64);
+  EXPECT_EQ(back[0].pixels.size(), 64u * 64u * 3u);
+  EXPECT_THROW(model.Encode({}), InvalidArgument);
+  const RgbImage small(32, 32);
+  EXPECT_THROW(model.Encode({&small}), InvalidArgument);
+  EXPECT_THROW(model.Decode({Eigen::VectorXf::Zero(3)}), InvalidArgument);
+}
+
+// A few dozen steps on a small batch lower the reconstruction loss clearly.
+TEST(VqAutoencoderTest, TrainingLowersLoss) {
+  VqConfig c = Small();
+  c.learning_rate = 3e-3;
+  VqAutoencoder model(c, 2);
+  const std::vector<RgbImage> images = Frames(3);
+  const auto batch = Ptrs(images);
+  const double first = model.TrainStep(batch).reconstruction;
+  double last = first;
+  for (int i = 0; i < 40; ++i) last = model.TrainStep(batch).reconstruction;
+  EXPECT_LT(last, 0.7 * first) << "first " << first << " last " << last;
+}
+
+// The same seed gives the same model; a saved model loads back with identical encodings; bad
+// checkpoints are refused with a message.
+TEST(VqAutoencoderTest, SeedAndSaveLoad) {
+  const std::vector<RgbImage> images = Frames(1);
+  const VqAutoencoder a(Small(), 7);
+  const VqAutoencoder b(Small(), 7);
+  EXPECT_TRUE(a.Encode({&images[0]})[0].isApprox(b.Encode({&images[0]})[0]));
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string path = (dir / ("tevir_vq_" + std::to_string(::getpid()) + ".pt")).string();
+  a.Save(path);
+  const VqAutoencoder loaded = VqAutoencoder::Load(path);
+  EXPECT_EQ(loaded.config().latent_channels, 4);
+  EXPECT_EQ(loaded.Encode({&images[1]})[0], a.Encode({&images[1]})[0]);
+  std::ofstream(path, std::ios::trunc) << "not a checkpoint";
+  try {
+    VqAutoencoder::Load(path);
+    FAIL() << "garbage accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("not a tevir autoencoder checkpoint"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(VqAutoencoder::Load(path + ".missing"), InvalidArgument);
+  std::filesystem::remove(path);
+  VqConfig bad = Small();
+  bad.image_size = 60;
+  EXPECT_THROW(VqAutoencoder(bad, 0), InvalidArgument);
+}
+
+// The learned encoder plugs into the ImageEncoder interface.
+TEST(VqAutoencoderTest, ImageEncoderAdapter) {
+  auto model = std::make_shared<const VqAutoencoder>(Small(), 3);
+  const VqImageEncoder encoder(model);
+  EXPECT_EQ(encoder.id(), "vq-8x8x4-k32");
+  EXPECT_EQ(encoder.latent_dim(), 256);
+  const std::vector<RgbImage> images = Frames(1);
+  const MultiViewLatent z = encoder.EncodeViews(Ptrs(images));
+  ASSERT_EQ(z.size(), 3u);
+  EXPECT_TRUE(z[2].isApprox(encoder.Encode(images[2])));
+}
+
+}  // namespace
+}  // namespace tevir
