@@ -126,6 +126,9 @@ tevir_test(stop_signals_test
   SOURCES idl/stop_signals_test.cc
   LIBS tevir_dds)
 
-tevir_test(torch_model_test
-  SOURCES reward_server/model/vq_autoencoder_test.cc
-  LIBS tevir_torch_model tevir_clients)
+# The sanitizer build covers what does not link libtorch (STYLE.md).
+if(NOT TEVIR_SANITIZE)
+  tevir_test(torch_model_test
+    SOURCES reward_server/model/vq_autoencoder_test.cc
+    LIBS tevir_torch_model tevir_clients)
+endif()
