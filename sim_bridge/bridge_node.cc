@@ -6,9 +6,11 @@
 #include <cmath>
 #include <map>
 
+#include <dds/dds.h>
 #include <spdlog/spdlog.h>
 
 #include "idl/dds.h"
+#include "idl/dds_error.h"
 #include "reward_server/core/check.h"
 #include "sim_bridge/renderer.h"
 
@@ -28,6 +30,22 @@ struct Slot {
   bool active = false;
   msg::Task task;  // the published Task of the current episode
 };
+
+// A reader that stays full makes a reliable write time out after 1 s: retry a few times before
+// giving up, so that a briefly slow client does not lose a step it cannot ask for again.
+template <typename W, typename M>
+void WriteRetrying(W& writer, const M& message) {
+  constexpr int kAttempts = 5;
+  for (int attempt = 1;; ++attempt) {
+    try {
+      writer.Write(message);
+      return;
+    } catch (const dds::DdsError& e) {
+      if (e.return_code() != DDS_RETCODE_TIMEOUT || attempt == kAttempts) throw;
+      spdlog::warn("write timed out (a reader is full), attempt {} of {}", attempt, kAttempts);
+    }
+  }
+}
 
 }  // namespace
 
@@ -84,7 +102,7 @@ struct BridgeNode::Impl {
     o.last = slot.env->done();
     o.state = slot.env->State();
     o.stamp_ns = msg::NowNs();
-    obs_writer.Write(o);
+    WriteRetrying(obs_writer, o);
     if (o.last) {
       slot.active = false;
       task_writer.Dispose(slot.task);  // the episode is over: free its durable Task
@@ -140,7 +158,7 @@ struct BridgeNode::Impl {
       slot.task.text = slot.env->text();
       slot.task.overrides.seed = r.seed;
       slot.task.stamp_ns = msg::NowNs();
-      task_writer.Write(slot.task);
+      WriteRetrying(task_writer, slot.task);
       slot.active = true;
       PublishObservation(slot);
     } catch (const std::exception& e) {
