@@ -13,4 +13,17 @@ int CheckReturn(int rc, const char* call) {
   return rc;
 }
 
+void RetryOnTimeout(const std::function<void()>& write, int attempts,
+                    const std::function<bool()>& keep_trying) {
+  for (int attempt = 1;; ++attempt) {
+    try {
+      write();
+      return;
+    } catch (const DdsError& e) {
+      const bool more = attempts > 0 ? attempt < attempts : (keep_trying && keep_trying());
+      if (e.return_code() != DDS_RETCODE_TIMEOUT || !more) throw;
+    }
+  }
+}
+
 }  // namespace tevir::dds

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -18,6 +19,13 @@ class DdsError : public std::runtime_error {
 /// Throws DdsError when `rc` (a dds_return_t or dds_entity_t) is negative; returns it otherwise.
 /// The one place where Cyclone's error codes become C++ errors.
 int CheckReturn(int rc, const char* call);
+
+/// Calls `write` again while it throws a DdsError with DDS_RETCODE_TIMEOUT (a reliable write
+/// waits at most its max-blocking time for a full reader): at most `attempts` calls in all,
+/// or, with attempts = 0, for as long as `keep_trying()` holds. Any other error, and the last
+/// timeout, is rethrown.
+void RetryOnTimeout(const std::function<void()>& write, int attempts,
+                    const std::function<bool()>& keep_trying = {});
 
 }  // namespace tevir::dds
 

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <map>
 
-#include <dds/dds.h>
 #include <spdlog/spdlog.h>
 
 #include "idl/dds.h"
@@ -33,19 +32,7 @@ struct Slot {
 
 // A reader that stays full makes a reliable write time out after 1 s: retry a few times before
 // giving up, so that a briefly slow client does not lose a step it cannot ask for again.
-template <typename W, typename M>
-void WriteRetrying(W& writer, const M& message) {
-  constexpr int kAttempts = 5;
-  for (int attempt = 1;; ++attempt) {
-    try {
-      writer.Write(message);
-      return;
-    } catch (const dds::DdsError& e) {
-      if (e.return_code() != DDS_RETCODE_TIMEOUT || attempt == kAttempts) throw;
-      spdlog::warn("write timed out (a reader is full), attempt {} of {}", attempt, kAttempts);
-    }
-  }
-}
+constexpr int kWriteAttempts = 5;
 
 }  // namespace
 
@@ -102,7 +89,7 @@ struct BridgeNode::Impl {
     o.last = slot.env->done();
     o.state = slot.env->State();
     o.stamp_ns = msg::NowNs();
-    WriteRetrying(obs_writer, o);
+    dds::RetryOnTimeout([&] { obs_writer.Write(o); }, kWriteAttempts);
     if (o.last) {
       slot.active = false;
       task_writer.Dispose(slot.task);  // the episode is over: free its durable Task
@@ -158,7 +145,7 @@ struct BridgeNode::Impl {
       slot.task.text = slot.env->text();
       slot.task.overrides.seed = r.seed;
       slot.task.stamp_ns = msg::NowNs();
-      WriteRetrying(task_writer, slot.task);
+      dds::RetryOnTimeout([&] { task_writer.Write(slot.task); }, kWriteAttempts);
       slot.active = true;
       PublishObservation(slot);
     } catch (const std::exception& e) {

@@ -1,7 +1,5 @@
 #include "clients/bag/player.h"
 
-#include <dds/dds.h>
-
 #include <algorithm>
 #include <chrono>
 #include <memory>
@@ -99,14 +97,8 @@ std::map<std::string, int64_t> Player::Run(const std::function<void(int64_t, int
         t.writer->Dispose(m.source, m.episode);
       } else {
         // A full reader makes the write time out after 1 s: keep trying (lossless) until stopped.
-        for (;;) {
-          try {
-            t.writer->Write(m.data, m.source_timestamp);
-            break;
-          } catch (const dds::DdsError& e) {
-            if (e.return_code() != DDS_RETCODE_TIMEOUT || stop_) throw;
-          }
-        }
+        dds::RetryOnTimeout([&] { t.writer->Write(m.data, m.source_timestamp); }, 0,
+                            [this] { return !stop_; });
       }
       ++published[t.short_name];
       ++done;

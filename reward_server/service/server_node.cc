@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include "idl/dds.h"
+#include "idl/dds_error.h"
 #include "reward_server/model/demo_plan_source.h"
 #include "reward_server/model/image_encoder.h"
 #include "reward_server/service/reward_service.h"
@@ -45,16 +46,11 @@ struct ServerNode::Impl {
   // A Reward write blocks up to 1 s when a reader is full; it is tried twice, then counted
   // as dropped (ServerStatus.rewards_dropped) and logged.
   void WriteReward(const msg::Reward& r) {
-    for (int attempt = 0; attempt < 2; ++attempt) {
-      try {
-        reward_writer.Write(r);
-        return;
-      } catch (const std::exception& e) {
-        if (attempt == 1) {
-          ++rewards_dropped;
-          spdlog::error("dropped Reward {}#{} step {}: {}", r.source, r.episode, r.step, e.what());
-        }
-      }
+    try {
+      dds::RetryOnTimeout([&] { reward_writer.Write(r); }, 2);
+    } catch (const std::exception& e) {
+      ++rewards_dropped;
+      spdlog::error("dropped Reward {}#{} step {}: {}", r.source, r.episode, r.step, e.what());
     }
   }
 
