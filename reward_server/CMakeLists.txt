@@ -12,6 +12,16 @@ target_link_libraries(tevir_service
   PRIVATE yaml-cpp)
 tevir_warnings(tevir_service)
 
+# The learned encoder and plan source for the server (links libtorch; tevir_service does not).
+add_library(tevir_server_models STATIC service/server_models.cc)
+target_link_libraries(tevir_server_models PUBLIC tevir_service tevir_torch_model
+  PRIVATE spdlog::spdlog)
+tevir_warnings(tevir_server_models)
+
 add_executable(tevir-server main.cc)
-target_link_libraries(tevir-server PRIVATE tevir_service CLI11::CLI11)
+target_link_libraries(tevir-server PRIVATE tevir_server_models CLI11::CLI11)
 tevir_warnings(tevir-server)
+
+add_executable(tevir-train train_main.cc)
+target_link_libraries(tevir-train PRIVATE tevir_train tevir_sim CLI11::CLI11)
+tevir_warnings(tevir-train)

@@ -14,6 +14,7 @@
 #include "reward_server/core/check.h"
 #include "reward_server/service/score.h"
 #include "reward_server/service/server_config.h"
+#include "reward_server/service/server_models.h"
 #include "reward_server/service/server_node.h"
 
 namespace {
@@ -43,7 +44,7 @@ int Serve(const std::string& config_path, const std::string& log_level) {
   config.Validate();
   spdlog::set_level(spdlog::level::from_str(log_level.empty() ? config.log_level : log_level));
 
-  tevir::ServerNode node(config);
+  tevir::ServerNode node(config, tevir::MakeServerModels(config));
   const tevir::StopSignals signals([&node] { node.Stop(); });
   node.Run();
   return 0;

@@ -129,6 +129,22 @@ tevir_test(stop_signals_test
 # The sanitizer build covers what does not link libtorch (STYLE.md).
 if(NOT TEVIR_SANITIZE)
   tevir_test(torch_model_test
-    SOURCES reward_server/model/vq_autoencoder_test.cc
+    SOURCES
+      reward_server/model/bundle_test.cc
+      reward_server/model/text_encoder_test.cc
+      reward_server/model/video_diffusion_test.cc
+      reward_server/model/vq_autoencoder_test.cc
     LIBS tevir_torch_model tevir_clients)
+  tevir_test(server_models_test
+    SOURCES reward_server/service/server_models_test.cc
+    LIBS tevir_server_models tevir_clients)
+endif()
+
+# The training pipeline collects its tiny dataset with the sim (EGL) and trains with libtorch.
+if(NOT TEVIR_SANITIZE)
+  tevir_test(train_test
+    SOURCES reward_server/model/train/pipeline_test.cc
+    LIBS tevir_train
+    LABELS egl)
+  target_compile_definitions(train_test PRIVATE TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()

@@ -14,6 +14,17 @@ tevir_warnings(tevir_model)
 
 # The learned models (libtorch). Torch headers stay inside these sources.
 find_package(Torch REQUIRED)
-add_library(tevir_torch_model STATIC vq_autoencoder.cc)
+add_library(tevir_torch_model STATIC bundle.cc text_encoder.cc video_diffusion.cc vq_autoencoder.cc)
 target_link_libraries(tevir_torch_model PUBLIC tevir_model PRIVATE ${TORCH_LIBRARIES})
 tevir_warnings(tevir_torch_model)
+
+# The training pipeline and evaluation (torch-free sources over the models above; the sim
+# collects datasets).
+add_library(tevir_train STATIC
+  train/evaluation.cc
+  train/expert_dataset.cc
+  train/loss_plot.cc
+  train/model_card.cc
+  train/pipeline.cc)
+target_link_libraries(tevir_train PUBLIC tevir_torch_model PRIVATE tevir_sim)
+tevir_warnings(tevir_train)

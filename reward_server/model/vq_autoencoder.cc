@@ -1,5 +1,6 @@
 #include "reward_server/model/vq_autoencoder.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
 #include <cstring>
@@ -41,6 +42,8 @@ struct VqNet : torch::nn::Module {
         torch::nn::Conv2d(torch::nn::Conv2dOptions(c.channels, c.latent_channels, 1)));
     codebook = register_parameter(
         "codebook", torch::randn({c.codebook_size, c.latent_channels}) * (1.0 / c.codebook_size));
+    usage = register_buffer("usage", torch::zeros({c.codebook_size}));
+    trained_steps = register_buffer("trained_steps", torch::zeros({1}, torch::kInt64));
     decoder = register_module("decoder", torch::nn::Sequential());
     decoder->push_back(
         torch::nn::Conv2d(torch::nn::Conv2dOptions(c.latent_channels, c.channels, 3).padding(1)));
@@ -55,14 +58,18 @@ struct VqNet : torch::nn::Module {
 
   // Nearest codebook vectors of z_e (N×D×g×g): returns (z_q with the straight-through
   // gradient, the selected codes e).
-  std::pair<torch::Tensor, torch::Tensor> Quantize(const torch::Tensor& z_e) const {
-    const auto n = z_e.size(0);
-    const auto g = z_e.size(2);
+  // Index of the nearest codebook vector of every cell of z_e (N×D×g×g), cell-major.
+  torch::Tensor Nearest(const torch::Tensor& z_e) const {
     auto flat = z_e.permute({0, 2, 3, 1}).reshape({-1, config.latent_channels});
     auto distances = flat.pow(2).sum(1, true) - 2 * flat.matmul(codebook.t()) +
                      codebook.pow(2).sum(1).unsqueeze(0);
-    auto index = distances.argmin(1);
-    auto e = codebook.index_select(0, index)
+    return distances.argmin(1);
+  }
+
+  std::pair<torch::Tensor, torch::Tensor> Quantize(const torch::Tensor& z_e) const {
+    const auto n = z_e.size(0);
+    const auto g = z_e.size(2);
+    auto e = codebook.index_select(0, Nearest(z_e))
                  .reshape({n, g, g, config.latent_channels})
                  .permute({0, 3, 1, 2});
     return {z_e + (e - z_e).detach(), e};
@@ -74,7 +81,38 @@ struct VqNet : torch::nn::Module {
   torch::nn::Sequential encoder{nullptr};
   torch::nn::Sequential decoder{nullptr};
   torch::Tensor codebook;
+  torch::Tensor usage;          // how often each code was picked since the last restart
+  torch::Tensor trained_steps;  // TrainStep calls so far
 };
+
+// Codes the encoder never picks are wasted. The first step initialises the codebook from the
+// batch's encoder outputs; every kRestartEvery steps, codes unused since the last check are
+// moved to random encoder outputs of the batch (drawn from a generator seeded by the step, so
+// resuming from a checkpoint repeats the same draws).
+constexpr int64_t kRestartEvery = 50;
+
+void RestartCodes(VqNet& net, const torch::Tensor& z_e, const torch::Tensor& index) {
+  torch::NoGradGuard no_grad;
+  const int64_t step = net.trained_steps.item<int64_t>();
+  auto flat = z_e.permute({0, 2, 3, 1}).reshape({-1, net.config.latent_channels});
+  auto gen = at::detail::createCPUGenerator(static_cast<uint64_t>(step) + 1);
+  const int64_t k = net.config.codebook_size;
+  if (step == 0) {
+    auto pick = torch::randint(0, flat.size(0), {k}, gen, torch::kInt64);
+    net.codebook.copy_(flat.index_select(0, pick));
+  } else {
+    net.usage.add_(torch::bincount(index, {}, k).to(torch::kFloat32));
+    if (step % kRestartEvery == 0) {
+      auto dead = (net.usage == 0).nonzero().squeeze(1);
+      if (dead.numel() > 0) {
+        auto pick = torch::randint(0, flat.size(0), {dead.numel()}, gen, torch::kInt64);
+        net.codebook.index_copy_(0, dead, flat.index_select(0, pick));
+      }
+      net.usage.zero_();
+    }
+  }
+  net.trained_steps.add_(1);
+}
 
 // Latents are cell-major (y, x, channel): N×D×g×g ↔ N×(g·g·D).
 torch::Tensor ToFlat(const torch::Tensor& z) {
@@ -163,6 +201,7 @@ VqLosses VqAutoencoder::TrainStep(const std::vector<const RgbImage*>& batch) {
   VqNet& net = *impl_->net;
   auto x = ToTensor(batch, config_.image_size);
   auto z_e = net.encoder->forward(x);
+  RestartCodes(net, z_e.detach(), net.Nearest(z_e.detach()));
   auto [z_q, e] = net.Quantize(z_e);
   auto reconstruction = torch::mse_loss(net.Decode(z_q), x);
   auto codebook = torch::mse_loss(e, z_e.detach());
@@ -231,6 +270,43 @@ VqAutoencoder VqAutoencoder::Load(const std::string& path) {
                        "': weights do not fit the recorded sizes: ", e.what_without_backtrace());
   }
   return model;
+}
+
+void VqAutoencoder::SaveOptimizer(const std::string& path) const {
+  torch::save(impl_->optimizer, path);
+}
+
+void VqAutoencoder::LoadOptimizer(const std::string& path) {
+  try {
+    torch::load(impl_->optimizer, path);
+  } catch (const c10::Error& e) {
+    TEVIR_THROW_UNLESS(false, "cannot read optimizer state '", path,
+                       "': ", e.what_without_backtrace());
+  }
+}
+
+std::vector<Eigen::VectorXf> VqAutoencoder::Snap(
+    const std::vector<Eigen::VectorXf>& latents) const {
+  TEVIR_THROW_UNLESS(!latents.empty(), "no latents");
+  torch::NoGradGuard no_grad;
+  const int g = config_.grid();
+  auto z = torch::empty({static_cast<int64_t>(latents.size()), config_.latent_dim()});
+  for (size_t i = 0; i < latents.size(); ++i) {
+    TEVIR_THROW_UNLESS(latents[i].size() == config_.latent_dim(), "latent ", i, " has ",
+                       latents[i].size(), " values, expected ", config_.latent_dim());
+    std::memcpy(z[static_cast<int64_t>(i)].data_ptr<float>(), latents[i].data(),
+                sizeof(float) * static_cast<size_t>(config_.latent_dim()));
+  }
+  z = z.reshape({-1, g, g, config_.latent_channels}).permute({0, 3, 1, 2});
+  auto snapped = ToFlat(impl_->net->Quantize(z).second);
+  std::vector<Eigen::VectorXf> out;
+  for (int64_t i = 0; i < snapped.size(0); ++i) {
+    Eigen::VectorXf v(snapped.size(1));
+    std::memcpy(v.data(), snapped[i].data_ptr<float>(),
+                sizeof(float) * static_cast<size_t>(snapped.size(1)));
+    out.push_back(std::move(v));
+  }
+  return out;
 }
 
 VqImageEncoder::VqImageEncoder(std::shared_ptr<const VqAutoencoder> model)

@@ -62,6 +62,12 @@ class VqAutoencoder {
   /// is wrong (missing file, not a checkpoint, other sizes).
   void Save(const std::string& path) const;
   static VqAutoencoder Load(const std::string& path);
+  /// The optimizer state, for resuming training (its own file next to the weights).
+  void SaveOptimizer(const std::string& path) const;
+  void LoadOptimizer(const std::string& path);
+
+  /// Each latent's cells replaced by their nearest codebook vectors (for generated latents).
+  std::vector<Eigen::VectorXf> Snap(const std::vector<Eigen::VectorXf>& latents) const;
 
   const VqConfig& config() const { return config_; }
   int64_t parameter_count() const;

@@ -94,10 +94,16 @@ void ServerConfig::Validate() const {
   TEVIR_THROW_UNLESS(!server_id.empty(), "server_id must not be empty");
   TEVIR_THROW_UNLESS(image_width > 0 && image_height > 0, "image size must be positive, got ",
                      image_width, "x", image_height);
-  TEVIR_THROW_UNLESS(encoder == "pixels", "unknown encoder '", encoder,
-                     "' (this build knows: pixels)");
-  TEVIR_THROW_UNLESS(plan_source == "demo", "unknown plan_source '", plan_source,
-                     "' (this build knows: demo)");
+  TEVIR_THROW_UNLESS(encoder == "pixels" || encoder == "vq", "unknown encoder '", encoder,
+                     "' (known: pixels, vq)");
+  TEVIR_THROW_UNLESS(plan_source == "demo" || plan_source == "diffusion", "unknown plan_source '",
+                     plan_source, "' (known: demo, diffusion)");
+  TEVIR_THROW_UNLESS(plan_source != "diffusion" || encoder == "vq",
+                     "plan_source 'diffusion' needs encoder 'vq' (the plan lives in its latent "
+                     "space)");
+  TEVIR_THROW_UNLESS(encoder != "vq" || !bundle.empty(),
+                     "encoder 'vq' needs a model bundle ('bundle:')");
+  TEVIR_THROW_UNLESS(std::isfinite(guidance), "guidance must be finite");
   TEVIR_THROW_UNLESS(horizon >= 1, "horizon must be >= 1, got ", horizon);
   TEVIR_THROW_UNLESS(plan_source != "demo" || !demos.empty(),
                      "plan_source 'demo' needs at least one entry under 'demos'");
@@ -149,8 +155,8 @@ ServerConfig LoadServerConfig(const std::string& path) {
   const std::string where = "'" + path + "'";
   try {
     CheckKeys(root,
-              {"server_id", "dds", "views", "image", "encoder", "plan_source", "workers", "limits",
-               "heartbeat_s", "log_level", "defaults", "tasks"},
+              {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle", "workers",
+               "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
               where);
     Read(root, "server_id", &c.server_id, where);
     Read(root, "heartbeat_s", &c.heartbeat_s, where);
@@ -176,9 +182,11 @@ ServerConfig LoadServerConfig(const std::string& path) {
       Read(enc, "side", &c.pixel_side, "encoder");
     }
     if (const YAML::Node plan = root["plan_source"]) {
-      CheckKeys(plan, {"kind", "horizon", "demos"}, "plan_source");
+      CheckKeys(plan, {"kind", "horizon", "demos", "ddim_steps", "guidance"}, "plan_source");
       Read(plan, "kind", &c.plan_source, "plan_source");
       Read(plan, "horizon", &c.horizon, "plan_source");
+      Read(plan, "ddim_steps", &c.ddim_steps, "plan_source");
+      Read(plan, "guidance", &c.guidance, "plan_source");
       if (const YAML::Node demos = plan["demos"]) {
         const fs::path base = fs::absolute(path).parent_path();
         for (const auto& kv : demos) {
@@ -189,6 +197,11 @@ ServerConfig LoadServerConfig(const std::string& path) {
           c.demos[task] = dir.lexically_normal().string();
         }
       }
+    }
+    if (const YAML::Node bundle = root["bundle"]) {
+      fs::path dir = bundle.as<std::string>();
+      if (dir.is_relative()) dir = fs::absolute(path).parent_path() / dir;
+      c.bundle = dir.lexically_normal().string();
     }
     if (const YAML::Node limits = root["limits"]) {
       CheckKeys(limits,

@@ -31,13 +31,20 @@ struct ServerConfig {
   int image_width = 64;
   int image_height = 64;
 
-  /// Encoder: "pixels" (non-learned) with the latent image side.
+  /// Encoder: "pixels" (non-learned) with the latent image side, or "vq" (the bundle's).
   std::string encoder = "pixels";
   int pixel_side = 16;
 
-  /// Plan source: "demo" (key frames of a recorded demonstration).
+  /// Plan source: "demo" (key frames of a recorded demonstration) or "diffusion" (the
+  /// bundle's video model, seeded per episode; needs encoder "vq").
   std::string plan_source = "demo";
   int horizon = 8;
+  /// DDIM steps and guidance of "diffusion"; <= 0 / < 0: the bundle's defaults.
+  int ddim_steps = 0;
+  double guidance = -1.0;
+
+  /// The model bundle folder (docs/model.md) for "vq" and "diffusion".
+  std::string bundle;
   /// Task name -> demonstration folder; "" is the fallback for any task.
   std::map<std::string, std::string> demos;
 

@@ -7,6 +7,7 @@
 
 #include "idl/dds.h"
 #include "idl/dds_error.h"
+#include "reward_server/core/check.h"
 #include "reward_server/model/demo_plan_source.h"
 #include "reward_server/model/image_encoder.h"
 #include "reward_server/service/reward_service.h"
@@ -21,10 +22,9 @@ constexpr int64_t kStopToken = 3;
 }  // namespace
 
 struct ServerNode::Impl {
-  explicit Impl(const ServerConfig& c)
+  Impl(const ServerConfig& c, ServerModels m)
       : config(c),
-        encoder(c.image_width, c.image_height, c.pixel_side),
-        plans(c.demos, c.views, c.horizon, encoder),
+        models(std::move(m)),
         participant(c.dds),
         task_reader(participant, dds::kTaskTopic, dds::QosProfile::kTask),
         observation_reader(participant, dds::kObservationTopic, dds::QosProfile::kObservation),
@@ -33,7 +33,7 @@ struct ServerNode::Impl {
         status_writer(participant, dds::kServerStatusTopic, dds::QosProfile::kStatus),
         stop_condition(participant),
         waitset(participant),
-        service(c, encoder, plans,
+        service(c, *models.encoder, *models.plans,
                 RewardService::Sinks{[this](const msg::Reward& r) { WriteReward(r); },
                                      [this](const msg::Plan& p) { WritePlan(p); },
                                      [this](const EpisodeKey& k) { CloseEpisode(k); }},
@@ -83,7 +83,7 @@ struct ServerNode::Impl {
     msg::ServerStatus st;
     st.server_id = config.server_id;
     st.version = TEVIR_VERSION;
-    st.model_id = "demo:" + encoder.id();
+    st.model_id = model_id;
     st.stamp_ns = msg::NowNs();
     st.uptime_s = static_cast<double>(msg::SteadyNs() - start_ns) * 1e-9;
     st.episodes_active = s.episodes_active;
@@ -105,8 +105,8 @@ struct ServerNode::Impl {
   }
 
   ServerConfig config;
-  PixelEncoder encoder;
-  DemoPlanSource plans;
+  ServerModels models;
+  std::string model_id = config.plan_source + ":" + models.encoder->id();
   dds::Participant participant;
   dds::Reader<msg::Task> task_reader;
   dds::Reader<msg::Observation> observation_reader;
@@ -121,7 +121,24 @@ struct ServerNode::Impl {
   int64_t start_ns = msg::SteadyNs();
 };
 
-ServerNode::ServerNode(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+ServerModels MakeBasicServerModels(const ServerConfig& config) {
+  TEVIR_THROW_UNLESS(config.encoder == "pixels", "encoder '", config.encoder,
+                     "' needs the learned models (MakeServerModels)");
+  TEVIR_THROW_UNLESS(config.plan_source == "demo", "plan_source '", config.plan_source,
+                     "' needs the learned models (MakeServerModels)");
+  ServerModels m;
+  auto encoder =
+      std::make_unique<PixelEncoder>(config.image_width, config.image_height, config.pixel_side);
+  m.plans = std::make_unique<DemoPlanSource>(config.demos, config.views, config.horizon, *encoder);
+  m.encoder = std::move(encoder);
+  return m;
+}
+
+ServerNode::ServerNode(const ServerConfig& config, ServerModels models)
+    : impl_(std::make_unique<Impl>(config, std::move(models))) {}
+
+ServerNode::ServerNode(const ServerConfig& config)
+    : ServerNode(config, MakeBasicServerModels(config)) {}
 
 ServerNode::~ServerNode() = default;
 

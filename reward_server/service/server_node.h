@@ -3,6 +3,8 @@
 #include <atomic>
 #include <memory>
 
+#include "reward_server/model/image_encoder.h"
+#include "reward_server/model/plan_source.h"
 #include "reward_server/service/server_config.h"
 
 namespace tevir {
@@ -10,10 +12,23 @@ namespace tevir {
 /// tevir-server's DDS peer: subscribes to Task and Observation, answers through a
 /// RewardService, publishes Reward, Plan and a ServerStatus heartbeat. Run() serves on the
 /// calling thread (a waitset loop) until Stop() is called.
+/// The encoder and plan source a server uses (built by MakeServerModels in
+/// service/server_models.h, which also knows the learned ones).
+struct ServerModels {
+  std::unique_ptr<ImageEncoder> encoder;
+  std::unique_ptr<PlanSource> plans;
+};
+
+/// The non-learned models of `config` (encoder "pixels", plan source "demo"); throws
+/// InvalidArgument for any other kind. Needs no libtorch.
+ServerModels MakeBasicServerModels(const ServerConfig& config);
+
 class ServerNode {
  public:
-  /// Builds the encoder, plan source, service and DDS entities from `config`.
+  /// Builds the service and DDS entities from `config` around `models`.
   /// Throws InvalidArgument (bad config or model files) or dds::DdsError.
+  ServerNode(const ServerConfig& config, ServerModels models);
+  /// With the non-learned models (MakeBasicServerModels).
   explicit ServerNode(const ServerConfig& config);
   ~ServerNode();
 

@@ -58,17 +58,18 @@ TEST(VqAutoencoderTest, Shapes) {
   EXPECT_THROW(model.Decode({Eigen::VectorXf::Zero(3)}), InvalidArgument);
 }
 
-// A few dozen steps on a small batch lower the reconstruction loss clearly.
+// A hundred steps on a small batch lower the reconstruction loss clearly.
 TEST(VqAutoencoderTest, TrainingLowersLoss) {
   VqConfig c = Small();
-  c.learning_rate = 3e-3;
+  c.learning_rate = 1e-2;
+  c.channels = 32;
   VqAutoencoder model(c, 2);
   const std::vector<RgbImage> images = Frames(3);
   const auto batch = Ptrs(images);
   const double first = model.TrainStep(batch).reconstruction;
   double last = first;
-  for (int i = 0; i < 40; ++i) last = model.TrainStep(batch).reconstruction;
-  EXPECT_LT(last, 0.7 * first) << "first " << first << " last " << last;
+  for (int i = 0; i < 100; ++i) last = model.TrainStep(batch).reconstruction;
+  EXPECT_LT(last, 0.6 * first) << "first " << first << " last " << last;
 }
 
 // The same seed gives the same model; a saved model loads back with identical encodings; bad

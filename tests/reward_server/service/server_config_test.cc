@@ -29,6 +29,27 @@ TEST(ServerConfigTest, PaperDefaults) {
   EXPECT_DOUBLE_EQ(c.ParamsFor("unknown-task").alpha, 0.125);
 }
 
+// The learned models: encoder "vq" and plan source "diffusion" with a bundle path relative to
+// the file, sampler overrides; diffusion without vq, or vq without a bundle, are refused.
+TEST(ServerConfigTest, LoadsLearnedModelKeys) {
+  const std::string path = WriteConfig("learned.yaml", R"(
+bundle: ../models/default
+encoder: {kind: vq}
+plan_source: {kind: diffusion, ddim_steps: 10, guidance: 1.5}
+)");
+  const ServerConfig c = LoadServerConfig(path);
+  EXPECT_EQ(c.encoder, "vq");
+  EXPECT_EQ(c.plan_source, "diffusion");
+  EXPECT_EQ(c.ddim_steps, 10);
+  EXPECT_DOUBLE_EQ(c.guidance, 1.5);
+  EXPECT_EQ(c.bundle, (fs::path(path).parent_path().parent_path() / "models/default").string());
+  EXPECT_THROW(LoadServerConfig(WriteConfig("nobundle.yaml", "encoder: {kind: vq}\n")),
+               InvalidArgument);
+  EXPECT_THROW(
+      LoadServerConfig(WriteConfig("pixdiff.yaml", "bundle: b\nplan_source: {kind: diffusion}\n")),
+      InvalidArgument);
+}
+
 // A YAML file overrides keys; relative demo paths resolve against the file's folder.
 TEST(ServerConfigTest, LoadsYaml) {
   const std::string path = WriteConfig("ok.yaml", R"(

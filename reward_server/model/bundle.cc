@@ -1,0 +1,376 @@
+#include "reward_server/model/bundle.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "reward_server/core/check.h"
+
+namespace tevir {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr const char* kFormat = "tevir-bundle";
+
+// A manifest value at `key` of `section`, with a message that names them.
+template <typename T>
+T Get(const nlohmann::json& section, const std::string& name, const std::string& key) {
+  TEVIR_THROW_UNLESS(section.is_object() && section.contains(key), "manifest: '", name,
+                     "' has no '", key, "'");
+  try {
+    return section.at(key).get<T>();
+  } catch (const nlohmann::json::exception&) {
+    TEVIR_THROW_UNLESS(false, "manifest: '", name, ".", key, "' has the wrong type");
+  }
+  return T{};
+}
+
+const nlohmann::json& Section(const nlohmann::json& m, const std::string& name) {
+  TEVIR_THROW_UNLESS(m.contains(name) && m.at(name).is_object(), "manifest: no '", name,
+                     "' section");
+  return m.at(name);
+}
+
+// Throws unless the manifest's `key` of `name` equals what the weight file holds.
+void Agree(const nlohmann::json& section, const std::string& name, const std::string& key,
+           int64_t actual, const std::string& file) {
+  const auto expected = Get<int64_t>(section, name, key);
+  TEVIR_THROW_UNLESS(expected == actual, "bundle: ", file, " has ", key, " = ", actual,
+                     " but the manifest says ", name, ".", key, " = ", expected);
+}
+
+std::string FileOf(const std::string& dir, const nlohmann::json& section, const std::string& name) {
+  const std::string file = Get<std::string>(section, name, "file");
+  TEVIR_THROW_UNLESS(file.find('/') == std::string::npos && file.find("..") == std::string::npos,
+                     "manifest: ", name, ".file must be a file name in the bundle, got '", file,
+                     "'");
+  const std::string path = (fs::path(dir) / file).string();
+  TEVIR_THROW_UNLESS(fs::exists(path), "bundle '", dir, "': ", name, " file '", file,
+                     "' is missing");
+  return path;
+}
+
+}  // namespace
+
+ModelBundle::ModelBundle(nlohmann::json manifest, std::vector<std::string> views,
+                         std::shared_ptr<const VqAutoencoder> encoder,
+                         std::vector<float> latent_mean, std::vector<float> latent_std,
+                         std::shared_ptr<const LearnedTextEncoder> text,
+                         std::vector<std::string> text_classes,
+                         std::shared_ptr<const VideoDiffusion> video,
+                         std::map<std::string, std::vector<MultiViewLatent>> mean_expert)
+    : manifest_(std::move(manifest)),
+      views_(std::move(views)),
+      encoder_(std::move(encoder)),
+      latent_mean_(std::move(latent_mean)),
+      latent_std_(std::move(latent_std)),
+      text_(std::move(text)),
+      text_classes_(std::move(text_classes)),
+      video_(std::move(video)),
+      mean_expert_(std::move(mean_expert)) {
+  TEVIR_THROW_UNLESS(encoder_ && text_ && video_, "a bundle needs all three models");
+  const VqConfig& e = encoder_->config();
+  const VideoUnetConfig& u = video_->unet_config();
+  TEVIR_THROW_UNLESS(static_cast<int>(latent_mean_.size()) == e.latent_channels &&
+                         latent_std_.size() == latent_mean_.size(),
+                     "latent statistics need one mean and std per latent channel");
+  TEVIR_THROW_UNLESS(u.views == static_cast<int>(views_.size()) &&
+                         u.latent_channels == e.latent_channels && u.grid == e.grid() &&
+                         u.text_dim == text_->dim(),
+                     "the video model's views, latent channels, grid or text size do not fit "
+                     "the encoders");
+  TEVIR_THROW_UNLESS(static_cast<int>(text_classes_.size()) == text_->config().classes,
+                     "one text class name per class is needed");
+  if (!manifest_.contains("sampler"))
+    manifest_["sampler"] = {{"ddim_steps", 20}, {"guidance", 1.0}};
+}
+
+std::string ModelBundle::id() const {
+  const VqConfig& e = encoder_->config();
+  return "tevir-" + std::to_string(e.grid()) + "x" + std::to_string(e.grid()) + "x" +
+         std::to_string(e.latent_channels) + "-u" +
+         std::to_string(video_->unet_config().base_channels) + "-h" + std::to_string(horizon()) +
+         (manifest_.contains("name") ? "-" + manifest_["name"].get<std::string>() : "");
+}
+
+nlohmann::json ModelBundle::Save(const std::string& dir) const {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  TEVIR_THROW_UNLESS(!ec, "cannot create bundle folder '", dir, "': ", ec.message());
+  nlohmann::json m = manifest_;
+  const VqConfig& e = encoder_->config();
+  const VideoUnetConfig& u = video_->unet_config();
+  const DiffusionConfig& d = video_->diffusion_config();
+  const TextEncoderConfig& t = text_->config();
+  m["format"] = kFormat;
+  m["version"] = kBundleVersion;
+  m["image_size"] = e.image_size;
+  m["views"] = views_;
+  m["horizon"] = horizon();
+  m["encoder"] = {{"file", "encoder.pt"},
+                  {"type", "vq"},
+                  {"image_size", e.image_size},
+                  {"channels", e.channels},
+                  {"latent_channels", e.latent_channels},
+                  {"codebook_size", e.codebook_size},
+                  {"downsamples", e.downsamples},
+                  {"grid", e.grid()},
+                  {"parameters", encoder_->parameter_count()}};
+  m["latent"] = {{"grid", e.grid()},
+                 {"channels", e.latent_channels},
+                 {"mean", latent_mean_},
+                 {"std", latent_std_},
+                 {"layout", "per view: cell (y, x) then channel, standardised per channel"}};
+  m["text"] = {{"file", "text.pt"},          {"type", "bow-mlp"},
+               {"max_tokens", t.max_tokens}, {"word_dim", t.word_dim},
+               {"hidden", t.hidden},         {"dim", t.dim},
+               {"classes", text_classes_},   {"vocabulary", text_->tokenizer().ToJson()}};
+  m["video"] = {
+      {"file", "video.pt"},     {"views", u.views},     {"latent_channels", u.latent_channels},
+      {"grid", u.grid},         {"frames", u.frames},   {"base_channels", u.base_channels},
+      {"text_dim", u.text_dim}, {"heads", u.heads},     {"train_timesteps", d.train_timesteps},
+      {"prediction", "v"},      {"schedule", "cosine"}, {"parameters", video_->parameter_count()}};
+  std::vector<std::string> tasks;
+  for (const auto& [task, frames] : mean_expert_) tasks.push_back(task);
+  m["mean_expert"] = {{"file", "mean_expert.f32"}, {"tasks", tasks}, {"frames", horizon()}};
+
+  encoder_->Save((fs::path(dir) / "encoder.pt").string());
+  text_->Save((fs::path(dir) / "text.pt").string());
+  video_->Save((fs::path(dir) / "video.pt").string());
+  {
+    std::ofstream out(fs::path(dir) / "mean_expert.f32", std::ios::binary);
+    for (const auto& [task, frames] : mean_expert_) {
+      TEVIR_THROW_UNLESS(static_cast<int>(frames.size()) == horizon(), "mean expert of ", task,
+                         " has ", frames.size(), " frames");
+      for (const MultiViewLatent& frame : frames) {
+        for (const Eigen::VectorXf& v : frame) {
+          out.write(reinterpret_cast<const char*>(v.data()),
+                    static_cast<std::streamsize>(sizeof(float) * v.size()));
+        }
+      }
+    }
+    TEVIR_THROW_UNLESS(out.good(), "cannot write ", dir, "/mean_expert.f32");
+  }
+  std::ofstream out(fs::path(dir) / "manifest.json");
+  out << m.dump(1) << "\n";
+  TEVIR_THROW_UNLESS(out.good(), "cannot write ", dir, "/manifest.json");
+  return m;
+}
+
+std::shared_ptr<const ModelBundle> ModelBundle::Load(const std::string& dir) {
+  TEVIR_THROW_UNLESS(fs::is_directory(dir), "bundle '", dir, "' is not a folder");
+  const fs::path manifest_path = fs::path(dir) / "manifest.json";
+  TEVIR_THROW_UNLESS(fs::exists(manifest_path), "bundle '", dir, "' has no manifest.json");
+  nlohmann::json m;
+  try {
+    std::ifstream in(manifest_path);
+    m = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    TEVIR_THROW_UNLESS(false, "bundle '", dir, "': manifest.json is not JSON: ", e.what());
+  }
+  TEVIR_THROW_UNLESS(m.is_object() && m.value("format", "") == kFormat, "bundle '", dir,
+                     "': manifest.json is not a tevir bundle manifest (format != '", kFormat, "')");
+  const int version = Get<int>(m, "manifest", "version");
+  TEVIR_THROW_UNLESS(version == kBundleVersion, "bundle '", dir, "' has format version ", version,
+                     "; this tevir reads version ", kBundleVersion);
+
+  std::shared_ptr<ModelBundle> b(new ModelBundle());
+  b->views_ = Get<std::vector<std::string>>(m, "manifest", "views");
+  TEVIR_THROW_UNLESS(!b->views_.empty(), "manifest: 'views' is empty");
+
+  // The image autoencoder.
+  const nlohmann::json& enc = Section(m, "encoder");
+  TEVIR_THROW_UNLESS(Get<std::string>(enc, "encoder", "type") == "vq",
+                     "manifest: encoder.type must be 'vq'");
+  auto vq = std::make_shared<VqAutoencoder>(VqAutoencoder::Load(FileOf(dir, enc, "encoder")));
+  const VqConfig& e = vq->config();
+  Agree(enc, "encoder", "image_size", e.image_size, "encoder.pt");
+  Agree(enc, "encoder", "channels", e.channels, "encoder.pt");
+  Agree(enc, "encoder", "latent_channels", e.latent_channels, "encoder.pt");
+  Agree(enc, "encoder", "codebook_size", e.codebook_size, "encoder.pt");
+  Agree(enc, "encoder", "downsamples", e.downsamples, "encoder.pt");
+  Agree(m, "manifest", "image_size", e.image_size, "encoder.pt");
+  b->encoder_ = vq;
+
+  // The latent statistics.
+  const nlohmann::json& lat = Section(m, "latent");
+  Agree(lat, "latent", "channels", e.latent_channels, "encoder.pt");
+  Agree(lat, "latent", "grid", e.grid(), "encoder.pt");
+  b->latent_mean_ = Get<std::vector<float>>(lat, "latent", "mean");
+  b->latent_std_ = Get<std::vector<float>>(lat, "latent", "std");
+  TEVIR_THROW_UNLESS(static_cast<int>(b->latent_mean_.size()) == e.latent_channels &&
+                         static_cast<int>(b->latent_std_.size()) == e.latent_channels,
+                     "manifest: latent.mean and latent.std need ", e.latent_channels,
+                     " values each");
+  for (float s : b->latent_std_) {
+    TEVIR_THROW_UNLESS(std::isfinite(s) && s > 0, "manifest: latent.std must be positive");
+  }
+
+  // The text encoder.
+  const nlohmann::json& txt = Section(m, "text");
+  TEVIR_THROW_UNLESS(txt.contains("vocabulary"), "manifest: text has no 'vocabulary'");
+  WordTokenizer tokenizer = WordTokenizer::FromJson(txt.at("vocabulary"));
+  b->text_classes_ = Get<std::vector<std::string>>(txt, "text", "classes");
+  TextEncoderConfig tc;
+  tc.max_tokens = Get<int>(txt, "text", "max_tokens");
+  tc.word_dim = Get<int>(txt, "text", "word_dim");
+  tc.hidden = Get<int>(txt, "text", "hidden");
+  tc.dim = Get<int>(txt, "text", "dim");
+  tc.classes = static_cast<int>(b->text_classes_.size());
+  b->text_ = std::make_shared<LearnedTextEncoder>(
+      LearnedTextEncoder::Load(FileOf(dir, txt, "text"), std::move(tokenizer), tc));
+
+  // The video model.
+  const nlohmann::json& vid = Section(m, "video");
+  TEVIR_THROW_UNLESS(Get<std::string>(vid, "video", "prediction") == "v",
+                     "manifest: video.prediction must be 'v'");
+  auto video = std::make_shared<VideoDiffusion>(VideoDiffusion::Load(FileOf(dir, vid, "video")));
+  const VideoUnetConfig& u = video->unet_config();
+  Agree(vid, "video", "views", u.views, "video.pt");
+  Agree(vid, "video", "latent_channels", u.latent_channels, "video.pt");
+  Agree(vid, "video", "grid", u.grid, "video.pt");
+  Agree(vid, "video", "frames", u.frames, "video.pt");
+  Agree(vid, "video", "base_channels", u.base_channels, "video.pt");
+  Agree(vid, "video", "text_dim", u.text_dim, "video.pt");
+  Agree(vid, "video", "heads", u.heads, "video.pt");
+  Agree(vid, "video", "train_timesteps", video->diffusion_config().train_timesteps, "video.pt");
+  Agree(m, "manifest", "horizon", u.frames + 1, "video.pt");
+  TEVIR_THROW_UNLESS(u.views == static_cast<int>(b->views_.size()), "bundle: video.pt has ",
+                     u.views, " views, the manifest lists ", b->views_.size());
+  TEVIR_THROW_UNLESS(u.latent_channels == e.latent_channels && u.grid == e.grid(),
+                     "bundle: video.pt's latent (", u.grid, "x", u.grid, "x", u.latent_channels,
+                     ") does not fit encoder.pt's (", e.grid(), "x", e.grid(), "x",
+                     e.latent_channels, ")");
+  TEVIR_THROW_UNLESS(u.text_dim == b->text_->dim(), "bundle: video.pt takes text of ", u.text_dim,
+                     " values, text.pt gives ", b->text_->dim());
+  b->video_ = video;
+
+  // The mean expert key frames.
+  const nlohmann::json& me = Section(m, "mean_expert");
+  const auto tasks = Get<std::vector<std::string>>(me, "mean_expert", "tasks");
+  Agree(me, "mean_expert", "frames", u.frames + 1, "video.pt");
+  const std::string me_path = FileOf(dir, me, "mean_expert");
+  const size_t per_frame = b->views_.size() * static_cast<size_t>(e.latent_dim());
+  const size_t expected = tasks.size() * static_cast<size_t>(u.frames + 1) * per_frame;
+  TEVIR_THROW_UNLESS(fs::file_size(me_path) == expected * sizeof(float), "bundle: ", me_path,
+                     " has ", fs::file_size(me_path), " bytes, expected ",
+                     expected * sizeof(float));
+  std::ifstream in(me_path, std::ios::binary);
+  for (const std::string& task : tasks) {
+    std::vector<MultiViewLatent>& frames = b->mean_expert_[task];
+    for (int h = 0; h <= u.frames; ++h) {
+      MultiViewLatent frame;
+      for (size_t v = 0; v < b->views_.size(); ++v) {
+        Eigen::VectorXf z(e.latent_dim());
+        in.read(reinterpret_cast<char*>(z.data()),
+                static_cast<std::streamsize>(sizeof(float) * z.size()));
+        frame.push_back(std::move(z));
+      }
+      frames.push_back(std::move(frame));
+    }
+  }
+  TEVIR_THROW_UNLESS(in.good(), "bundle: cannot read ", me_path);
+  const nlohmann::json& s = Section(m, "sampler");
+  Get<int>(s, "sampler", "ddim_steps");
+  Get<double>(s, "sampler", "guidance");
+  b->manifest_ = std::move(m);
+  return b;
+}
+
+MultiViewLatent ModelBundle::EncodeViews(const std::vector<const RgbImage*>& views) const {
+  MultiViewLatent z = encoder_->Encode(views);
+  const int d = encoder_->config().latent_channels;
+  for (Eigen::VectorXf& v : z) {
+    for (int i = 0; i < v.size(); ++i) {
+      v[i] = (v[i] - latent_mean_[i % d]) / latent_std_[i % d];
+    }
+  }
+  return z;
+}
+
+std::vector<RgbImage> ModelBundle::DecodeViews(const MultiViewLatent& latent) const {
+  const int d = encoder_->config().latent_channels;
+  MultiViewLatent raw = latent;
+  for (Eigen::VectorXf& v : raw) {
+    TEVIR_THROW_UNLESS(v.size() == latent_dim(), "a latent has ", v.size(), " values, expected ",
+                       latent_dim());
+    for (int i = 0; i < v.size(); ++i) v[i] = v[i] * latent_std_[i % d] + latent_mean_[i % d];
+  }
+  return encoder_->Decode(encoder_->Snap(raw));
+}
+
+SampleOptions ModelBundle::default_sampling() const {
+  SampleOptions o;
+  o.ddim_steps = manifest_["sampler"]["ddim_steps"].get<int>();
+  o.guidance = manifest_["sampler"]["guidance"].get<double>();
+  return o;
+}
+
+std::vector<MultiViewLatent> ModelBundle::GeneratePlan(const MultiViewLatent& first,
+                                                       const std::string& text,
+                                                       const SampleOptions& options) const {
+  TEVIR_THROW_UNLESS(first.size() == views_.size(), "the first frame has ", first.size(),
+                     " views, the bundle takes ", views_.size());
+  std::vector<float> flat;
+  flat.reserve(views_.size() * static_cast<size_t>(latent_dim()));
+  for (const Eigen::VectorXf& v : first) {
+    TEVIR_THROW_UNLESS(v.size() == latent_dim(), "a first-frame latent has ", v.size(),
+                       " values, expected ", latent_dim());
+    flat.insert(flat.end(), v.data(), v.data() + v.size());
+  }
+  const std::vector<float> video = video_->Sample(flat, EmbedText(text), options);
+  std::vector<MultiViewLatent> plan{first};
+  const size_t frame = flat.size();
+  for (int h = 1; h < horizon(); ++h) {
+    MultiViewLatent z;
+    for (size_t v = 0; v < views_.size(); ++v) {
+      const float* p = video.data() + (h - 1) * frame + v * static_cast<size_t>(latent_dim());
+      z.push_back(Eigen::Map<const Eigen::VectorXf>(p, latent_dim()));
+    }
+    plan.push_back(std::move(z));
+  }
+  return plan;
+}
+
+const std::vector<MultiViewLatent>* ModelBundle::mean_expert(const std::string& task) const {
+  auto it = mean_expert_.find(task);
+  return it == mean_expert_.end() ? nullptr : &it->second;
+}
+
+BundleImageEncoder::BundleImageEncoder(std::shared_ptr<const ModelBundle> bundle)
+    : bundle_(std::move(bundle)) {
+  TEVIR_THROW_UNLESS(bundle_ != nullptr, "BundleImageEncoder needs a bundle");
+}
+
+Eigen::VectorXf BundleImageEncoder::Encode(const RgbImage& image) const {
+  return bundle_->EncodeViews({&image})[0];
+}
+
+MultiViewLatent BundleImageEncoder::EncodeViews(const std::vector<const RgbImage*>& views) const {
+  return bundle_->EncodeViews(views);
+}
+
+DiffusionPlanSource::DiffusionPlanSource(std::shared_ptr<const ModelBundle> bundle,
+                                         SampleOptions options)
+    : bundle_(std::move(bundle)), options_(options) {
+  TEVIR_THROW_UNLESS(bundle_ != nullptr, "DiffusionPlanSource needs a bundle");
+}
+
+PlanFrames DiffusionPlanSource::MakePlan(const PlanRequest& request) const {
+  TEVIR_THROW_UNLESS(request.first_latent != nullptr, "a diffusion plan needs the first latent");
+  SampleOptions options = options_;
+  options.seed = request.seed;
+  PlanFrames plan;
+  plan.latents = bundle_->GeneratePlan(*request.first_latent, request.text, options);
+  for (size_t h = 0; h < plan.latents.size(); ++h) {
+    if (h == 0 && request.first_images != nullptr) {
+      plan.images.push_back(*request.first_images);
+    } else {
+      plan.images.push_back(bundle_->DecodeViews(plan.latents[h]));
+    }
+  }
+  plan.model_id = bundle_->id();
+  return plan;
+}
+
+}  // namespace tevir

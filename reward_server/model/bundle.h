@@ -1,0 +1,121 @@
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "reward_server/core/multi_view.h"
+#include "reward_server/model/image_encoder.h"
+#include "reward_server/model/plan_source.h"
+#include "reward_server/model/rgb_image.h"
+#include "reward_server/model/text_encoder.h"
+#include "reward_server/model/video_diffusion.h"
+#include "reward_server/model/vq_autoencoder.h"
+
+namespace tevir {
+
+/// The bundle format version this code writes and reads (docs/model.md).
+inline constexpr int kBundleVersion = 1;
+
+/// A trained TeViR model on disk (docs/model.md, "Bundle"): a folder with manifest.json and the
+/// weight files it names (encoder.pt, text.pt, video.pt, mean_expert.f32).
+///
+/// The latent space everything shares is the autoencoder's quantised grid, standardised per
+/// channel with the training set's mean and std (manifest "latent"): the server's encoder
+/// returns it, the video model generates in it, and the reward compares in it. A frame's
+/// latent per view is grid²·D floats, cell-major.
+///
+/// Immutable after Load; every method may be called from several threads at once.
+class ModelBundle {
+ public:
+  /// Reads and checks `dir`: the manifest's format and version, that every file exists, and
+  /// that every weight file's sizes agree with the manifest and with each other. Throws
+  /// InvalidArgument naming the file and what is wrong.
+  static std::shared_ptr<const ModelBundle> Load(const std::string& dir);
+
+  /// Assembles a bundle from trained parts (for tevir-train); `manifest` supplies the "tasks",
+  /// "training" and "sampler" sections, the rest is filled from the parts.
+  ModelBundle(nlohmann::json manifest, std::vector<std::string> views,
+              std::shared_ptr<const VqAutoencoder> encoder, std::vector<float> latent_mean,
+              std::vector<float> latent_std, std::shared_ptr<const LearnedTextEncoder> text,
+              std::vector<std::string> text_classes, std::shared_ptr<const VideoDiffusion> video,
+              std::map<std::string, std::vector<MultiViewLatent>> mean_expert);
+  /// Writes the folder (created if needed) and returns the manifest it wrote.
+  nlohmann::json Save(const std::string& dir) const;
+
+  const nlohmann::json& manifest() const { return manifest_; }
+  const std::vector<std::string>& views() const { return views_; }
+  int image_size() const { return encoder_->config().image_size; }
+  int horizon() const { return video_->unet_config().frames + 1; }
+  /// Floats of one view's latent.
+  int latent_dim() const { return encoder_->config().latent_dim(); }
+  std::string id() const;
+
+  /// Standardised latents of one observation's views (view order; image_size square).
+  MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views) const;
+  /// Images of one frame's latents (per view); generated latents are snapped to the codebook
+  /// first.
+  std::vector<RgbImage> DecodeViews(const MultiViewLatent& latent) const;
+  /// The text embedding of an instruction.
+  std::vector<float> EmbedText(const std::string& text) const { return text_->Embed(text); }
+  /// H frames: the first frame's latent, then H−1 generated ones. Throws InvalidArgument for a
+  /// first latent of the wrong shape.
+  std::vector<MultiViewLatent> GeneratePlan(const MultiViewLatent& first, const std::string& text,
+                                            const SampleOptions& options) const;
+  /// The sampler settings the manifest recommends (its "sampler" section).
+  SampleOptions default_sampling() const;
+  /// The task's mean expert key frames over the training data (a baseline), or nullptr.
+  const std::vector<MultiViewLatent>* mean_expert(const std::string& task) const;
+  /// The tasks the text encoder was trained on, in class order.
+  const std::vector<std::string>& text_classes() const { return text_classes_; }
+  const LearnedTextEncoder& text_encoder() const { return *text_; }
+  const VideoDiffusion& video() const { return *video_; }
+  const VqAutoencoder& autoencoder() const { return *encoder_; }
+
+ private:
+  ModelBundle() = default;
+  nlohmann::json manifest_;
+  std::vector<std::string> views_;
+  std::shared_ptr<const VqAutoencoder> encoder_;
+  std::vector<float> latent_mean_;
+  std::vector<float> latent_std_;
+  std::shared_ptr<const LearnedTextEncoder> text_;
+  std::vector<std::string> text_classes_;
+  std::shared_ptr<const VideoDiffusion> video_;
+  std::map<std::string, std::vector<MultiViewLatent>> mean_expert_;
+};
+
+/// The server's "vq" encoder: the bundle's standardised latents.
+class BundleImageEncoder final : public ImageEncoder {
+ public:
+  explicit BundleImageEncoder(std::shared_ptr<const ModelBundle> bundle);
+  std::string id() const override { return bundle_->id(); }
+  int input_width() const override { return bundle_->image_size(); }
+  int input_height() const override { return bundle_->image_size(); }
+  int latent_dim() const override { return bundle_->latent_dim(); }
+  Eigen::VectorXf Encode(const RgbImage& image) const override;
+  MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views) const override;
+
+ private:
+  std::shared_ptr<const ModelBundle> bundle_;
+};
+
+/// The server's "diffusion" plan source: the bundle's video model, seeded per episode, with
+/// the plan frames decoded to images.
+class DiffusionPlanSource final : public PlanSource {
+ public:
+  DiffusionPlanSource(std::shared_ptr<const ModelBundle> bundle, SampleOptions options);
+  int horizon() const override { return bundle_->horizon(); }
+  /// Needs request.first_latent (from a BundleImageEncoder); the request's seed replaces
+  /// options.seed.
+  PlanFrames MakePlan(const PlanRequest& request) const override;
+
+ private:
+  std::shared_ptr<const ModelBundle> bundle_;
+  SampleOptions options_;
+};
+
+}  // namespace tevir

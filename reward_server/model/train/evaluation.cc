@@ -1,0 +1,260 @@
+#include "reward_server/model/train/evaluation.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "reward_server/core/check.h"
+#include "reward_server/model/bundle.h"
+#include "reward_server/model/paraphrases.h"
+#include "reward_server/model/train/expert_dataset.h"
+#include "sim_bridge/collector.h"
+
+namespace tevir {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+double Cosine(const Eigen::VectorXf& a, const Eigen::VectorXf& b) {
+  const double na = a.norm(), nb = b.norm();
+  return na > 0 && nb > 0 ? a.dot(b) / (na * nb) : 0.0;
+}
+
+// Mean over views of the cosine of two frames' latents.
+double FrameCosine(const MultiViewLatent& a, const MultiViewLatent& b) {
+  double sum = 0;
+  for (size_t v = 0; v < a.size(); ++v) sum += Cosine(a[v], b[v]);
+  return sum / static_cast<double>(a.size());
+}
+
+double Psnr(const RgbImage& a, const RgbImage& b) {
+  double se = 0;
+  for (size_t p = 0; p < a.pixels.size(); ++p) {
+    const double d = (a.pixels[p] - b.pixels[p]) / 255.0;
+    se += d * d;
+  }
+  return 10 * std::log10(1.0 / std::max(se / static_cast<double>(a.pixels.size()), 1e-10));
+}
+
+double FramePsnr(const std::vector<RgbImage>& a, const std::vector<RgbImage>& b) {
+  double sum = 0;
+  for (size_t v = 0; v < a.size(); ++v) sum += Psnr(a[v], b[v]);
+  return sum / static_cast<double>(a.size());
+}
+
+// A column per key frame, the views stacked; a row of real frames above a row of generated.
+void WriteContactSheet(const std::string& path, const std::string& title,
+                       const std::vector<std::vector<RgbImage>>& real,
+                       const std::vector<std::vector<RgbImage>>& generated) {
+  const int s = real[0][0].width, views = static_cast<int>(real[0].size());
+  const int frames = static_cast<int>(real.size()), label = 70, header = 28, gap = 6;
+  cv::Mat sheet(header + 2 * views * s + gap, label + frames * s, CV_8UC3,
+                cv::Scalar(255, 255, 255));
+  cv::putText(sheet, title, {4, 19}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
+  const auto paste = [&](const RgbImage& im, int x, int y) {
+    cv::Mat rgb(im.height, im.width, CV_8UC3, const_cast<uint8_t*>(im.pixels.data()));
+    cv::Mat bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    bgr.copyTo(sheet(cv::Rect(x, y, im.width, im.height)));
+  };
+  for (int h = 0; h < frames; ++h) {
+    for (int v = 0; v < views; ++v) {
+      paste(real[h][v], label + h * s, header + v * s);
+      paste(generated[h][v], label + h * s, header + views * s + gap + v * s);
+    }
+  }
+  cv::putText(sheet, "real", {4, header + views * s / 2}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0},
+              1, cv::LINE_AA);
+  cv::putText(sheet, "model", {4, header + views * s + gap + views * s / 2},
+              cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  TEVIR_THROW_UNLESS(cv::imwrite(path, sheet), "cannot write ", path);
+}
+
+struct Sums {
+  std::vector<double> model, first, mean;  // per frame index
+  double model_psnr = 0, first_psnr = 0, mean_psnr = 0;
+  int count = 0;
+};
+
+double MeanFrom1(const std::vector<double>& per_frame) {
+  double s = 0;
+  for (size_t h = 1; h < per_frame.size(); ++h) s += per_frame[h];
+  return s / static_cast<double>(per_frame.size() - 1);
+}
+
+}  // namespace
+
+nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
+  TEVIR_THROW_UNLESS(!options.out_dir.empty(), "an output folder (--out) is needed");
+  TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
+  const auto bundle = ModelBundle::Load(options.bundle_dir);
+  const int horizon = bundle->horizon();
+  std::vector<std::string> tasks = options.tasks;
+  if (tasks.empty()) tasks = bundle->text_classes();
+  for (const std::string& task : tasks) {
+    TEVIR_THROW_UNLESS(bundle->mean_expert(task) != nullptr, "the bundle was not trained on '",
+                       task, "'");
+  }
+  fs::create_directories(options.out_dir);
+  std::string data = options.data_dir;
+  if (data.empty()) {
+    data = (fs::path(options.out_dir) / "episodes").string();
+    sim::CollectOptions c;
+    c.tasks = tasks;
+    c.episodes = options.episodes;
+    c.first_seed = options.first_seed;
+    c.image_size = bundle->image_size();
+    c.out_dir = data;
+    log << "[eval] collecting " << options.episodes << " held-out expert episodes per task (seeds "
+        << options.first_seed << "..) into " << data << "\n"
+        << std::flush;
+    sim::CollectDataset(c);
+  }
+  const auto episodes = ListExpertDataset(data, tasks);
+  const auto para = LoadParaphrases(options.paraphrases);
+  const SampleOptions sampling = bundle->default_sampling();
+
+  nlohmann::json metrics;
+  metrics["bundle"] = options.bundle_dir;
+  metrics["episodes_per_task"] = options.episodes;
+  metrics["first_seed"] = options.first_seed;
+  metrics["heldout_text"] = options.heldout_text;
+  metrics["sampler"] = {{"ddim_steps", sampling.ddim_steps}, {"guidance", sampling.guidance}};
+  double plan_ms_sum = 0;
+  int plans = 0;
+  std::map<std::string, Sums> sums;
+  std::map<std::string, int> index_in_task;
+  for (const ExpertEpisode& e : episodes) {
+    const int i = index_in_task[e.task]++;
+    if (i >= options.episodes) continue;
+    const auto& heldout = para.at(e.task).heldout;
+    const std::string text = options.heldout_text && !heldout.empty()
+                                 ? heldout[static_cast<size_t>(i) % heldout.size()]
+                                 : para.at(e.task).train.front();
+    const auto key = LoadKeyFrames(e, bundle->views(), horizon);
+    std::vector<MultiViewLatent> real;
+    for (const auto& frame : key) {
+      std::vector<const RgbImage*> views;
+      for (const RgbImage& im : frame) views.push_back(&im);
+      real.push_back(bundle->EncodeViews(views));
+    }
+    // The plan, seeded by the episode, and its pictures.
+    SampleOptions o = sampling;
+    o.seed = e.seed;
+    const auto start = Clock::now();
+    const auto plan = bundle->GeneratePlan(real[0], text, o);
+    std::vector<std::vector<RgbImage>> plan_images{key[0]};
+    for (int h = 1; h < horizon; ++h) plan_images.push_back(bundle->DecodeViews(plan[h]));
+    plan_ms_sum += Ms(start);
+    ++plans;
+    const auto& mean = *bundle->mean_expert(e.task);
+    const auto first_images = bundle->DecodeViews(real[0]);
+    Sums& s = sums[e.task];
+    s.model.resize(horizon);
+    s.first.resize(horizon);
+    s.mean.resize(horizon);
+    for (int h = 0; h < horizon; ++h) {
+      s.model[h] += FrameCosine(plan[h], real[h]);
+      s.first[h] += FrameCosine(real[0], real[h]);
+      s.mean[h] += h == 0 ? 1.0 : FrameCosine(mean[h], real[h]);
+      if (h == 0) continue;
+      s.model_psnr += FramePsnr(plan_images[h], key[h]);
+      s.first_psnr += FramePsnr(first_images, key[h]);
+      s.mean_psnr += FramePsnr(bundle->DecodeViews(mean[h]), key[h]);
+    }
+    ++s.count;
+    if (i == 0) {
+      WriteContactSheet((fs::path(options.out_dir) / ("contact-" + e.task + ".png")).string(),
+                        e.task + " seed " + std::to_string(e.seed) + ": \"" + text + "\"", key,
+                        plan_images);
+    }
+  }
+  double overall[6] = {0, 0, 0, 0, 0, 0};
+  int beating = 0;
+  for (const std::string& task : tasks) {
+    Sums& s = sums.at(task);
+    const double n = s.count, frames = n * (horizon - 1);
+    for (auto* v : {&s.model, &s.first, &s.mean})
+      for (double& x : *v) x /= n;
+    const double values[6] = {MeanFrom1(s.model),    MeanFrom1(s.first),    MeanFrom1(s.mean),
+                              s.model_psnr / frames, s.first_psnr / frames, s.mean_psnr / frames};
+    metrics["tasks"][task] = {{"model_cosine", values[0]},
+                              {"repeat_first_cosine", values[1]},
+                              {"mean_expert_cosine", values[2]},
+                              {"model_psnr", values[3]},
+                              {"repeat_first_psnr", values[4]},
+                              {"mean_expert_psnr", values[5]},
+                              {"per_frame_cosine", s.model},
+                              {"per_frame_repeat_first_cosine", s.first},
+                              {"per_frame_mean_expert_cosine", s.mean},
+                              {"episodes", s.count}};
+    const bool beats = values[0] > values[1] && values[0] > values[2];
+    beating += beats;
+    for (int k = 0; k < 6; ++k) overall[k] += values[k] / static_cast<double>(tasks.size());
+    log << "[eval] " << task << ": cosine model " << values[0] << ", repeat-first " << values[1]
+        << ", mean-expert " << values[2] << (beats ? "  (beats both)" : "") << "\n";
+  }
+  metrics["overall"] = {
+      {"model_cosine", overall[0]},       {"repeat_first_cosine", overall[1]},
+      {"mean_expert_cosine", overall[2]}, {"model_psnr", overall[3]},
+      {"repeat_first_psnr", overall[4]},  {"mean_expert_psnr", overall[5]},
+      {"tasks_beating_both", beating},    {"plan_ms", plan_ms_sum / std::max(1, plans)}};
+  log << "[eval] the model beats both baselines on " << beating << " of " << tasks.size()
+      << " tasks\n";
+  std::ofstream out(fs::path(options.out_dir) / "metrics.json");
+  out << metrics.dump(1) << "\n";
+  TEVIR_THROW_UNLESS(out.good(), "cannot write ", options.out_dir, "/metrics.json");
+  return metrics;
+}
+
+nlohmann::json BenchmarkPlan(const std::string& bundle_dir, int runs) {
+  TEVIR_THROW_UNLESS(runs >= 1, "runs must be >= 1");
+  const auto bundle = ModelBundle::Load(bundle_dir);
+  const SampleOptions sampling = bundle->default_sampling();
+  // A first observation: decoded mean expert frame 0 of the first task, so the input is a
+  // realistic picture without needing the sim.
+  const std::string task = bundle->text_classes().front();
+  const auto images = bundle->DecodeViews((*bundle->mean_expert(task))[0]);
+  std::vector<const RgbImage*> views;
+  for (const RgbImage& im : images) views.push_back(&im);
+  double encode = 0, sample = 0, decode = 0, worst = 0;
+  for (int r = -1; r < runs; ++r) {
+    const auto t0 = Clock::now();
+    const MultiViewLatent first = bundle->EncodeViews(views);
+    const double e = Ms(t0);
+    SampleOptions o = sampling;
+    o.seed = static_cast<uint64_t>(r + 1);
+    const auto t1 = Clock::now();
+    const auto plan = bundle->GeneratePlan(first, bundle->manifest()["tasks"][task]["text"], o);
+    const double s = Ms(t1);
+    const auto t2 = Clock::now();
+    for (int h = 1; h < bundle->horizon(); ++h) bundle->DecodeViews(plan[h]);
+    const double d = Ms(t2);
+    if (r < 0) continue;  // warm-up
+    encode += e;
+    sample += s;
+    decode += d;
+    worst = std::max(worst, e + s + d);
+  }
+  return {{"bundle", bundle_dir},
+          {"runs", runs},
+          {"ddim_steps", sampling.ddim_steps},
+          {"guidance", sampling.guidance},
+          {"encode_ms", encode / runs},
+          {"sample_ms", sample / runs},
+          {"decode_ms", decode / runs},
+          {"plan_ms", (encode + sample + decode) / runs},
+          {"plan_ms_max", worst}};
+}
+
+}  // namespace tevir

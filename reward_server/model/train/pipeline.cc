@@ -1,0 +1,637 @@
+#include "reward_server/model/train/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <thread>
+
+#include "reward_server/core/check.h"
+#include "reward_server/model/bundle.h"
+#include "reward_server/model/paraphrases.h"
+#include "reward_server/model/train/evaluation.h"
+#include "reward_server/model/train/expert_dataset.h"
+#include "reward_server/model/train/loss_plot.h"
+#include "reward_server/model/train/model_card.h"
+#include "sim_bridge/collector.h"
+#include "sim_bridge/tasks/task.h"
+
+namespace tevir {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+nlohmann::json ReadJson(const fs::path& path) {
+  std::ifstream in(path);
+  TEVIR_THROW_UNLESS(in.good(), "cannot read ", path.string());
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    TEVIR_THROW_UNLESS(false, path.string(), " is not JSON: ", e.what());
+  }
+  return {};
+}
+
+// Writes through a temporary file and a rename, so a kill leaves the old or the new file.
+void WriteJson(const fs::path& path, const nlohmann::json& j) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    out << j.dump(1) << "\n";
+    TEVIR_THROW_UNLESS(out.good(), "cannot write ", tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
+// A deterministic generator per (seed, stage, step): resuming draws exactly what one
+// uninterrupted run would have drawn.
+std::mt19937_64 StepRng(uint64_t seed, uint64_t stage, uint64_t step) {
+  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32),
+                    static_cast<uint32_t>(stage), static_cast<uint32_t>(step)};
+  return std::mt19937_64(seq);
+}
+
+uint64_t StepSeed(uint64_t seed, uint64_t stage, uint64_t step) {
+  return StepRng(seed, stage, step)();
+}
+
+std::string Eta(double seconds) {
+  char text[32];
+  if (seconds >= 60) {
+    std::snprintf(text, sizeof(text), "%dm%02ds", static_cast<int>(seconds) / 60,
+                  static_cast<int>(seconds) % 60);
+  } else {
+    std::snprintf(text, sizeof(text), "%.0fs", seconds);
+  }
+  return text;
+}
+
+// Progress and checkpoint bookkeeping of one training stage (work_dir/<stage>/state.json).
+struct StageState {
+  int step = 0;
+  std::vector<double> losses;
+  double wall_s = 0.0;
+  nlohmann::json ToJson() const { return {{"step", step}, {"losses", losses}, {"wall_s", wall_s}}; }
+  static StageState FromJson(const nlohmann::json& j) {
+    StageState s;
+    s.step = j.at("step").get<int>();
+    s.losses = j.at("losses").get<std::vector<double>>();
+    s.wall_s = j.at("wall_s").get<double>();
+    return s;
+  }
+};
+
+struct Pipeline {
+  const TrainConfig& config;
+  std::ostream& log;
+  std::vector<std::string> tasks;
+  fs::path work;
+  int steps_this_run = 0;
+
+  bool Budget() const {
+    return config.stop_after_steps < 0 || steps_this_run < config.stop_after_steps;
+  }
+  bool Done(const std::string& stage) const { return fs::exists(work / stage / "done.json"); }
+  void MarkDone(const std::string& stage, const nlohmann::json& summary) const {
+    WriteJson(work / stage / "done.json", summary);
+  }
+
+  std::string DataDir() const {
+    return config.data_dir.empty() ? (work / "dataset").string() : config.data_dir;
+  }
+
+  // Stage 1: the expert dataset (collected unless given).
+  void Dataset() {
+    if (!config.data_dir.empty() || Done("dataset")) return;
+    log << "[dataset] collecting " << config.episodes << " expert episodes of " << tasks.size()
+        << " tasks into " << DataDir() << "\n";
+    const auto start = Clock::now();
+    sim::CollectOptions c;
+    c.tasks = tasks;
+    c.episodes = config.episodes;
+    c.first_seed = config.first_seed;
+    c.image_size = config.vq.image_size;
+    c.out_dir = DataDir();
+    const auto summary = sim::CollectDataset(c, [&](const std::string& task, int done, int total) {
+      if (done == total)
+        log << "[dataset] " << task << " " << done << "/" << total << "\n" << std::flush;
+    });
+    nlohmann::json j = {{"wall_s", Seconds(start)}};
+    for (const auto& s : summary) {
+      j["tasks"][s.task] = {
+          {"episodes", s.episodes}, {"successes", s.successes}, {"frames", s.frames}};
+    }
+    MarkDone("dataset", j);
+  }
+
+  // Stage 2: the image autoencoder. Trains on every episode but the last of each task, whose
+  // frames measure the reconstruction PSNR.
+  std::shared_ptr<VqAutoencoder> Encoder(const std::vector<ExpertEpisode>& episodes) {
+    const fs::path dir = work / "encoder";
+    fs::create_directories(dir);
+    if (Done("encoder"))
+      return std::make_shared<VqAutoencoder>(VqAutoencoder::Load((dir / "model.pt").string()));
+    std::vector<RgbImage> train, heldout;
+    for (size_t i = 0; i < episodes.size(); ++i) {
+      const bool last_of_task =
+          i + 1 == episodes.size() || episodes[i + 1].task != episodes[i].task;
+      const bool first_of_task = i == 0 || episodes[i - 1].task != episodes[i].task;
+      auto frames = LoadFrames(episodes[i], config.views, config.vq_stride);
+      auto& into = (last_of_task && !first_of_task) ? heldout : train;
+      std::move(frames.begin(), frames.end(), std::back_inserter(into));
+    }
+    if (heldout.empty()) heldout = train;
+    log << "[encoder] " << train.size() << " training images, " << heldout.size()
+        << " held-out images\n";
+    StageState state;
+    std::shared_ptr<VqAutoencoder> model;
+    if (fs::exists(dir / "state.json")) {
+      state = StageState::FromJson(ReadJson(dir / "state.json"));
+      model = std::make_shared<VqAutoencoder>(VqAutoencoder::Load((dir / "model.pt").string()));
+      model->LoadOptimizer((dir / "optimizer.pt").string());
+      log << "[encoder] resuming at step " << state.step << "\n";
+    } else {
+      model = std::make_shared<VqAutoencoder>(config.vq, config.seed);
+      log << "[encoder] " << model->parameter_count() << " parameters\n";
+    }
+    const auto checkpoint = [&] {
+      model->Save((dir / "model.pt").string());
+      model->SaveOptimizer((dir / "optimizer.pt").string());
+      WriteJson(dir / "state.json", state.ToJson());
+    };
+    auto mark = Clock::now();
+    const auto run_start = Clock::now();
+    const int run_first = state.step;
+    while (state.step < config.vq_steps) {
+      if (!Budget()) {
+        state.wall_s += Seconds(mark);
+        checkpoint();
+        return nullptr;
+      }
+      auto rng = StepRng(config.seed, 2, static_cast<uint64_t>(state.step));
+      std::uniform_int_distribution<size_t> pick(0, train.size() - 1);
+      std::vector<const RgbImage*> batch;
+      for (int b = 0; b < config.vq_batch; ++b) batch.push_back(&train[pick(rng)]);
+      state.losses.push_back(model->TrainStep(batch).reconstruction);
+      ++state.step;
+      ++steps_this_run;
+      if (state.step % config.log_every == 0 || state.step == config.vq_steps) {
+        const double rate = (state.step - run_first) / std::max(1e-9, Seconds(run_start));
+        log << "[encoder] step " << state.step << "/" << config.vq_steps << " reconstruction "
+            << state.losses.back() << " (" << rate << " steps/s, eta "
+            << Eta((config.vq_steps - state.step) / std::max(rate, 1e-9)) << ")\n"
+            << std::flush;
+      }
+      if (state.step % config.checkpoint_every == 0) {
+        state.wall_s += Seconds(mark);
+        mark = Clock::now();
+        checkpoint();
+      }
+    }
+    state.wall_s += Seconds(mark);
+    checkpoint();
+    // Reconstruction PSNR of the held-out frames.
+    double psnr_sum = 0;
+    for (size_t i = 0; i < heldout.size(); i += 48) {
+      std::vector<const RgbImage*> batch;
+      for (size_t j = i; j < std::min(heldout.size(), i + 48); ++j) batch.push_back(&heldout[j]);
+      const auto back = model->Decode(model->Encode(batch));
+      for (size_t j = 0; j < batch.size(); ++j) {
+        double se = 0;
+        for (size_t p = 0; p < back[j].pixels.size(); ++p) {
+          const double d = (back[j].pixels[p] - batch[j]->pixels[p]) / 255.0;
+          se += d * d;
+        }
+        psnr_sum += 10 * std::log10(1.0 / std::max(se / back[j].pixels.size(), 1e-10));
+      }
+    }
+    const double psnr = psnr_sum / heldout.size();
+    WriteLossPlot((dir / "loss.png").string(), "image autoencoder: reconstruction MSE",
+                  state.losses);
+    log << "[encoder] held-out reconstruction PSNR " << psnr << " dB\n";
+    MarkDone("encoder", {{"heldout_psnr_db", psnr},
+                         {"heldout_images", heldout.size()},
+                         {"train_images", train.size()},
+                         {"steps", state.step},
+                         {"final_loss", state.losses.back()},
+                         {"parameters", model->parameter_count()},
+                         {"wall_s", state.wall_s}});
+    return model;
+  }
+
+  // Stage 3: the text encoder, on the training paraphrases; the held-out ones measure it.
+  std::shared_ptr<LearnedTextEncoder> Text(const std::map<std::string, TaskParaphrases>& para) {
+    const fs::path dir = work / "text";
+    fs::create_directories(dir);
+    std::vector<std::string> corpus, texts;
+    std::vector<int> labels;
+    for (size_t k = 0; k < tasks.size(); ++k) {
+      for (const std::string& s : para.at(tasks[k]).train) {
+        corpus.push_back(s);
+        texts.push_back(s);
+        labels.push_back(static_cast<int>(k));
+      }
+    }
+    TextEncoderConfig tc = config.text;
+    tc.classes = static_cast<int>(tasks.size());
+    WordTokenizer tokenizer = WordTokenizer::Build(corpus);
+    if (Done("text")) {
+      return std::make_shared<LearnedTextEncoder>(
+          LearnedTextEncoder::Load((dir / "model.pt").string(), tokenizer, tc));
+    }
+    // Short enough to rerun from the start when interrupted.
+    const auto start = Clock::now();
+    auto model = std::make_shared<LearnedTextEncoder>(tokenizer, tc, config.seed);
+    std::vector<double> losses;
+    for (int step = 0; step < config.text_steps; ++step) {
+      losses.push_back(model->TrainStep(texts, labels, StepSeed(config.seed, 3, step)));
+    }
+    int correct = 0, total = 0, train_correct = 0;
+    for (size_t k = 0; k < tasks.size(); ++k) {
+      for (const std::string& s : para.at(tasks[k]).heldout) {
+        correct += model->Classify(s) == static_cast<int>(k);
+        ++total;
+      }
+    }
+    for (size_t i = 0; i < texts.size(); ++i)
+      train_correct += model->Classify(texts[i]) == labels[i];
+    model->Save((dir / "model.pt").string());
+    WriteLossPlot((dir / "loss.png").string(), "text encoder: task cross-entropy", losses);
+    const double accuracy = total ? static_cast<double>(correct) / total : 0.0;
+    log << "[text] " << config.text_steps << " steps, loss " << losses.back()
+        << ", held-out paraphrases classified " << correct << "/" << total << "\n";
+    MarkDone("text", {{"steps", config.text_steps},
+                      {"final_loss", losses.back()},
+                      {"train_accuracy", static_cast<double>(train_correct) / texts.size()},
+                      {"heldout_accuracy", accuracy},
+                      {"heldout_paraphrases", total},
+                      {"vocabulary", tokenizer.size()},
+                      {"wall_s", Seconds(start)}});
+    return model;
+  }
+
+  // The standardised key-frame latents of every episode: clips[e] = H frames of V·latent_dim.
+  struct Clips {
+    std::vector<std::vector<float>> frames;  // per episode, H × frame_size
+    std::vector<float> mean, std;            // per latent channel, of the raw latents
+  };
+  Clips EncodeClips(const VqAutoencoder& vq, const std::vector<ExpertEpisode>& episodes) {
+    Clips c;
+    const int d = vq.config().latent_channels;
+    std::vector<double> sum(d, 0.0), sq(d, 0.0);
+    size_t count = 0;
+    for (const ExpertEpisode& e : episodes) {
+      const auto key = LoadKeyFrames(e, config.views, config.horizon);
+      std::vector<const RgbImage*> images;
+      for (const auto& frame : key)
+        for (const RgbImage& im : frame) images.push_back(&im);
+      std::vector<float> clip;
+      for (const Eigen::VectorXf& z : vq.Encode(images)) {
+        for (int i = 0; i < z.size(); ++i) {
+          sum[i % d] += z[i];
+          sq[i % d] += static_cast<double>(z[i]) * z[i];
+        }
+        count += static_cast<size_t>(z.size() / d);
+        clip.insert(clip.end(), z.data(), z.data() + z.size());
+      }
+      c.frames.push_back(std::move(clip));
+    }
+    for (int k = 0; k < d; ++k) {
+      const double mean = sum[k] / count;
+      c.mean.push_back(static_cast<float>(mean));
+      c.std.push_back(static_cast<float>(std::sqrt(std::max(sq[k] / count - mean * mean, 1e-8))));
+    }
+    for (auto& clip : c.frames) {
+      for (size_t i = 0; i < clip.size(); ++i) clip[i] = (clip[i] - c.mean[i % d]) / c.std[i % d];
+    }
+    return c;
+  }
+
+  // Stage 4: the video diffusion model on the clips, conditioned on the frozen text encoder.
+  std::shared_ptr<VideoDiffusion> Diffusion(const Clips& clips,
+                                            const std::vector<ExpertEpisode>& episodes,
+                                            const LearnedTextEncoder& text,
+                                            const std::map<std::string, TaskParaphrases>& para) {
+    const fs::path dir = work / "diffusion";
+    fs::create_directories(dir);
+    if (Done("diffusion"))
+      return std::make_shared<VideoDiffusion>(VideoDiffusion::Load((dir / "model.pt").string()));
+    VideoUnetConfig u = config.unet;
+    u.views = static_cast<int>(config.views.size());
+    u.latent_channels = config.vq.latent_channels;
+    u.grid = config.vq.grid();
+    u.frames = config.horizon - 1;
+    u.text_dim = text.dim();
+    std::map<std::string, std::vector<std::vector<float>>> embeddings;
+    for (const std::string& task : tasks) {
+      for (const std::string& s : para.at(task).train) embeddings[task].push_back(text.Embed(s));
+    }
+    StageState state;
+    std::shared_ptr<VideoDiffusion> model;
+    if (fs::exists(dir / "state.json")) {
+      state = StageState::FromJson(ReadJson(dir / "state.json"));
+      model = std::make_shared<VideoDiffusion>(VideoDiffusion::Load((dir / "model.pt").string()));
+      model->LoadOptimizer((dir / "optimizer.pt").string());
+      log << "[diffusion] resuming at step " << state.step << "\n";
+    } else {
+      model = std::make_shared<VideoDiffusion>(u, config.diffusion, config.seed);
+      log << "[diffusion] " << model->parameter_count() << " parameters, " << clips.frames.size()
+          << " training videos\n";
+    }
+    const auto checkpoint = [&] {
+      model->Save((dir / "model.pt").string());
+      model->SaveOptimizer((dir / "optimizer.pt").string());
+      WriteJson(dir / "state.json", state.ToJson());
+    };
+    const size_t frame = static_cast<size_t>(u.frame_size());
+    auto mark = Clock::now();
+    const auto run_start = Clock::now();
+    const int run_first = state.step;
+    while (state.step < config.diffusion_steps) {
+      if (!Budget()) {
+        state.wall_s += Seconds(mark);
+        checkpoint();
+        return nullptr;
+      }
+      auto rng = StepRng(config.seed, 4, static_cast<uint64_t>(state.step));
+      std::uniform_int_distribution<size_t> pick(0, clips.frames.size() - 1);
+      VideoBatch batch;
+      batch.batch = config.diffusion_batch;
+      for (int b = 0; b < batch.batch; ++b) {
+        const size_t e = pick(rng);
+        const std::vector<float>& clip = clips.frames[e];
+        batch.first.insert(batch.first.end(), clip.begin(), clip.begin() + frame);
+        batch.target.insert(batch.target.end(), clip.begin() + frame, clip.end());
+        const auto& options = embeddings.at(episodes[e].task);
+        const auto& chosen =
+            options[std::uniform_int_distribution<size_t>(0, options.size() - 1)(rng)];
+        batch.text.insert(batch.text.end(), chosen.begin(), chosen.end());
+      }
+      state.losses.push_back(model->TrainStep(batch, rng()));
+      ++state.step;
+      ++steps_this_run;
+      if (state.step % config.log_every == 0 || state.step == config.diffusion_steps) {
+        const double rate = (state.step - run_first) / std::max(1e-9, Seconds(run_start));
+        double recent = 0;
+        const size_t n =
+            std::min<size_t>(state.losses.size(), static_cast<size_t>(config.log_every));
+        for (size_t i = state.losses.size() - n; i < state.losses.size(); ++i)
+          recent += state.losses[i];
+        log << "[diffusion] step " << state.step << "/" << config.diffusion_steps << " loss "
+            << recent / n << " (" << rate << " steps/s, eta "
+            << Eta((config.diffusion_steps - state.step) / std::max(rate, 1e-9)) << ")\n"
+            << std::flush;
+      }
+      if (state.step % config.checkpoint_every == 0) {
+        state.wall_s += Seconds(mark);
+        mark = Clock::now();
+        checkpoint();
+      }
+    }
+    state.wall_s += Seconds(mark);
+    checkpoint();
+    WriteLossPlot((dir / "loss.png").string(), "video diffusion: v-prediction MSE", state.losses);
+    double tail = 0;
+    const size_t n = std::min<size_t>(state.losses.size(), 100);
+    for (size_t i = state.losses.size() - n; i < state.losses.size(); ++i) tail += state.losses[i];
+    MarkDone("diffusion", {{"steps", state.step},
+                           {"first_loss", state.losses.front()},
+                           {"final_loss_mean100", tail / n},
+                           {"parameters", model->parameter_count()},
+                           {"videos", clips.frames.size()},
+                           {"wall_s", state.wall_s}});
+    return model;
+  }
+
+  bool Run() {
+    const auto pipeline_start = Clock::now();
+    Dataset();
+    const auto episodes = ListExpertDataset(DataDir(), tasks);
+    log << "[data] " << episodes.size() << " episodes from " << DataDir() << "\n";
+    const auto para = LoadParaphrases(config.paraphrases);
+    for (const std::string& task : tasks) {
+      TEVIR_THROW_UNLESS(para.count(task), config.paraphrases, " has no paraphrases for ", task);
+    }
+    auto vq = Encoder(episodes);
+    if (!vq) return false;
+    auto text = Text(para);
+    const Clips clips = EncodeClips(*vq, episodes);
+    auto video = Diffusion(clips, episodes, *text, para);
+    if (!video) return false;
+
+    // Stage 5: the bundle, staged in the work folder, with each task's mean expert key frames.
+    const fs::path staged = work / "bundle";
+    if (!Done("bundle")) {
+      std::map<std::string, std::vector<MultiViewLatent>> mean_expert;
+      std::map<std::string, int> counts;
+      const size_t per_view = static_cast<size_t>(vq->config().latent_dim());
+      for (size_t e = 0; e < episodes.size(); ++e) {
+        auto& frames = mean_expert[episodes[e].task];
+        if (frames.empty()) {
+          frames.assign(config.horizon,
+                        MultiViewLatent(config.views.size(), Eigen::VectorXf::Zero(per_view)));
+        }
+        for (int h = 0; h < config.horizon; ++h) {
+          for (size_t v = 0; v < config.views.size(); ++v) {
+            const float* p = clips.frames[e].data() + (h * config.views.size() + v) * per_view;
+            frames[h][v] += Eigen::Map<const Eigen::VectorXf>(p, per_view);
+          }
+        }
+        ++counts[episodes[e].task];
+      }
+      for (auto& [task, frames] : mean_expert) {
+        for (auto& frame : frames)
+          for (auto& v : frame) v /= static_cast<float>(counts[task]);
+      }
+      nlohmann::json manifest;
+      manifest["name"] = config.name;
+      manifest["sampler"] = {{"ddim_steps", config.sampler.ddim_steps},
+                             {"guidance", config.sampler.guidance}};
+      for (const std::string& task : tasks) {
+        manifest["tasks"][task] = {{"text", para.at(task).train.front()},
+                                   {"training_episodes", counts[task]}};
+      }
+      std::vector<uint64_t> seeds;
+      for (const auto& e : episodes) seeds.push_back(e.seed);
+      std::sort(seeds.begin(), seeds.end());
+      seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+      manifest["training"] = {{"recipe", config.Recipe()},
+                              {"data",
+                               {{"dir", DataDir()},
+                                {"episodes", episodes.size()},
+                                {"seeds", seeds},
+                                {"source", "tevir-sim collect (scripted experts)"}}},
+                              {"encoder", ReadJson(work / "encoder" / "done.json")},
+                              {"text", ReadJson(work / "text" / "done.json")},
+                              {"diffusion", ReadJson(work / "diffusion" / "done.json")}};
+      const ModelBundle bundle(manifest, config.views, vq, clips.mean, clips.std, text, tasks,
+                               video, mean_expert);
+      bundle.Save(staged.string());
+      MarkDone("bundle", {{"dir", staged.string()}});
+      log << "[bundle] staged in " << staged.string() << "\n";
+    }
+
+    // Stage 6: evaluation on held-out seeds and paraphrases.
+    if (!Done("eval")) {
+      EvalOptions e;
+      e.bundle_dir = staged.string();
+      e.out_dir = (work / "eval").string();
+      e.paraphrases = config.paraphrases;
+      e.tasks = tasks;
+      e.episodes = config.eval_episodes;
+      e.first_seed = config.eval_first_seed;
+      const auto metrics = EvaluateBundle(e, log);
+      MarkDone("eval", {{"overall", metrics["overall"]}});
+    }
+
+    // Stage 7: the finished bundle and its model card.
+    fs::create_directories(config.out_dir);
+    for (const auto& entry : fs::directory_iterator(staged)) {
+      fs::copy_file(entry.path(), fs::path(config.out_dir) / entry.path().filename(),
+                    fs::copy_options::overwrite_existing);
+    }
+    const fs::path card = fs::path(config.out_dir) / "card";
+    fs::create_directories(card);
+    for (const char* stage : {"encoder", "text", "diffusion"}) {
+      fs::copy_file(work / stage / "loss.png", card / (std::string(stage) + "-loss.png"),
+                    fs::copy_options::overwrite_existing);
+    }
+    for (const auto& entry : fs::directory_iterator(work / "eval")) {
+      if (entry.path().extension() == ".png" || entry.path().filename() == "metrics.json") {
+        fs::copy_file(entry.path(), card / entry.path().filename(),
+                      fs::copy_options::overwrite_existing);
+      }
+    }
+    WriteModelCard(config.out_dir, ReadJson(fs::path(config.out_dir) / "manifest.json"),
+                   ReadJson(work / "eval" / "metrics.json"));
+    log << "[done] bundle in " << config.out_dir << " (this call: " << Eta(Seconds(pipeline_start))
+        << ")\n";
+    return true;
+  }
+};
+
+}  // namespace
+
+TrainConfig TrainConfig::Default() {
+  TrainConfig c;
+  c.vq.channels = 32;
+  c.vq.latent_channels = 8;
+  c.vq.codebook_size = 256;
+  c.unet.base_channels = 48;
+  c.sampler.ddim_steps = 20;
+  return c;
+}
+
+TrainConfig TrainConfig::Tiny() {
+  TrainConfig c;
+  c.name = "tiny";
+  c.tasks = {"drawer-open", "button-press"};
+  c.episodes = 2;
+  c.vq.channels = 8;
+  c.vq.latent_channels = 4;
+  c.vq.codebook_size = 16;
+  c.vq_steps = 20;
+  c.vq_batch = 8;
+  c.vq_stride = 4;
+  c.text.word_dim = 8;
+  c.text.hidden = 16;
+  c.text.dim = 8;
+  c.text_steps = 20;
+  c.unet.base_channels = 8;
+  c.unet.heads = 2;
+  c.diffusion.train_timesteps = 100;
+  c.diffusion.learning_rate = 1e-3;
+  c.diffusion.ema_decay = 0.5;
+  c.diffusion_steps = 30;
+  c.diffusion_batch = 4;
+  c.sampler.ddim_steps = 4;
+  c.checkpoint_every = 10;
+  c.log_every = 10;
+  c.eval_episodes = 1;
+  return c;
+}
+
+nlohmann::json TrainConfig::Recipe() const {
+  return {{"tasks", tasks},
+          {"episodes", episodes},
+          {"first_seed", first_seed},
+          {"data_dir", data_dir},
+          {"views", views},
+          {"horizon", horizon},
+          {"seed", seed},
+          {"encoder",
+           {{"channels", vq.channels},
+            {"latent_channels", vq.latent_channels},
+            {"codebook_size", vq.codebook_size},
+            {"downsamples", vq.downsamples},
+            {"commitment", vq.commitment},
+            {"learning_rate", vq.learning_rate},
+            {"steps", vq_steps},
+            {"batch", vq_batch},
+            {"stride", vq_stride}}},
+          {"text",
+           {{"max_tokens", text.max_tokens},
+            {"word_dim", text.word_dim},
+            {"hidden", text.hidden},
+            {"dim", text.dim},
+            {"word_dropout", text.word_dropout},
+            {"learning_rate", text.learning_rate},
+            {"steps", text_steps}}},
+          {"diffusion",
+           {{"base_channels", unet.base_channels},
+            {"heads", unet.heads},
+            {"train_timesteps", diffusion.train_timesteps},
+            {"cond_dropout", diffusion.cond_dropout},
+            {"learning_rate", diffusion.learning_rate},
+            {"ema_decay", diffusion.ema_decay},
+            {"steps", diffusion_steps},
+            {"batch", diffusion_batch}}},
+          {"sampler", {{"ddim_steps", sampler.ddim_steps}, {"guidance", sampler.guidance}}},
+          {"eval", {{"episodes", eval_episodes}, {"first_seed", eval_first_seed}}}};
+}
+
+void TrainConfig::Validate() const {
+  TEVIR_THROW_UNLESS(!work_dir.empty(), "a work folder (--work) is needed");
+  TEVIR_THROW_UNLESS(!out_dir.empty(), "an output bundle folder (--out) is needed");
+  TEVIR_THROW_UNLESS(horizon >= 2, "horizon must be >= 2");
+  TEVIR_THROW_UNLESS(episodes >= 1 && eval_episodes >= 1, "episodes must be >= 1");
+  TEVIR_THROW_UNLESS(vq_steps >= 1 && text_steps >= 1 && diffusion_steps >= 1,
+                     "every stage needs at least one step");
+  TEVIR_THROW_UNLESS(vq_batch >= 1 && diffusion_batch >= 1 && vq_stride >= 1,
+                     "batches and stride must be >= 1");
+  TEVIR_THROW_UNLESS(checkpoint_every >= 1 && log_every >= 1,
+                     "checkpoint_every and log_every must be >= 1");
+  for (const std::string& task : tasks) {
+    TEVIR_THROW_UNLESS(sim::MakeTask(task) != nullptr, "unknown task '", task, "'");
+  }
+  vq.Validate();
+  text.Validate();
+  diffusion.Validate();
+}
+
+bool RunPipeline(const TrainConfig& config, std::ostream& log) {
+  config.Validate();
+  Pipeline p{config, log, config.tasks.empty() ? sim::AllTaskNames() : config.tasks,
+             fs::path(config.work_dir)};
+  fs::create_directories(p.work);
+  // A work folder belongs to one recipe: resuming with another would mix two models.
+  const fs::path recipe = p.work / "recipe.json";
+  if (fs::exists(recipe)) {
+    TEVIR_THROW_UNLESS(ReadJson(recipe) == config.Recipe(), "work folder '", config.work_dir,
+                       "' was started with another recipe (", recipe.string(),
+                       "); use a fresh --work folder or the same options");
+  } else {
+    WriteJson(recipe, config.Recipe());
+  }
+  return p.Run();
+}
+
+}  // namespace tevir

@@ -1,0 +1,69 @@
+#pragma once
+
+#include <cstdint>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "reward_server/model/text_encoder.h"
+#include "reward_server/model/video_diffusion.h"
+#include "reward_server/model/vq_autoencoder.h"
+
+namespace tevir {
+
+/// Everything `tevir-train run` needs (docs/model.md, "Training pipeline"). Default() is the
+/// shipped bundle's recipe; Tiny() runs in seconds for tests.
+struct TrainConfig {
+  std::string work_dir;  ///< checkpoints and stage outputs; a rerun resumes from here
+  /// Expert dataset (docs/dataset.md); empty: the dataset stage collects one into
+  /// work_dir/dataset with the sim (seeds first_seed .. first_seed + episodes − 1).
+  std::string data_dir;
+  std::string out_dir;  ///< where the finished bundle goes
+  std::string paraphrases = "models/text/paraphrases.json";
+  std::string name = "default";
+  std::vector<std::string> tasks;  ///< empty: all eleven
+  int episodes = 30;
+  uint64_t first_seed = 0;
+  std::vector<std::string> views = {"left", "top", "close"};
+  int horizon = 8;
+  uint64_t seed = 1;
+
+  VqConfig vq;
+  int vq_steps = 1500;
+  int vq_batch = 32;
+  int vq_stride = 2;  ///< every stride-th frame of every episode trains the autoencoder
+
+  TextEncoderConfig text;
+  int text_steps = 300;
+
+  VideoUnetConfig unet;
+  DiffusionConfig diffusion;
+  int diffusion_steps = 4000;
+  int diffusion_batch = 16;
+  SampleOptions sampler;  ///< recorded in the manifest as the bundle's default
+
+  int checkpoint_every = 200;  ///< training steps between checkpoints
+  int log_every = 50;
+  int eval_episodes = 10;
+  uint64_t eval_first_seed = 1000;
+
+  /// Stop (after a checkpoint) once this many training steps ran in this call; −1: never.
+  /// Interrupting and resuming gives the same weights as one run.
+  int stop_after_steps = -1;
+
+  static TrainConfig Default();
+  static TrainConfig Tiny();
+  /// The recipe (everything that changes the result), as recorded in the manifest.
+  nlohmann::json Recipe() const;
+  void Validate() const;
+};
+
+/// Runs dataset → encoder → text → diffusion → bundle → evaluation → card, skipping stages
+/// that are done and resuming an interrupted one from its last checkpoint. Returns true when
+/// the bundle is finished, false when it stopped early (stop_after_steps). Throws
+/// InvalidArgument for a bad config or data, or when work_dir holds another recipe.
+bool RunPipeline(const TrainConfig& config, std::ostream& log);
+
+}  // namespace tevir

@@ -1,0 +1,41 @@
+#include "reward_server/service/server_models.h"
+
+#include <spdlog/spdlog.h>
+
+#include "reward_server/core/check.h"
+#include "reward_server/model/bundle.h"
+#include "reward_server/model/demo_plan_source.h"
+
+namespace tevir {
+
+ServerModels MakeServerModels(const ServerConfig& config) {
+  config.Validate();
+  if (config.encoder == "pixels") return MakeBasicServerModels(config);
+  const auto bundle = ModelBundle::Load(config.bundle);
+  TEVIR_THROW_UNLESS(
+      bundle->image_size() == config.image_width && bundle->image_size() == config.image_height,
+      "bundle '", config.bundle, "' takes ", bundle->image_size(), "x", bundle->image_size(),
+      " images, the config says ", config.image_width, "x", config.image_height);
+  TEVIR_THROW_UNLESS(bundle->views() == config.views, "bundle '", config.bundle,
+                     "' was trained on other views (or another order) than the config's");
+  ServerModels m;
+  auto encoder = std::make_unique<BundleImageEncoder>(bundle);
+  if (config.plan_source == "diffusion") {
+    TEVIR_THROW_UNLESS(bundle->horizon() == config.horizon, "bundle '", config.bundle,
+                       "' makes plans of H = ", bundle->horizon(), ", the config says ",
+                       config.horizon);
+    SampleOptions options = bundle->default_sampling();
+    if (config.ddim_steps > 0) options.ddim_steps = config.ddim_steps;
+    if (config.guidance >= 0) options.guidance = config.guidance;
+    m.plans = std::make_unique<DiffusionPlanSource>(bundle, options);
+    spdlog::info("model bundle {} ({}), DDIM {} steps, guidance {}", config.bundle, bundle->id(),
+                 options.ddim_steps, options.guidance);
+  } else {
+    m.plans =
+        std::make_unique<DemoPlanSource>(config.demos, config.views, config.horizon, *encoder);
+  }
+  m.encoder = std::move(encoder);
+  return m;
+}
+
+}  // namespace tevir

@@ -1,0 +1,131 @@
+// tevir-train: the model pipeline (docs/model.md).
+//
+//   tevir-train run --work DIR --out BUNDLE [--data DATASET] [--tiny] [--seed S] ...
+//       dataset → image autoencoder → text encoder → video diffusion → bundle → evaluation,
+//       resumable: rerun the same command after an interruption.
+//   tevir-train eval --bundle DIR --out DIR [--first-seed 1000] [--episodes 10] [--tasks ...]
+//       generated key frames against the real expert's on held-out seeds and paraphrases.
+//   tevir-train bench --bundle DIR [--runs 20] [--json]
+//       plan generation time (encode the first observation, sample, decode).
+
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "reward_server/core/check.h"
+#include "reward_server/model/train/evaluation.h"
+#include "reward_server/model/train/pipeline.h"
+#include "sim_bridge/tasks/task.h"
+
+namespace {
+
+std::vector<std::string> ParseTasks(const std::string& spec) {
+  if (spec.empty() || spec == "all") return {};
+  std::vector<std::string> out;
+  std::stringstream in(spec);
+  std::string name;
+  const auto& known = tevir::sim::AllTaskNames();
+  while (std::getline(in, name, ',')) {
+    TEVIR_THROW_UNLESS(std::find(known.begin(), known.end(), name) != known.end(), "unknown task '",
+                       name, "'");
+    out.push_back(name);
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tevir-train: trains and evaluates TeViR model bundles"};
+  app.require_subcommand(1);
+
+  auto* run = app.add_subcommand("run", "train a bundle (resumable)");
+  std::string work, out, data, tasks, paraphrases = "models/text/paraphrases.json";
+  bool tiny = false;
+  int64_t seed = -1, vq_steps = -1, diffusion_steps = -1, episodes = -1, eval_episodes = -1,
+          stop_after = -1;
+  run->add_option("--work", work, "checkpoints and stage outputs")->required();
+  run->add_option("--out", out, "the finished bundle folder")->required();
+  run->add_option("--data", data, "an existing expert dataset (default: collect one)");
+  run->add_option("--tasks", tasks, "all or a comma-separated list");
+  run->add_option("--paraphrases", paraphrases, "instructions file");
+  run->add_flag("--tiny", tiny, "the seconds-long preset for tests");
+  run->add_option("--seed", seed, "training seed");
+  run->add_option("--episodes", episodes, "expert episodes per task to collect");
+  run->add_option("--encoder-steps", vq_steps, "image autoencoder steps");
+  run->add_option("--diffusion-steps", diffusion_steps, "video model steps");
+  run->add_option("--eval-episodes", eval_episodes, "held-out episodes per task");
+  run->add_option("--stop-after-steps", stop_after,
+                  "stop after this many training steps (a checkpoint; rerun to resume)");
+
+  auto* eval = app.add_subcommand("eval", "evaluate a bundle on held-out seeds and paraphrases");
+  tevir::EvalOptions eo;
+  std::string eval_tasks;
+  bool train_text = false;
+  eval->add_option("--bundle", eo.bundle_dir, "bundle folder")->required();
+  eval->add_option("--out", eo.out_dir, "output folder")->required();
+  eval->add_option("--first-seed", eo.first_seed, "first held-out seed");
+  eval->add_option("--episodes", eo.episodes, "episodes per task");
+  eval->add_option("--tasks", eval_tasks, "all or a comma-separated list");
+  eval->add_option("--data", eo.data_dir, "an existing dataset of the held-out seeds");
+  eval->add_option("--paraphrases", eo.paraphrases, "instructions file");
+  eval->add_flag("--paper-text", train_text, "condition on the paper's instruction instead");
+
+  auto* bench = app.add_subcommand("bench", "time plan generation");
+  std::string bench_bundle;
+  int runs = 20;
+  bool json = false;
+  bench->add_option("--bundle", bench_bundle, "bundle folder")->required();
+  bench->add_option("--runs", runs, "timed plans");
+  bench->add_flag("--json", json, "print JSON");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*run) {
+      tevir::TrainConfig c = tiny ? tevir::TrainConfig::Tiny() : tevir::TrainConfig::Default();
+      c.work_dir = work;
+      c.out_dir = out;
+      c.data_dir = data;
+      c.paraphrases = paraphrases;
+      if (!tasks.empty()) c.tasks = ParseTasks(tasks);
+      if (seed >= 0) c.seed = static_cast<uint64_t>(seed);
+      if (episodes > 0) c.episodes = static_cast<int>(episodes);
+      if (vq_steps > 0) c.vq_steps = static_cast<int>(vq_steps);
+      if (diffusion_steps > 0) c.diffusion_steps = static_cast<int>(diffusion_steps);
+      if (eval_episodes > 0) c.eval_episodes = static_cast<int>(eval_episodes);
+      c.stop_after_steps = static_cast<int>(stop_after);
+      const bool finished = tevir::RunPipeline(c, std::cout);
+      if (!finished) {
+        std::cout << "stopped after " << stop_after << " steps; rerun the same command to resume\n";
+        return 3;
+      }
+      return 0;
+    }
+    if (*eval) {
+      eo.tasks = ParseTasks(eval_tasks);
+      eo.heldout_text = !train_text;
+      tevir::EvaluateBundle(eo, std::cout);
+      std::cout << "metrics in " << eo.out_dir << "/metrics.json\n";
+      return 0;
+    }
+    const nlohmann::json r = tevir::BenchmarkPlan(bench_bundle, runs);
+    if (json) {
+      std::cout << r.dump() << "\n";
+    } else {
+      std::printf(
+          "plan generation (%s, %d runs, DDIM %d steps, guidance %.1f):\n"
+          "  encode %.1f ms, sample %.1f ms, decode %.1f ms: %.1f ms per plan (max %.1f)\n",
+          bench_bundle.c_str(), runs, r["ddim_steps"].get<int>(), r["guidance"].get<double>(),
+          r["encode_ms"].get<double>(), r["sample_ms"].get<double>(), r["decode_ms"].get<double>(),
+          r["plan_ms"].get<double>(), r["plan_ms_max"].get<double>());
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "tevir-train: " << e.what() << "\n";
+    return 2;
+  }
+}

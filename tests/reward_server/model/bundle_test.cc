@@ -1,0 +1,171 @@
+#include "reward_server/model/bundle.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "clients/synthetic_scene.h"
+#include "reward_server/core/check.h"
+#include "tests/support/small_bundle.h"
+
+namespace tevir {
+namespace fs = std::filesystem;
+namespace {
+
+const std::vector<std::string> kViews = {"left", "top", "close"};
+
+class BundleTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("tevir_bundle_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    MakeSmallBundle()->Save(dir_.string());
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  nlohmann::json Manifest() const {
+    std::ifstream in(dir_ / "manifest.json");
+    return nlohmann::json::parse(in);
+  }
+  void WriteManifest(const nlohmann::json& m) const {
+    std::ofstream(dir_ / "manifest.json") << m.dump();
+  }
+  // Loading must fail with a message containing `needle`.
+  void ExpectRefused(const std::string& needle) const {
+    try {
+      ModelBundle::Load(dir_.string());
+      FAIL() << "bundle accepted; expected an error with '" << needle << "'";
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  }
+
+  fs::path dir_;
+};
+
+std::vector<RgbImage> Scene() {
+  return SyntheticScene(4).Render(SyntheticScene(4).ExpertState(0.0));
+}
+
+// A saved bundle loads back: manifest fields, latents of the right shape, plans of H frames
+// whose frame 0 is the first observation, decoded images, seeded plans repeat.
+TEST_F(BundleTest, SaveLoadRoundTrip) {
+  const auto bundle = ModelBundle::Load(dir_.string());
+  EXPECT_EQ(bundle->horizon(), 8);
+  EXPECT_EQ(bundle->views(), kViews);
+  EXPECT_EQ(bundle->latent_dim(), 256);
+  EXPECT_EQ(bundle->default_sampling().ddim_steps, 3);
+  EXPECT_EQ(bundle->manifest()["version"], kBundleVersion);
+  ASSERT_NE(bundle->mean_expert("drawer-open"), nullptr);
+  EXPECT_FLOAT_EQ((*bundle->mean_expert("button-press"))[7][2][5], 0.5f);
+  EXPECT_EQ(bundle->mean_expert("door-open"), nullptr);
+  const auto images = Scene();
+  std::vector<const RgbImage*> views;
+  for (const RgbImage& im : images) views.push_back(&im);
+  const MultiViewLatent first = bundle->EncodeViews(views);
+  ASSERT_EQ(first.size(), 3u);
+  EXPECT_EQ(first[0].size(), 256);
+  const auto original = MakeSmallBundle();
+  EXPECT_TRUE(first[1].isApprox(original->EncodeViews(views)[1]));
+  SampleOptions o = bundle->default_sampling();
+  o.seed = 5;
+  const auto plan = bundle->GeneratePlan(first, "Open a drawer.", o);
+  ASSERT_EQ(plan.size(), 8u);
+  EXPECT_EQ(plan[0][2], first[2]);
+  EXPECT_EQ(plan[7][1].size(), 256);
+  EXPECT_EQ(plan[3][0], bundle->GeneratePlan(first, "Open a drawer.", o)[3][0]);
+  EXPECT_EQ(plan[3][0], original->GeneratePlan(first, "Open a drawer.", o)[3][0]);
+  const auto decoded = bundle->DecodeViews(plan[4]);
+  ASSERT_EQ(decoded.size(), 3u);
+  EXPECT_EQ(decoded[0].width, 64);
+  EXPECT_THROW(bundle->GeneratePlan({first[0]}, "x", o), InvalidArgument);
+}
+
+// The server adapters: the encoder gives the bundle's latents, the plan source seeds by
+// episode and returns H latents and images.
+TEST_F(BundleTest, ServerAdapters) {
+  const auto bundle = ModelBundle::Load(dir_.string());
+  const BundleImageEncoder encoder(bundle);
+  EXPECT_EQ(encoder.input_width(), 64);
+  EXPECT_EQ(encoder.latent_dim(), 256);
+  const auto images = Scene();
+  std::vector<const RgbImage*> views;
+  for (const RgbImage& im : images) views.push_back(&im);
+  const MultiViewLatent z = encoder.EncodeViews(views);
+  EXPECT_TRUE(z[0].isApprox(encoder.Encode(images[0])));
+  const DiffusionPlanSource plans(bundle, bundle->default_sampling());
+  EXPECT_EQ(plans.horizon(), 8);
+  const PlanRequest request{"drawer-open", "Open a drawer.", 9, &images, &z};
+  const PlanFrames a = plans.MakePlan(request);
+  ASSERT_EQ(a.latents.size(), 8u);
+  ASSERT_EQ(a.images.size(), 8u);
+  EXPECT_EQ(a.images[0][1].pixels, images[1].pixels);
+  EXPECT_EQ(a.images[5].size(), 3u);
+  EXPECT_EQ(a.latents[6][0], plans.MakePlan(request).latents[6][0]);
+  const PlanRequest other{"drawer-open", "Open a drawer.", 10, &images, &z};
+  EXPECT_NE(a.latents[6][0], plans.MakePlan(other).latents[6][0]);
+  EXPECT_NE(a.model_id.find("tevir-8x8x4"), std::string::npos) << a.model_id;
+  const PlanRequest no_latent{"drawer-open", "Open a drawer.", 9, &images, nullptr};
+  EXPECT_THROW(plans.MakePlan(no_latent), InvalidArgument);
+}
+
+TEST_F(BundleTest, RefusesMissingOrForeignManifest) {
+  fs::remove(dir_ / "manifest.json");
+  ExpectRefused("has no manifest.json");
+  std::ofstream(dir_ / "manifest.json") << "{ not json";
+  ExpectRefused("not JSON");
+  std::ofstream(dir_ / "manifest.json") << R"({"format": "something-else"})";
+  ExpectRefused("not a tevir bundle manifest");
+  EXPECT_THROW(ModelBundle::Load((dir_ / "nowhere").string()), InvalidArgument);
+}
+
+TEST_F(BundleTest, RefusesOtherVersion) {
+  nlohmann::json m = Manifest();
+  m["version"] = 99;
+  WriteManifest(m);
+  ExpectRefused("format version 99");
+}
+
+TEST_F(BundleTest, RefusesMissingWeights) {
+  fs::remove(dir_ / "video.pt");
+  ExpectRefused("video file 'video.pt' is missing");
+}
+
+TEST_F(BundleTest, RefusesSizesThatDisagree) {
+  nlohmann::json m = Manifest();
+  m["video"]["base_channels"] = 16;
+  WriteManifest(m);
+  ExpectRefused("video.pt has base_channels = 8 but the manifest says video.base_channels = 16");
+  m = Manifest();
+  m["video"]["base_channels"] = 8;
+  m["encoder"]["latent_channels"] = 5;
+  WriteManifest(m);
+  ExpectRefused("encoder.latent_channels = 5");
+  m["encoder"]["latent_channels"] = 4;
+  m["latent"]["mean"] = {0.0, 1.0};
+  WriteManifest(m);
+  ExpectRefused("latent.mean and latent.std need 4 values");
+}
+
+TEST_F(BundleTest, RefusesCorruptWeights) {
+  fs::copy_file(dir_ / "text.pt", dir_ / "video.pt", fs::copy_options::overwrite_existing);
+  ExpectRefused("not a tevir video model");
+}
+
+TEST_F(BundleTest, RefusesTruncatedBaselines) {
+  fs::resize_file(dir_ / "mean_expert.f32", 100);
+  ExpectRefused("mean_expert.f32 has 100 bytes");
+}
+
+TEST_F(BundleTest, RefusesFilesOutsideTheBundle) {
+  nlohmann::json m = Manifest();
+  m["text"]["file"] = "../text.pt";
+  WriteManifest(m);
+  ExpectRefused("must be a file name in the bundle");
+}
+
+}  // namespace
+}  // namespace tevir

@@ -1,0 +1,150 @@
+#include "reward_server/model/train/pipeline.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "reward_server/core/check.h"
+#include "reward_server/model/bundle.h"
+
+namespace tevir {
+namespace fs = std::filesystem;
+namespace {
+
+nlohmann::json ReadJson(const fs::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+double Mean(const std::vector<double>& v, size_t from, size_t to) {
+  double s = 0;
+  for (size_t i = from; i < to; ++i) s += v[i];
+  return s / static_cast<double>(to - from);
+}
+
+// One tiny pipeline run shared by the tests (it collects its own small dataset with the sim).
+class PipelineTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = fs::temp_directory_path() / ("tevir_pipeline_" + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    TrainConfig c = Tiny("first");
+    std::ostringstream log;
+    finished_ = RunPipeline(c, log);
+    log_ = log.str();
+  }
+  static void TearDownTestSuite() { fs::remove_all(root_); }
+
+  static TrainConfig Tiny(const std::string& name) {
+    TrainConfig c = TrainConfig::Tiny();
+    c.paraphrases = std::string(TEVIR_SOURCE_DIR) + "/models/text/paraphrases.json";
+    c.work_dir = (root_ / name / "work").string();
+    c.out_dir = (root_ / name / "bundle").string();
+    if (name != "first") c.data_dir = (root_ / "first" / "work" / "dataset").string();
+    return c;
+  }
+
+  static inline fs::path root_;
+  static inline bool finished_ = false;
+  static inline std::string log_;
+};
+
+// The tiny run goes through every stage and leaves a loadable bundle with its model card,
+// loss curves, evaluation metrics of the shape and contact sheets.
+TEST_F(PipelineTest, TinyRunProducesBundle) {
+  ASSERT_TRUE(finished_) << log_;
+  const fs::path out = root_ / "first" / "bundle";
+  const auto bundle = ModelBundle::Load(out.string());
+  EXPECT_EQ(bundle->horizon(), 8);
+  EXPECT_EQ(bundle->text_classes(), (std::vector<std::string>{"drawer-open", "button-press"}));
+  const nlohmann::json& training = bundle->manifest()["training"];
+  EXPECT_EQ(training["data"]["episodes"], 4);
+  EXPECT_EQ(training["recipe"]["seed"], 1);
+  for (const char* f :
+       {"README.md", "card/encoder-loss.png", "card/text-loss.png", "card/diffusion-loss.png",
+        "card/metrics.json", "card/contact-drawer-open.png", "card/contact-button-press.png"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  const nlohmann::json metrics = ReadJson(out / "card" / "metrics.json");
+  for (const char* task : {"drawer-open", "button-press"}) {
+    const nlohmann::json& m = metrics["tasks"][task];
+    for (const char* key : {"model_cosine", "repeat_first_cosine", "mean_expert_cosine",
+                            "model_psnr", "repeat_first_psnr", "mean_expert_psnr"}) {
+      ASSERT_TRUE(m.contains(key)) << task << " " << key;
+      EXPECT_TRUE(std::isfinite(m[key].get<double>())) << task << " " << key;
+    }
+    ASSERT_EQ(m["per_frame_cosine"].size(), 8u);
+    EXPECT_NEAR(m["per_frame_cosine"][0].get<double>(), 1.0, 1e-5);  // frame 0 is the observation
+  }
+  EXPECT_TRUE(metrics["overall"].contains("tasks_beating_both"));
+  std::ifstream card(out / "README.md");
+  const std::string text((std::istreambuf_iterator<char>(card)), {});
+  EXPECT_NE(text.find("held-out PSNR"), std::string::npos);
+  EXPECT_NE(text.find("| drawer-open |"), std::string::npos);
+}
+
+// Training lowers the losses of the autoencoder and of the video model.
+TEST_F(PipelineTest, TinyTrainingLowersLoss) {
+  ASSERT_TRUE(finished_) << log_;
+  const fs::path work = root_ / "first" / "work";
+  const auto enc = ReadJson(work / "encoder" / "state.json")["losses"].get<std::vector<double>>();
+  ASSERT_EQ(enc.size(), 20u);
+  EXPECT_LT(Mean(enc, 15, 20), Mean(enc, 0, 5));
+  const auto vid = ReadJson(work / "diffusion" / "state.json")["losses"].get<std::vector<double>>();
+  ASSERT_EQ(vid.size(), 30u);
+  EXPECT_LT(Mean(vid, 20, 30), Mean(vid, 0, 10));
+}
+
+// Stopping part-way and rerunning resumes from the checkpoint and gives exactly the weights of
+// the uninterrupted run.
+TEST_F(PipelineTest, InterruptedRunResumesToTheSameModel) {
+  ASSERT_TRUE(finished_) << log_;
+  // A second uninterrupted run on the same data, and a third one stopped twice.
+  TrainConfig straight = Tiny("straight");
+  std::ostringstream log;
+  ASSERT_TRUE(RunPipeline(straight, log)) << log.str();
+  TrainConfig stopped = Tiny("stopped");
+  stopped.stop_after_steps = 12;  // inside the encoder stage
+  EXPECT_FALSE(RunPipeline(stopped, log));
+  EXPECT_TRUE(fs::exists(fs::path(stopped.work_dir) / "encoder" / "state.json"));
+  EXPECT_FALSE(fs::exists(fs::path(stopped.work_dir) / "encoder" / "done.json"));
+  stopped.stop_after_steps = 20;  // the rest of the encoder, then 12 diffusion steps
+  EXPECT_FALSE(RunPipeline(stopped, log));
+  EXPECT_EQ(ReadJson(fs::path(stopped.work_dir) / "diffusion" / "state.json")["step"], 12);
+  stopped.stop_after_steps = -1;
+  ASSERT_TRUE(RunPipeline(stopped, log)) << log.str();
+  EXPECT_NE(log.str().find("[diffusion] resuming at step 12"), std::string::npos) << log.str();
+
+  const auto a = ModelBundle::Load(straight.out_dir);
+  const auto b = ModelBundle::Load(stopped.out_dir);
+  const MultiViewLatent& first = (*a->mean_expert("drawer-open"))[0];
+  EXPECT_EQ((*b->mean_expert("drawer-open"))[0][1], first[1]);
+  SampleOptions o = a->default_sampling();
+  o.seed = 3;
+  EXPECT_EQ(a->GeneratePlan(first, "Open a drawer.", o)[5][2],
+            b->GeneratePlan(first, "Open a drawer.", o)[5][2]);
+}
+
+// A work folder remembers its recipe: resuming with other options is refused.
+TEST_F(PipelineTest, RefusesAnotherRecipe) {
+  ASSERT_TRUE(finished_) << log_;
+  TrainConfig other = Tiny("first");
+  other.seed = 2;
+  std::ostringstream log;
+  try {
+    RunPipeline(other, log);
+    FAIL() << "another recipe accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("another recipe"), std::string::npos) << e.what();
+  }
+  TrainConfig bad = Tiny("bad");
+  bad.tasks = {"no-such-task"};
+  EXPECT_THROW(RunPipeline(bad, log), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace tevir

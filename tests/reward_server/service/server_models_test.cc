@@ -1,0 +1,125 @@
+#include "reward_server/service/server_models.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+
+#include <gtest/gtest.h>
+
+#include "clients/observation.h"
+#include "clients/synthetic_scene.h"
+#include "reward_server/core/check.h"
+#include "reward_server/service/reward_service.h"
+#include "tests/support/small_bundle.h"
+
+namespace tevir {
+namespace fs = std::filesystem;
+namespace {
+
+class ServerModelsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("tevir_server_models_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    MakeSmallBundle()->Save((dir_ / "bundle").string());
+    config_.encoder = "vq";
+    config_.plan_source = "diffusion";
+    config_.bundle = (dir_ / "bundle").string();
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  void ExpectRefused(const ServerConfig& c, const std::string& needle) {
+    try {
+      MakeServerModels(c);
+      FAIL() << "accepted; expected '" << needle << "'";
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  }
+
+  fs::path dir_;
+  ServerConfig config_;
+};
+
+msg::Observation Obs(uint32_t step) {
+  const SyntheticScene scene(2);
+  return MakeObservation("env", 1, step, SyntheticScene::views(),
+                         scene.Render(scene.ExpertState(step / 9.0)));
+}
+
+// The service with the bundle's encoder and diffusion plans answers every observation, and
+// publishes a plan of H decoded frames per view; the task's seed makes the plan repeatable.
+TEST_F(ServerModelsTest, ServesAnEpisodeWithGeneratedPlans) {
+  ServerModels models = MakeServerModels(config_);
+  EXPECT_EQ(models.plans->horizon(), 8);
+  EXPECT_NE(models.encoder->id().find("tevir-8x8x4"), std::string::npos);
+  std::mutex mutex;
+  std::vector<msg::Reward> rewards;
+  std::vector<msg::Plan> plans;
+  RewardService service(config_, *models.encoder, *models.plans,
+                        RewardService::Sinks{[&](const msg::Reward& r) {
+                                               std::lock_guard<std::mutex> lock(mutex);
+                                               rewards.push_back(r);
+                                             },
+                                             [&](const msg::Plan& p) {
+                                               std::lock_guard<std::mutex> lock(mutex);
+                                               plans.push_back(p);
+                                             },
+                                             [](const EpisodeKey&) {}},
+                        [] { return int64_t{1'000'000'000}; });
+  msg::Task task;
+  task.source = "env";
+  task.episode = 1;
+  task.task_name = "drawer-open";
+  task.text = "Open a drawer.";
+  task.overrides.seed = 42;
+  service.OnTask(task);
+  for (uint32_t t = 0; t < 10; ++t) service.OnObservation(Obs(t));
+  service.Drain();
+  ASSERT_EQ(rewards.size(), 10u);
+  for (uint32_t t = 0; t < 10; ++t) {
+    EXPECT_EQ(rewards[t].status, msg::Status::kOk) << rewards[t].message;
+    EXPECT_EQ(rewards[t].step, t);
+    EXPECT_TRUE(std::isfinite(rewards[t].total));
+  }
+  ASSERT_EQ(plans.size(), 1u);
+  EXPECT_EQ(plans[0].horizon, 8u);
+  EXPECT_EQ(plans[0].frames.size(), 8u * 3u);
+  EXPECT_NE(plans[0].model_id.find("tevir-"), std::string::npos) << plans[0].model_id;
+
+  // The same seed and first observation give the same plan latents.
+  const auto images = SyntheticScene(2).Render(SyntheticScene(2).ExpertState(0.0));
+  std::vector<const RgbImage*> views;
+  for (const RgbImage& im : images) views.push_back(&im);
+  const MultiViewLatent z = models.encoder->EncodeViews(views);
+  const PlanRequest request{"drawer-open", "Open a drawer.", 42, &images, &z};
+  EXPECT_EQ(models.plans->MakePlan(request).latents[4][1],
+            models.plans->MakePlan(request).latents[4][1]);
+}
+
+// Configs that do not fit the bundle are refused with the reason.
+TEST_F(ServerModelsTest, RefusesConfigsThatDoNotFit) {
+  ServerConfig c = config_;
+  c.views = {"left", "close", "top"};
+  ExpectRefused(c, "other views");
+  c = config_;
+  c.horizon = 6;
+  ExpectRefused(c, "H = 8, the config says 6");
+  c = config_;
+  c.image_width = c.image_height = 32;
+  ExpectRefused(c, "takes 64x64 images");
+  c = config_;
+  c.bundle = (dir_ / "nowhere").string();
+  ExpectRefused(c, "is not a folder");
+  c = config_;
+  c.bundle.clear();
+  ExpectRefused(c, "needs a model bundle");
+  c = config_;
+  c.encoder = "pixels";
+  ExpectRefused(c, "needs encoder 'vq'");
+}
+
+}  // namespace
+}  // namespace tevir
