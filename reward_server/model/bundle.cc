@@ -136,7 +136,7 @@ nlohmann::json ModelBundle::Save(const std::string& dir) const {
 
   encoder_->Save((fs::path(dir) / "encoder.pt").string());
   text_->Save((fs::path(dir) / "text.pt").string());
-  video_->Save((fs::path(dir) / "video.pt").string());
+  video_->Save((fs::path(dir) / "video.pt").string(), /*training=*/false);
   {
     std::ofstream out(fs::path(dir) / "mean_expert.f32", std::ios::binary);
     for (const auto& [task, frames] : mean_expert_) {
@@ -319,13 +319,27 @@ std::vector<MultiViewLatent> ModelBundle::GeneratePlan(const MultiViewLatent& fi
     flat.insert(flat.end(), v.data(), v.data() + v.size());
   }
   const std::vector<float> video = video_->Sample(flat, EmbedText(text), options);
-  std::vector<MultiViewLatent> plan{first};
+  // Every generated cell is snapped to its nearest codebook vector: plan frames then live in
+  // the same discrete set as encoded observations, and small sampling noise disappears.
+  const int d = encoder_->config().latent_channels;
+  MultiViewLatent raw;
   const size_t frame = flat.size();
+  for (int h = 1; h < horizon(); ++h) {
+    for (size_t v = 0; v < views_.size(); ++v) {
+      const float* p = video.data() + (h - 1) * frame + v * static_cast<size_t>(latent_dim());
+      Eigen::VectorXf z = Eigen::Map<const Eigen::VectorXf>(p, latent_dim());
+      for (int i = 0; i < z.size(); ++i) z[i] = z[i] * latent_std_[i % d] + latent_mean_[i % d];
+      raw.push_back(std::move(z));
+    }
+  }
+  const MultiViewLatent snapped = encoder_->Snap(raw);
+  std::vector<MultiViewLatent> plan{first};
   for (int h = 1; h < horizon(); ++h) {
     MultiViewLatent z;
     for (size_t v = 0; v < views_.size(); ++v) {
-      const float* p = video.data() + (h - 1) * frame + v * static_cast<size_t>(latent_dim());
-      z.push_back(Eigen::Map<const Eigen::VectorXf>(p, latent_dim()));
+      Eigen::VectorXf s = snapped[(h - 1) * views_.size() + v];
+      for (int i = 0; i < s.size(); ++i) s[i] = (s[i] - latent_mean_[i % d]) / latent_std_[i % d];
+      z.push_back(std::move(s));
     }
     plan.push_back(std::move(z));
   }

@@ -56,13 +56,13 @@ class ModelBundle {
 
   /// Standardised latents of one observation's views (view order; image_size square).
   MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views) const;
-  /// Images of one frame's latents (per view); generated latents are snapped to the codebook
-  /// first.
+  /// Images of one frame's latents (per view), snapped to the codebook first.
   std::vector<RgbImage> DecodeViews(const MultiViewLatent& latent) const;
   /// The text embedding of an instruction.
   std::vector<float> EmbedText(const std::string& text) const { return text_->Embed(text); }
-  /// H frames: the first frame's latent, then H−1 generated ones. Throws InvalidArgument for a
-  /// first latent of the wrong shape.
+  /// H frames: the first frame's latent, then H−1 generated ones, each cell snapped to its
+  /// nearest codebook vector (so plan frames are latents an observation can have). Throws
+  /// InvalidArgument for a first latent of the wrong shape.
   std::vector<MultiViewLatent> GeneratePlan(const MultiViewLatent& first, const std::string& text,
                                             const SampleOptions& options) const;
   /// The sampler settings the manifest recommends (its "sampler" section).

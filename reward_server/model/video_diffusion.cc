@@ -371,11 +371,13 @@ std::vector<float> VideoDiffusion::Sample(const std::vector<float>& first,
   return std::vector<float>(out.data_ptr<float>(), out.data_ptr<float>() + out.numel());
 }
 
-void VideoDiffusion::Save(const std::string& path) const {
+void VideoDiffusion::Save(const std::string& path, bool training) const {
   torch::serialize::OutputArchive archive, net, ema;
-  impl_->net->save(net);
   impl_->ema->save(ema);
-  archive.write("net", net);
+  if (training) {
+    impl_->net->save(net);
+    archive.write("net", net);
+  }
   archive.write("ema", ema);
   archive.write("tevir_magic", torch::tensor({kCheckpointMagic}, torch::kInt64));
   archive.write("unet", torch::tensor({int64_t{unet_.views}, int64_t{unet_.latent_channels},
@@ -426,10 +428,17 @@ VideoDiffusion VideoDiffusion::Load(const std::string& path) {
   d.ema_decay = settings[2].item<double>();
   VideoDiffusion model(u, d, 0);
   try {
-    archive.read("net", net);
     archive.read("ema", ema);
-    model.impl_->net->load(net);
     model.impl_->ema->load(ema);
+    if (archive.try_read("net", net)) {
+      model.impl_->net->load(net);
+    } else {
+      // Inference-only file: the trained weights start as the averaged ones.
+      torch::NoGradGuard no_grad;
+      auto src = model.impl_->ema->parameters();
+      auto dst = model.impl_->net->parameters();
+      for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+    }
   } catch (const c10::Error& e) {
     TEVIR_THROW_UNLESS(false, "'", path,
                        "': weights do not fit the recorded sizes: ", e.what_without_backtrace());

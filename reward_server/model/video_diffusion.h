@@ -81,9 +81,11 @@ class VideoDiffusion {
   std::vector<float> Sample(const std::vector<float>& first, const std::vector<float>& text,
                             const SampleOptions& options) const;
 
-  /// Weights (averaged and trained) and sizes; Load checks both and throws InvalidArgument
-  /// saying what is wrong. The optimizer state goes to its own file, for resuming training.
-  void Save(const std::string& path) const;
+  /// Weights and sizes; Load checks both and throws InvalidArgument saying what is wrong.
+  /// `training` also keeps the trained (not averaged) weights, for resuming; without them a
+  /// loaded model samples the same but continues training from the averaged weights. The
+  /// optimizer state goes to its own file.
+  void Save(const std::string& path, bool training = true) const;
   static VideoDiffusion Load(const std::string& path);
   void SaveOptimizer(const std::string& path) const;
   void LoadOptimizer(const std::string& path);

@@ -34,9 +34,13 @@ std::string MachineDescription() {
 }
 
 void WriteModelCard(const std::string& dir, const nlohmann::json& manifest,
-                    const nlohmann::json& metrics) {
+                    const nlohmann::json& metrics, double eval_s) {
   const nlohmann::json& t = manifest.at("training");
   const nlohmann::json& recipe = t.at("recipe");
+  const double dataset_s = t["dataset"].value("wall_s", 0.0);
+  const double total_s = dataset_s + t["encoder"]["wall_s"].get<double>() +
+                         t["text"]["wall_s"].get<double>() +
+                         t["diffusion"]["wall_s"].get<double>() + eval_s;
   std::ostringstream md;
   md << "# Model card: " << manifest.value("name", "bundle") << "\n\n"
      << "Written by `tevir-train run` (docs/model.md) when it finished this bundle. Everything "
@@ -58,9 +62,8 @@ void WriteModelCard(const std::string& dir, const nlohmann::json& manifest,
      << manifest["sampler"]["ddim_steps"] << " steps, guidance " << manifest["sampler"]["guidance"]
      << ".\n\n"
      << "## Data\n\n"
-     << "- " << t["data"]["episodes"] << " scripted-expert episodes ("
-     << t["data"]["source"].get<std::string>() << "), seeds " << t["data"]["seeds"].front() << "–"
-     << t["data"]["seeds"].back()
+     << "- " << t["data"]["episodes"] << " episodes from " << t["data"]["source"].get<std::string>()
+     << ", seeds " << t["data"]["seeds"].front() << "–" << t["data"]["seeds"].back()
      << " of every task; 8 key frames per episode from frame 0 to the success step.\n"
      << "- Instructions: the training paraphrases of `models/text/paraphrases.json`; the held-out "
         "ones are used only by the evaluation.\n\n"
@@ -78,6 +81,10 @@ void WriteModelCard(const std::string& dir, const nlohmann::json& manifest,
      << Fixed(t["diffusion"]["first_loss"].get<double>(), 3) << " → "
      << Fixed(t["diffusion"]["final_loss_mean100"].get<double>(), 3) << " (mean of last 100) |\n\n"
      << "Loss curves: `card/encoder-loss.png`, `card/text-loss.png`, `card/diffusion-loss.png`.\n\n"
+     << "Reproduce from scratch: `build/bin/tevir-train run --work DIR --out " << dir
+     << "` (the default recipe; seed and sizes are in `manifest.json` under `training.recipe`). "
+     << "On this machine the stages took " << Minutes(total_s) << " in all (dataset "
+     << Minutes(dataset_s) << ", evaluation " << Minutes(eval_s) << ").\n\n"
      << "## Evaluation\n\n"
      << "`tevir-train eval`: " << metrics.value("episodes_per_task", 0)
      << " held-out seeds per task (from " << metrics.value("first_seed", 0)

@@ -8,9 +8,9 @@ namespace tevir {
 
 /// Writes DIR/README.md, the bundle's model card: what it was trained on, how long each stage
 /// took on which machine, the sizes, and the evaluation table (from `metrics`, the output of
-/// EvaluateBundle). Throws InvalidArgument if it cannot be written.
+/// EvaluateBundle, which took `eval_s`). Throws InvalidArgument if it cannot be written.
 void WriteModelCard(const std::string& dir, const nlohmann::json& manifest,
-                    const nlohmann::json& metrics);
+                    const nlohmann::json& metrics, double eval_s);
 
 /// "<cpu model>, N cores" of this machine (from /proc/cpuinfo).
 std::string MachineDescription();

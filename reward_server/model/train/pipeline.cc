@@ -428,7 +428,7 @@ struct Pipeline {
     if (!video) return false;
 
     // Stage 5: the bundle, staged in the work folder, with each task's mean expert key frames.
-    const fs::path staged = work / "bundle";
+    const fs::path staged = work / "bundle" / "staged";
     if (!Done("bundle")) {
       std::map<std::string, std::vector<MultiViewLatent>> mean_expert;
       std::map<std::string, int> counts;
@@ -455,9 +455,34 @@ struct Pipeline {
       manifest["name"] = config.name;
       manifest["sampler"] = {{"ddim_steps", config.sampler.ddim_steps},
                              {"guidance", config.sampler.guidance}};
+      // Per-task defaults. θ starts at c, the task's mean cosine of consecutive real key
+      // frames: an observation unlocks the next plan frame once it is as close to it as two
+      // neighbouring expert key frames are to each other (docs/model.md). tevir-server does
+      // not read these yet; issue 5 calibrates θ against generated plans.
+      std::map<std::string, double> consecutive;
+      for (size_t e = 0; e < episodes.size(); ++e) {
+        double sum = 0;
+        for (int h = 1; h < config.horizon; ++h) {
+          for (size_t v = 0; v < config.views.size(); ++v) {
+            const auto at = [&](int k) {
+              return Eigen::Map<const Eigen::VectorXf>(
+                  clips.frames[e].data() + (k * config.views.size() + v) * per_view, per_view);
+            };
+            const double n = at(h).norm() * at(h - 1).norm();
+            sum += n > 0 ? at(h).dot(at(h - 1)) / n : 0.0;
+          }
+        }
+        consecutive[episodes[e].task] += sum / ((config.horizon - 1) * config.views.size());
+      }
       for (const std::string& task : tasks) {
+        const double c = consecutive[task] / counts[task];
+        nlohmann::json weights;
+        for (const std::string& v : config.views) weights[v] = 1.0;
         manifest["tasks"][task] = {{"text", para.at(task).train.front()},
-                                   {"training_episodes", counts[task]}};
+                                   {"training_episodes", counts[task]},
+                                   {"consecutive_key_frame_cosine", c},
+                                   {"theta", c},
+                                   {"weights", weights}};
       }
       std::vector<uint64_t> seeds;
       for (const auto& e : episodes) seeds.push_back(e.seed);
@@ -468,7 +493,10 @@ struct Pipeline {
                                {{"dir", DataDir()},
                                 {"episodes", episodes.size()},
                                 {"seeds", seeds},
-                                {"source", "tevir-sim collect (scripted experts)"}}},
+                                {"source", "`tevir-sim collect` (scripted experts)"}}},
+                              {"dataset", fs::exists(work / "dataset" / "done.json")
+                                              ? ReadJson(work / "dataset" / "done.json")
+                                              : nlohmann::json{{"given", DataDir()}}},
                               {"encoder", ReadJson(work / "encoder" / "done.json")},
                               {"text", ReadJson(work / "text" / "done.json")},
                               {"diffusion", ReadJson(work / "diffusion" / "done.json")}};
@@ -481,6 +509,7 @@ struct Pipeline {
 
     // Stage 6: evaluation on held-out seeds and paraphrases.
     if (!Done("eval")) {
+      const auto eval_start = Clock::now();
       EvalOptions e;
       e.bundle_dir = staged.string();
       e.out_dir = (work / "eval").string();
@@ -489,7 +518,7 @@ struct Pipeline {
       e.episodes = config.eval_episodes;
       e.first_seed = config.eval_first_seed;
       const auto metrics = EvaluateBundle(e, log);
-      MarkDone("eval", {{"overall", metrics["overall"]}});
+      MarkDone("eval", {{"overall", metrics["overall"]}, {"wall_s", Seconds(eval_start)}});
     }
 
     // Stage 7: the finished bundle and its model card.
@@ -511,7 +540,8 @@ struct Pipeline {
       }
     }
     WriteModelCard(config.out_dir, ReadJson(fs::path(config.out_dir) / "manifest.json"),
-                   ReadJson(work / "eval" / "metrics.json"));
+                   ReadJson(work / "eval" / "metrics.json"),
+                   ReadJson(work / "eval" / "done.json").value("wall_s", 0.0));
     log << "[done] bundle in " << config.out_dir << " (this call: " << Eta(Seconds(pipeline_start))
         << ")\n";
     return true;

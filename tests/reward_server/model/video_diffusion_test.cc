@@ -127,6 +127,12 @@ TEST(VideoDiffusionTest, SaveLoadRoundTrip) {
   // Resumed training continues exactly like the original.
   const VideoBatch next = Batch(c, 2, 31);
   EXPECT_DOUBLE_EQ(loaded.TrainStep(next, 9), model.TrainStep(next, 9));
+  // Without the training weights: the same samples, and a smaller file.
+  model.Save(path + ".inference", /*training=*/false);
+  EXPECT_LT(std::filesystem::file_size(path + ".inference"), std::filesystem::file_size(path));
+  EXPECT_EQ(VideoDiffusion::Load(path + ".inference").Sample(first, text, o),
+            model.Sample(first, text, o));
+  std::filesystem::remove(path + ".inference");
   std::ofstream(path, std::ios::trunc) << "junk";
   try {
     VideoDiffusion::Load(path);
