@@ -7,6 +7,8 @@
 //       generated key frames against the real expert's on held-out seeds and paraphrases.
 //   tevir-train bench --bundle DIR [--runs 20] [--json]
 //       plan generation time (encode the first observation, sample, decode).
+//   tevir-train calibrate --bundle DIR --out DIR [--first-seed 0] [--episodes 10] [--data D]
+//       suggests θ per task for the bundle's plans from expert episodes (a server `tasks:` block).
 
 #include <algorithm>
 #include <cstdio>
@@ -17,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "reward_server/core/check.h"
+#include "reward_server/model/train/calibration.h"
 #include "reward_server/model/train/evaluation.h"
 #include "reward_server/model/train/pipeline.h"
 #include "sim_bridge/tasks/task.h"
@@ -83,6 +86,16 @@ int main(int argc, char** argv) {
   bench->add_option("--runs", runs, "timed plans");
   bench->add_flag("--json", json, "print JSON");
 
+  auto* cal = app.add_subcommand("calibrate", "suggest θ per task from expert episodes");
+  tevir::CalibrationOptions co;
+  std::string cal_tasks;
+  cal->add_option("--bundle", co.bundle_dir, "bundle folder")->required();
+  cal->add_option("--out", co.out_dir, "output folder (calibration.json, tasks.yaml)")->required();
+  cal->add_option("--first-seed", co.first_seed, "first seed of the expert episodes");
+  cal->add_option("--episodes", co.episodes, "episodes per task");
+  cal->add_option("--tasks", cal_tasks, "all or a comma-separated list");
+  cal->add_option("--data", co.data_dir, "an existing expert dataset");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run) {
@@ -110,6 +123,13 @@ int main(int argc, char** argv) {
       eo.heldout_text = !train_text;
       tevir::EvaluateBundle(eo, std::cout);
       std::cout << "metrics in " << eo.out_dir << "/metrics.json\n";
+      return 0;
+    }
+    if (*cal) {
+      co.tasks = ParseTasks(cal_tasks);
+      tevir::CalibrateTheta(co, std::cout);
+      std::cout << "wrote " << co.out_dir << "/calibration.json and " << co.out_dir
+                << "/tasks.yaml\n";
       return 0;
     }
     const nlohmann::json r = tevir::BenchmarkPlan(bench_bundle, runs);

@@ -144,7 +144,7 @@ endif()
 if(NOT TEVIR_SANITIZE)
   tevir_test(train_test
     SOURCES reward_server/model/train/pipeline_test.cc
-    LIBS tevir_train
+    LIBS tevir_train tevir_service
     LABELS egl)
   target_compile_definitions(train_test PRIVATE TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()

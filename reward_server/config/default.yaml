@@ -20,3 +20,19 @@ limits:
   idle_timeout_s: 60
 heartbeat_s: 1.0
 log_level: info
+# θ per task for models/default from `build/bin/tevir-train calibrate --bundle models/default
+# --out DIR --first-seed 0 --episodes 10` (training seeds; docs/model.md, "Calibrating θ").
+# View weights are equal: the paper's weights were tuned for another encoder, and the
+# calibration assumes equal weights.
+tasks:
+  button-press-topdown: {theta: 0.9713, weights: {left: 1, top: 1, close: 1}}
+  button-press: {theta: 0.9637, weights: {left: 1, top: 1, close: 1}}
+  coffee-button: {theta: 0.9701, weights: {left: 1, top: 1, close: 1}}
+  door-close: {theta: 0.9049, weights: {left: 1, top: 1, close: 1}}
+  door-open: {theta: 0.9168, weights: {left: 1, top: 1, close: 1}}
+  drawer-close: {theta: 0.9547, weights: {left: 1, top: 1, close: 1}}
+  drawer-open: {theta: 0.9381, weights: {left: 1, top: 1, close: 1}}
+  handle-press-side: {theta: 0.9601, weights: {left: 1, top: 1, close: 1}}
+  handle-press: {theta: 0.9620, weights: {left: 1, top: 1, close: 1}}
+  window-close: {theta: 0.9123, weights: {left: 1, top: 1, close: 1}}
+  window-open: {theta: 0.8936, weights: {left: 1, top: 1, close: 1}}

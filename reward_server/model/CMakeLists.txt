@@ -21,6 +21,7 @@ tevir_warnings(tevir_torch_model)
 # The training pipeline and evaluation (torch-free sources over the models above; the sim
 # collects datasets).
 add_library(tevir_train STATIC
+  train/calibration.cc
   train/evaluation.cc
   train/expert_dataset.cc
   train/loss_plot.cc

@@ -271,8 +271,13 @@ std::shared_ptr<const ModelBundle> ModelBundle::Load(const std::string& dir) {
   }
   TEVIR_THROW_UNLESS(in.good(), "bundle: cannot read ", me_path);
   const nlohmann::json& s = Section(m, "sampler");
-  Get<int>(s, "sampler", "ddim_steps");
-  Get<double>(s, "sampler", "guidance");
+  const int steps = Get<int>(s, "sampler", "ddim_steps");
+  const double guidance = Get<double>(s, "sampler", "guidance");
+  TEVIR_THROW_UNLESS(steps >= 1 && steps <= video->diffusion_config().train_timesteps,
+                     "manifest: sampler.ddim_steps must be in [1, ",
+                     video->diffusion_config().train_timesteps, "], got ", steps);
+  TEVIR_THROW_UNLESS(std::isfinite(guidance) && guidance >= 0,
+                     "manifest: sampler.guidance must be finite and >= 0");
   b->manifest_ = std::move(m);
   return b;
 }

@@ -344,7 +344,8 @@ std::vector<float> VideoDiffusion::Sample(const std::vector<float>& first,
   const auto& alpha_bar = impl_->alpha_bar;
   const int n = options.ddim_steps, big_t = diffusion_.train_timesteps;
   for (int i = 0; i < n; ++i) {
-    // Evenly spaced timesteps from T−1 down to 0.
+    // n evenly spaced timesteps from T−1 down (the last is about T/n); the final update goes
+    // to ᾱ = 1, the clean sample.
     const int64_t t =
         (big_t - 1) -
         static_cast<int64_t>(std::llround(static_cast<double>(i) * (big_t - 1) / std::max(1, n)));

@@ -27,6 +27,10 @@ ServerModels MakeServerModels(const ServerConfig& config) {
     SampleOptions options = bundle->default_sampling();
     if (config.ddim_steps > 0) options.ddim_steps = config.ddim_steps;
     if (config.guidance >= 0) options.guidance = config.guidance;
+    const int timesteps = bundle->video().diffusion_config().train_timesteps;
+    TEVIR_THROW_UNLESS(options.ddim_steps >= 1 && options.ddim_steps <= timesteps,
+                       "plan_source.ddim_steps must be in [1, ", timesteps, "] for bundle '",
+                       config.bundle, "', got ", options.ddim_steps);
     m.plans = std::make_unique<DiffusionPlanSource>(bundle, options);
     spdlog::info("model bundle {} ({}), DDIM {} steps, guidance {}", config.bundle, bundle->id(),
                  options.ddim_steps, options.guidance);

@@ -163,8 +163,11 @@ struct Pipeline {
       log << "[encoder] " << model->parameter_count() << " parameters\n";
     }
     const auto checkpoint = [&] {
-      model->Save((dir / "model.pt").string());
-      model->SaveOptimizer((dir / "optimizer.pt").string());
+      // Each file through a temporary and a rename; state.json, last, says they are complete.
+      model->Save((dir / "model.pt.tmp").string());
+      model->SaveOptimizer((dir / "optimizer.pt.tmp").string());
+      fs::rename(dir / "model.pt.tmp", dir / "model.pt");
+      fs::rename(dir / "optimizer.pt.tmp", dir / "optimizer.pt");
       WriteJson(dir / "state.json", state.ToJson());
     };
     auto mark = Clock::now();
@@ -244,8 +247,10 @@ struct Pipeline {
     tc.classes = static_cast<int>(tasks.size());
     WordTokenizer tokenizer = WordTokenizer::Build(corpus);
     if (Done("text")) {
+      // The vocabulary the encoder was trained with, not one rebuilt from today's file.
       return std::make_shared<LearnedTextEncoder>(
-          LearnedTextEncoder::Load((dir / "model.pt").string(), tokenizer, tc));
+          LearnedTextEncoder::Load((dir / "model.pt").string(),
+                                   WordTokenizer::FromJson(ReadJson(dir / "vocabulary.json")), tc));
     }
     // Short enough to rerun from the start when interrupted.
     const auto start = Clock::now();
@@ -264,6 +269,7 @@ struct Pipeline {
     for (size_t i = 0; i < texts.size(); ++i)
       train_correct += model->Classify(texts[i]) == labels[i];
     model->Save((dir / "model.pt").string());
+    WriteJson(dir / "vocabulary.json", tokenizer.ToJson());
     WriteLossPlot((dir / "loss.png").string(), "text encoder: task cross-entropy", losses);
     const double accuracy = total ? static_cast<double>(correct) / total : 0.0;
     log << "[text] " << config.text_steps << " steps, loss " << losses.back()
@@ -347,8 +353,11 @@ struct Pipeline {
           << " training videos\n";
     }
     const auto checkpoint = [&] {
-      model->Save((dir / "model.pt").string());
-      model->SaveOptimizer((dir / "optimizer.pt").string());
+      // Each file through a temporary and a rename; state.json, last, says they are complete.
+      model->Save((dir / "model.pt.tmp").string());
+      model->SaveOptimizer((dir / "optimizer.pt.tmp").string());
+      fs::rename(dir / "model.pt.tmp", dir / "model.pt");
+      fs::rename(dir / "optimizer.pt.tmp", dir / "optimizer.pt");
       WriteJson(dir / "state.json", state.ToJson());
     };
     const size_t frame = static_cast<size_t>(u.frame_size());
@@ -548,6 +557,22 @@ struct Pipeline {
   }
 };
 
+// FNV-1a of a file's bytes, as hex ("missing" if it cannot be read): the recipe records the
+// paraphrases the text encoder learned from.
+std::string FileDigest(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "missing";
+  uint64_t h = 1469598103934665603ull;
+  char c;
+  while (in.get(c)) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 1099511628211ull;
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(h));
+  return hex;
+}
+
 }  // namespace
 
 TrainConfig TrainConfig::Default() {
@@ -590,7 +615,10 @@ TrainConfig TrainConfig::Tiny() {
 }
 
 nlohmann::json TrainConfig::Recipe() const {
-  return {{"tasks", tasks},
+  return {{"name", name},
+          {"tasks", tasks},
+          {"paraphrases_fnv1a64", FileDigest(paraphrases)},
+          {"image_size", vq.image_size},
           {"episodes", episodes},
           {"first_seed", first_seed},
           {"data_dir", data_dir},
@@ -645,6 +673,13 @@ void TrainConfig::Validate() const {
   vq.Validate();
   text.Validate();
   diffusion.Validate();
+  TEVIR_THROW_UNLESS(unet.base_channels >= 4 && unet.base_channels % 2 == 0 && unet.heads >= 1 &&
+                         (2 * unet.base_channels) % unet.heads == 0,
+                     "unet: base_channels must be even and >= 4, heads must divide 2·base");
+  TEVIR_THROW_UNLESS(sampler.ddim_steps >= 1 && sampler.ddim_steps <= diffusion.train_timesteps,
+                     "sampler.ddim_steps must be in [1, train_timesteps]");
+  TEVIR_THROW_UNLESS(std::isfinite(sampler.guidance) && sampler.guidance >= 0,
+                     "sampler.guidance must be finite and >= 0");
 }
 
 bool RunPipeline(const TrainConfig& config, std::ostream& log) {

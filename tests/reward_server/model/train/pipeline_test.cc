@@ -10,6 +10,8 @@
 
 #include "reward_server/core/check.h"
 #include "reward_server/model/bundle.h"
+#include "reward_server/model/train/calibration.h"
+#include "reward_server/service/server_config.h"
 
 namespace tevir {
 namespace fs = std::filesystem;
@@ -127,6 +129,38 @@ TEST_F(PipelineTest, InterruptedRunResumesToTheSameModel) {
   o.seed = 3;
   EXPECT_EQ(a->GeneratePlan(first, "Open a drawer.", o)[5][2],
             b->GeneratePlan(first, "Open a drawer.", o)[5][2]);
+}
+
+// Calibration suggests a θ per task from expert episodes, within the cosine range, and writes
+// a tasks block the server's config reader accepts.
+TEST_F(PipelineTest, CalibrationWritesServerTasks) {
+  ASSERT_TRUE(finished_) << log_;
+  CalibrationOptions o;
+  o.bundle_dir = (root_ / "first" / "bundle").string();
+  o.out_dir = (root_ / "calibration").string();
+  o.data_dir = (root_ / "first" / "work" / "dataset").string();
+  o.episodes = 2;
+  std::ostringstream log;
+  const nlohmann::json c = CalibrateTheta(o, log);
+  for (const char* task : {"drawer-open", "button-press"}) {
+    const nlohmann::json& t = c["tasks"][task];
+    EXPECT_EQ(t["episodes"], 2);
+    const double theta = t["theta"].get<double>();
+    EXPECT_GT(theta, -1.0);
+    EXPECT_LE(theta, 1.0);
+    EXPECT_LE(theta, t["reach_p10"].get<double>());
+    if (t["separable"].get<bool>()) {
+      EXPECT_GT(theta, t["max_start"].get<double>());
+    }
+  }
+  // The block, appended to a server config with the learned models, is read back.
+  std::ifstream block(root_ / "calibration" / "tasks.yaml");
+  const fs::path config_path = root_ / "calibration" / "server.yaml";
+  std::ofstream(config_path) << "bundle: ../first/bundle\nencoder: {kind: vq}\n"
+                             << "plan_source: {kind: diffusion}\n"
+                             << block.rdbuf();
+  const ServerConfig config = LoadServerConfig(config_path.string());
+  EXPECT_NEAR(config.ParamsFor("drawer-open").theta, c["tasks"]["drawer-open"]["theta"], 1e-4);
 }
 
 // A work folder remembers its recipe: resuming with other options is refused.

@@ -1,0 +1,37 @@
+#pragma once
+
+#include <cstdint>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace tevir {
+
+/// What `tevir-train calibrate` does (docs/model.md, "Calibrating θ").
+struct CalibrationOptions {
+  std::string bundle_dir;
+  std::string out_dir;
+  /// An expert dataset to calibrate on; empty: collect one with the sim into out_dir/episodes
+  /// (seeds first_seed .. first_seed + episodes − 1; by default training seeds, so that the
+  /// evaluation seeds stay unseen).
+  std::string data_dir;
+  std::vector<std::string> tasks;  ///< empty: every task of the bundle
+  int episodes = 10;
+  uint64_t first_seed = 0;
+};
+
+/// Suggests θ per task for the bundle's generated plans, from expert episodes. Per episode, with
+/// the episode's plan (seeded by its seed) and equal view weights over every frame up to the
+/// success:
+///   reach = min over h ≥ 1 of max_t σ(z_t, ẑ_h)   (how close the expert gets to every plan frame)
+///   start = σ(z_0, ẑ_{H−1})                       (the success test at the first frame)
+/// θ must be ≤ reach, so the expert unlocks every frame, and > start, so the success bonus is off
+/// at the start: θ = (max start + 10th-percentile reach) / 2. If the two overlap, θ = the
+/// 10th-percentile reach − 0.002 and the task is flagged. Writes out_dir/calibration.json (the
+/// statistics and θ) and out_dir/tasks.yaml (a `tasks:` block for the server config); returns
+/// the JSON.
+nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& log);
+
+}  // namespace tevir
