@@ -43,6 +43,14 @@ struct RewardService::Episode {
 
   // Used only by the episode's worker thread.
   std::unique_ptr<EpisodeReward> reward;
+  bool planning = false;   // a plan job is on the plan pool
+  std::deque<Job> parked;  // jobs that came while planning, in order
+
+  // Written by the plan thread before it queues the resume job (the worker queue's mutex
+  // orders the two); read by the worker in Resume.
+  std::optional<PlanFrames> plan_result;
+  std::string plan_error;
+  double plan_s = 0.0;
   int64_t last_step = -1;
   bool ended = false;
 };
@@ -67,9 +75,18 @@ RewardService::RewardService(ServerConfig config, const ImageEncoder& encoder,
     Worker* raw = w.get();
     raw->thread = std::thread([this, raw] { WorkerLoop(raw); });
   }
+  for (int i = 0; i < config_.plan_workers; ++i) plan_threads_.emplace_back([this] { PlanLoop(); });
 }
 
 RewardService::~RewardService() {
+  // Plans still queued finish (their parked observations are answered), then the threads stop.
+  Drain();
+  {
+    std::lock_guard<std::mutex> lock(plan_mutex_);
+    plan_stop_ = true;
+  }
+  plan_wake_.notify_all();
+  for (std::thread& t : plan_threads_) t.join();
   for (auto& w : workers_) {
     {
       std::lock_guard<std::mutex> lock(w->mutex);
@@ -200,7 +217,7 @@ void RewardService::Enqueue(Job job) {
   {
     std::lock_guard<std::mutex> lock(w.mutex);
     if (static_cast<int>(w.queue.size()) >= config_.max_queue_per_worker &&
-        job.pre_status == msg::Status::kOk && !job.evict) {
+        job.pre_status == msg::Status::kOk && !job.evict && !job.resume) {
       // Backpressure: answer BUSY, in order, without holding the images.
       job = Refusal(std::move(job.episode), std::move(job.observation), msg::Status::kBusy,
                     "server busy: worker queue full (" +
@@ -238,8 +255,27 @@ void RewardService::WorkerLoop(Worker* w) {
   }
 }
 
-void RewardService::Process(Job& job) {
+void RewardService::Process(Job& job, bool from_parked) {
   Episode& ep = *job.episode;
+  if (job.resume) {
+    Resume(job.episode);
+    return;
+  }
+  if (ep.planning) {
+    // Everything of the episode waits for its plan, in order (evictions included).
+    if (from_parked) {
+      ep.parked.push_front(std::move(job));
+      return;
+    }
+    if (static_cast<int>(ep.parked.size()) >= config_.max_pending_per_episode && !job.evict &&
+        job.pre_status == msg::Status::kOk) {
+      job = Refusal(std::move(job.episode), std::move(job.observation), msg::Status::kBusy,
+                    "too many observations (" + std::to_string(config_.max_pending_per_episode) +
+                        ") waiting for this episode's plan");
+    }
+    ep.parked.push_back(std::move(job));
+    return;
+  }
   if (job.evict) {
     if (!ep.ended) {
       EndEpisode(job.episode,
@@ -248,18 +284,89 @@ void RewardService::Process(Job& job) {
     return;
   }
   const msg::Observation& obs = job.observation;
-  msg::Reward answer = job.pre_status != msg::Status::kOk
-                           ? Error(obs, job.pre_status, job.pre_message)
-                           : Answer(ep, obs);
-  const msg::Status status = answer.status;
-  Publish(std::move(answer));
+  std::optional<msg::Reward> answer = job.pre_status != msg::Status::kOk
+                                          ? Error(obs, job.pre_status, job.pre_message)
+                                          : Answer(job.episode, obs);
+  if (!answer) {
+    // It started the plan: it waits, first in line.
+    if (from_parked) {
+      ep.parked.push_front(std::move(job));
+    } else {
+      ep.parked.push_back(std::move(job));
+    }
+    return;
+  }
+  const msg::Status status = answer->status;
+  Publish(std::move(*answer));
   // The last step ends the episode whatever its answer (unless it had already ended).
   if (obs.last && !ep.ended && status != msg::Status::kEpisodeEnded) {
     EndEpisode(job.episode, "ended at step " + std::to_string(obs.step));
   }
 }
 
-msg::Reward RewardService::Answer(Episode& ep, const msg::Observation& obs) {
+void RewardService::Resume(const std::shared_ptr<Episode>& episode) {
+  Episode& ep = *episode;
+  ep.planning = false;
+  if (ep.plan_result) {
+    try {
+      ep.reward = std::make_unique<EpisodeReward>(ep.plan_result->latents, ep.views, ep.params);
+      ++plans_made_;
+      PublishPlan(ep, *ep.plan_result, ep.plan_s);
+    } catch (const std::exception& e) {
+      ep.plan_error = e.what();
+    }
+    ep.plan_result.reset();
+  }
+  if (!ep.reward && !ep.parked.empty()) {
+    // The plan failed: the observation that asked for it gets the error; the next one asks
+    // again.
+    Job first = std::move(ep.parked.front());
+    ep.parked.pop_front();
+    Publish(Error(first.observation, msg::Status::kPlanFailed, "no plan: " + ep.plan_error));
+    if (first.observation.last && !ep.ended) {
+      EndEpisode(episode, "ended at step " + std::to_string(first.observation.step));
+    }
+  }
+  while (!ep.planning && !ep.parked.empty()) {
+    Job job = std::move(ep.parked.front());
+    ep.parked.pop_front();
+    Process(job, /*from_parked=*/true);
+  }
+}
+
+void RewardService::PlanLoop() {
+  for (;;) {
+    PlanJob job;
+    {
+      std::unique_lock<std::mutex> lock(plan_mutex_);
+      plan_wake_.wait(lock, [this] { return plan_stop_ || !plan_queue_.empty(); });
+      if (plan_queue_.empty()) return;
+      job = std::move(plan_queue_.front());
+      plan_queue_.pop_front();
+      ++plan_busy_;
+    }
+    Episode& ep = *job.episode;
+    const int64_t t0 = msg::SteadyNs();
+    try {
+      ep.plan_result = plans_.MakePlan(PlanRequest{
+          ep.task.task_name, ep.task.text, ep.task.overrides.seed, &job.images, &job.latent});
+    } catch (const std::exception& e) {
+      ep.plan_error = e.what();
+    } catch (...) {
+      ep.plan_error = "unknown exception";
+    }
+    ep.plan_s = static_cast<double>(msg::SteadyNs() - t0) * 1e-9;
+    // The resume job is queued before this thread counts as idle, so Drain sees it.
+    Job resume{job.episode, {}, msg::Status::kOk, {}, false, true};
+    Enqueue(std::move(resume));
+    std::lock_guard<std::mutex> lock(plan_mutex_);
+    --plan_busy_;
+    if (plan_queue_.empty() && plan_busy_ == 0) plan_idle_.notify_all();
+  }
+}
+
+std::optional<msg::Reward> RewardService::Answer(const std::shared_ptr<Episode>& ep,
+                                                 const msg::Observation& obs) {
   try {
     return ComputeReward(ep, obs);
   } catch (const std::exception& e) {
@@ -269,7 +376,9 @@ msg::Reward RewardService::Answer(Episode& ep, const msg::Observation& obs) {
   }
 }
 
-msg::Reward RewardService::ComputeReward(Episode& ep, const msg::Observation& obs) {
+std::optional<msg::Reward> RewardService::ComputeReward(const std::shared_ptr<Episode>& episode,
+                                                        const msg::Observation& obs) {
+  Episode& ep = *episode;
   if (ep.ended) {
     return Error(obs, msg::Status::kEpisodeEnded,
                  "episode " + ep.key.ToString() + " already ended");
@@ -295,19 +404,16 @@ msg::Reward RewardService::ComputeReward(Episode& ep, const msg::Observation& ob
   for (const RgbImage& im : images) ptrs.push_back(&im);
   const MultiViewLatent z = encoder_.EncodeViews(ptrs);
 
-  // The first usable observation of the episode builds the plan.
+  // The first usable observation of the episode asks the plan pool for the plan and waits.
   if (!ep.reward) {
-    const int64_t t0 = msg::SteadyNs();
-    PlanFrames plan;
-    try {
-      plan = plans_.MakePlan(
-          PlanRequest{ep.task.task_name, ep.task.text, ep.task.overrides.seed, &images, &z});
-      ep.reward = std::make_unique<EpisodeReward>(plan.latents, ep.views, ep.params);
-    } catch (const std::exception& e) {
-      return Error(obs, msg::Status::kPlanFailed, std::string("no plan: ") + e.what());
+    ep.planning = true;
+    ep.plan_error.clear();
+    {
+      std::lock_guard<std::mutex> lock(plan_mutex_);
+      plan_queue_.push_back(PlanJob{episode, std::move(images), z});
     }
-    ++plans_made_;
-    PublishPlan(ep, plan, static_cast<double>(msg::SteadyNs() - t0) * 1e-9);
+    plan_wake_.notify_one();
+    return std::nullopt;
   }
 
   // The reward itself.
@@ -441,9 +547,23 @@ void RewardService::Tick() {
 }
 
 void RewardService::Drain() {
-  for (auto& w : workers_) {
-    std::unique_lock<std::mutex> lock(w->mutex);
-    w->idle.wait(lock, [&w] { return w->queue.empty() && !w->busy; });
+  // Workers and the plan pool feed each other (a plan's resume job goes back to a worker), so
+  // wait until one pass finds both quiet.
+  for (;;) {
+    for (auto& w : workers_) {
+      std::unique_lock<std::mutex> lock(w->mutex);
+      w->idle.wait(lock, [&w] { return w->queue.empty() && !w->busy; });
+    }
+    {
+      std::unique_lock<std::mutex> lock(plan_mutex_);
+      plan_idle_.wait(lock, [this] { return plan_queue_.empty() && plan_busy_ == 0; });
+    }
+    bool quiet = true;
+    for (auto& w : workers_) {
+      std::lock_guard<std::mutex> lock(w->mutex);
+      quiet = quiet && w->queue.empty() && !w->busy;
+    }
+    if (quiet) return;
   }
 }
 
@@ -494,6 +614,10 @@ ServiceStats RewardService::stats() {
   last_stats_ns_ = now;
   last_busy_ns_ = busy;
   s.workers = static_cast<uint32_t>(workers_.size());
+  {
+    std::lock_guard<std::mutex> lock(plan_mutex_);
+    s.plans_pending = static_cast<uint32_t>(plan_queue_.size()) + static_cast<uint32_t>(plan_busy_);
+  }
   s.rewards_ok = rewards_ok_;
   s.rewards_error = rewards_error_;
   s.plans = plans_made_;

@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <unordered_map>
 #include <unordered_set>
@@ -17,6 +18,7 @@
 #include "idl/messages.h"
 #include "reward_server/model/image_encoder.h"
 #include "reward_server/model/plan_source.h"
+#include "reward_server/model/rgb_image.h"
 #include "reward_server/service/episode_key.h"
 #include "reward_server/service/server_config.h"
 
@@ -27,6 +29,7 @@ struct ServiceStats {
   uint32_t episodes_active = 0;
   uint32_t episodes_waiting = 0;  ///< episodes with observations but no Task yet
   uint32_t queue_depth = 0;       ///< observations queued for the workers
+  uint32_t plans_pending = 0;     ///< plans queued or being generated
   uint32_t workers = 0;
   double load = 0.0;  ///< busy fraction of the workers since the previous call
   uint64_t rewards_ok = 0;
@@ -39,7 +42,10 @@ struct ServiceStats {
 /// and publishes each episode's Plan through the plan sink.
 ///
 /// Episodes are pinned to one of `config.workers` threads by key hash, so one episode is
-/// processed in order by one thread while other episodes proceed on the others. OnTask,
+/// processed in order by one thread while other episodes proceed on the others. Plans are made
+/// on a separate pool of `config.plan_workers` threads: while an episode's plan is being
+/// generated, its observations are parked (in order, bounded by max_pending_per_episode) and
+/// its worker serves other episodes; once the plan is ready they are answered in order. OnTask,
 /// OnObservation and Tick may be called from any thread; sinks are called from the worker
 /// threads and from the caller of OnObservation/Tick, so they must be thread-safe.
 /// Time comes from the injected monotonic clock (ns), so tests control it.
@@ -86,7 +92,13 @@ class RewardService {
     msg::Observation observation;
     msg::Status pre_status = msg::Status::kOk;  // answer with this without processing
     std::string pre_message;
-    bool evict = false;  // not an observation: end the idle episode (on its worker, in order)
+    bool evict = false;   // not an observation: end the idle episode (on its worker, in order)
+    bool resume = false;  // not an observation: the episode's plan is ready (or failed)
+  };
+  struct PlanJob {
+    std::shared_ptr<Episode> episode;
+    std::vector<RgbImage> images;
+    MultiViewLatent latent;
   };
   struct Worker {
     std::thread thread;
@@ -100,10 +112,18 @@ class RewardService {
   };
 
   void WorkerLoop(Worker* worker);
-  void Process(Job& job);
-  // The answer to one observation of `ep` (never throws; a failure becomes INTERNAL).
-  msg::Reward Answer(Episode& ep, const msg::Observation& obs);
-  msg::Reward ComputeReward(Episode& ep, const msg::Observation& obs);
+  void PlanLoop();
+  // Processes one job on the episode's worker; a job that must wait for the plan is parked
+  // (at the front when it comes from the parked queue itself).
+  void Process(Job& job, bool from_parked = false);
+  // On the worker: installs the finished plan and answers the parked jobs in order.
+  void Resume(const std::shared_ptr<Episode>& episode);
+  // The answer to one observation of `ep` (never throws; a failure becomes INTERNAL), or none
+  // when the observation started the episode's plan and must wait for it.
+  std::optional<msg::Reward> Answer(const std::shared_ptr<Episode>& ep,
+                                    const msg::Observation& obs);
+  std::optional<msg::Reward> ComputeReward(const std::shared_ptr<Episode>& ep,
+                                           const msg::Observation& obs);
   void Enqueue(Job job);
   Worker& WorkerFor(const EpisodeKey& key);
   // An error answer for `obs` (logged once per episode and status).
@@ -134,6 +154,14 @@ class RewardService {
   std::unordered_set<std::string> logged_;
 
   std::vector<std::unique_ptr<Worker>> workers_;
+
+  std::mutex plan_mutex_;  // guards plan_queue_, plan_busy_, plan_stop_
+  std::condition_variable plan_wake_;
+  std::condition_variable plan_idle_;
+  std::deque<PlanJob> plan_queue_;
+  int plan_busy_ = 0;
+  bool plan_stop_ = false;
+  std::vector<std::thread> plan_threads_;
   std::atomic<uint64_t> rewards_ok_{0};
   std::atomic<uint64_t> rewards_error_{0};
   std::atomic<uint64_t> plans_made_{0};

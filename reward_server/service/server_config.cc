@@ -108,6 +108,8 @@ void ServerConfig::Validate() const {
   TEVIR_THROW_UNLESS(plan_source != "demo" || !demos.empty(),
                      "plan_source 'demo' needs at least one entry under 'demos'");
   TEVIR_THROW_UNLESS(workers >= 1 && workers <= 256, "workers must be in [1, 256], got ", workers);
+  TEVIR_THROW_UNLESS(plan_workers >= 1 && plan_workers <= 64,
+                     "plan_workers must be in [1, 64], got ", plan_workers);
   TEVIR_THROW_UNLESS(max_episodes >= 1, "max_episodes must be >= 1");
   TEVIR_THROW_UNLESS(max_queue_per_worker >= 1, "max_queue_per_worker must be >= 1");
   TEVIR_THROW_UNLESS(max_pending_per_episode >= 1, "max_pending_per_episode must be >= 1");
@@ -156,12 +158,13 @@ ServerConfig LoadServerConfig(const std::string& path) {
   try {
     CheckKeys(root,
               {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle", "workers",
-               "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
+               "plan_workers", "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
               where);
     Read(root, "server_id", &c.server_id, where);
     Read(root, "heartbeat_s", &c.heartbeat_s, where);
     Read(root, "log_level", &c.log_level, where);
     Read(root, "workers", &c.workers, where);
+    Read(root, "plan_workers", &c.plan_workers, where);
     Read(root, "views", &c.views, where);
     if (const YAML::Node dds = root["dds"]) {
       CheckKeys(dds, {"domain_id", "interface", "tag", "topic_prefix", "extra_xml"}, "dds");

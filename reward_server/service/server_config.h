@@ -50,6 +50,9 @@ struct ServerConfig {
 
   /// Threads that decode, encode and compute rewards. Episodes are pinned to one worker each.
   int workers = 2;
+  /// Threads that generate plans, so that a plan (≈0.3 s with the default bundle) never holds
+  /// up the rewards of other episodes on the same worker.
+  int plan_workers = 1;
   /// Limits that keep memory bounded (docs/operations.md).
   int max_episodes = 256;
   int max_queue_per_worker = 1024;

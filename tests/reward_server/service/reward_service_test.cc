@@ -1,6 +1,7 @@
 #include "reward_server/service/reward_service.h"
 
 #include <atomic>
+#include <condition_variable>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -10,6 +11,7 @@
 
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
+#include "reward_server/core/check.h"
 #include "reward_server/core/episode_reward.h"
 #include "reward_server/model/demo_plan_source.h"
 
@@ -401,6 +403,161 @@ TEST_F(RewardServiceTest, ConcurrentEpisodes) {
     for (uint32_t t = 0; t < kSteps; ++t) EXPECT_EQ(seq[t], t) << source;
   }
   EXPECT_EQ(service_->stats().plans, static_cast<uint64_t>(kSources));
+}
+
+}  // namespace
+}  // namespace tevir
+
+namespace tevir {
+namespace {
+
+// A plan source that blocks the plans of task "slow" until opened, and fails those of task
+// "broken"; other tasks get the wrapped source's plans.
+class GatedPlanSource final : public PlanSource {
+ public:
+  explicit GatedPlanSource(const PlanSource& inner) : inner_(inner) {}
+  int horizon() const override { return inner_.horizon(); }
+  PlanFrames MakePlan(const PlanRequest& request) const override {
+    if (request.task_name == "broken") throw InvalidArgument("this plan always fails");
+    if (request.task_name == "slow") {
+      std::unique_lock<std::mutex> lock(mutex_);
+      opened_.wait(lock, [this] { return open_; });
+    }
+    return inner_.MakePlan(request);
+  }
+  void Open() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      open_ = true;
+    }
+    opened_.notify_all();
+  }
+
+ private:
+  const PlanSource& inner_;
+  mutable std::mutex mutex_;
+  mutable std::condition_variable opened_;
+  bool open_ = false;
+};
+
+class PlanPoolTest : public RewardServiceTest {
+ protected:
+  void StartGated() {
+    config_.workers = 1;  // every episode on the same worker
+    config_.plan_workers = 2;
+    encoder_ = std::make_unique<PixelEncoder>(64, 64, 16);
+    plans_ =
+        std::make_unique<DemoPlanSource>(config_.demos, config_.views, config_.horizon, *encoder_);
+    gated_ = std::make_unique<GatedPlanSource>(*plans_);
+    service_ = std::make_unique<RewardService>(
+        config_, *encoder_, *gated_,
+        RewardService::Sinks{[this](const msg::Reward& r) {
+                               {
+                                 std::lock_guard<std::mutex> lock(mutex_);
+                                 rewards_.push_back(r);
+                               }
+                               arrived_.notify_all();
+                             },
+                             [this](const msg::Plan& p) {
+                               std::lock_guard<std::mutex> lock(mutex_);
+                               plans_seen_.push_back(p);
+                             },
+                             {}},
+        [this] { return now_ns_.load(); });
+  }
+  msg::Task TaskOf(const std::string& source, const std::string& name) {
+    msg::Task t = MakeTask(source, 1);
+    t.task_name = name;
+    return t;
+  }
+  // Rewards of one source, in arrival order.
+  std::vector<msg::Reward> Of(const std::string& source) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<msg::Reward> out;
+    for (const msg::Reward& r : rewards_) {
+      if (r.source == source) out.push_back(r);
+    }
+    return out;
+  }
+  void TearDown() override {
+    if (gated_) gated_->Open();  // never leave a plan thread blocked
+    service_.reset();
+  }
+
+  std::unique_ptr<GatedPlanSource> gated_;
+  std::condition_variable arrived_;
+};
+
+// While one episode's plan is being generated, another episode on the same worker keeps
+// getting rewards; the waiting episode's observations are then answered in step order.
+TEST_F(PlanPoolTest, PlanDoesNotBlockOtherEpisodes) {
+  StartGated();
+  service_->OnTask(TaskOf("a", "slow"));
+  service_->OnTask(TaskOf("b", "drawer-open"));
+  for (uint32_t t = 0; t < 5; ++t) service_->OnObservation(MakeObs("a", 1, t));
+  for (uint32_t t = 0; t < 5; ++t) service_->OnObservation(MakeObs("b", 1, t));
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const bool all_b = arrived_.wait_for(lock, std::chrono::seconds(20), [this] {
+      int n = 0;
+      for (const msg::Reward& r : rewards_) n += r.source == "b";
+      return n == 5;
+    });
+    ASSERT_TRUE(all_b) << "episode b was held up by a's plan";
+  }
+  EXPECT_TRUE(Of("a").empty());
+  EXPECT_EQ(service_->stats().plans_pending, 1u);
+  gated_->Open();
+  service_->Drain();
+  const auto a = Of("a");
+  ASSERT_EQ(a.size(), 5u);
+  for (uint32_t t = 0; t < 5; ++t) {
+    EXPECT_EQ(a[t].step, t);
+    EXPECT_EQ(a[t].status, Status::kOk) << a[t].message;
+  }
+  EXPECT_EQ(service_->stats().plans_pending, 0u);
+  std::lock_guard<std::mutex> lock(mutex_);
+  EXPECT_EQ(plans_seen_.size(), 2u);
+}
+
+// Observations parked behind a plan are bounded: beyond max_pending_per_episode they are
+// answered BUSY, in order, once the plan is ready.
+TEST_F(PlanPoolTest, ParkedObservationsAreBounded) {
+  config_.max_pending_per_episode = 3;
+  StartGated();
+  service_->OnTask(TaskOf("a", "slow"));
+  for (uint32_t t = 0; t < 6; ++t) service_->OnObservation(MakeObs("a", 1, t));
+  gated_->Open();
+  service_->Drain();
+  const auto a = Of("a");
+  ASSERT_EQ(a.size(), 6u);
+  for (uint32_t t = 0; t < 6; ++t) {
+    EXPECT_EQ(a[t].step, t);
+    EXPECT_EQ(a[t].status, t < 3 ? Status::kOk : Status::kBusy) << t << " " << a[t].message;
+  }
+}
+
+// A failing plan answers PLAN_FAILED for every observation that asked for it, in order, and
+// the episode still ends at its last step.
+TEST_F(PlanPoolTest, FailedPlanIsAnsweredInOrder) {
+  StartGated();
+  service_->OnTask(TaskOf("a", "broken"));
+  for (uint32_t t = 0; t < 3; ++t) {
+    msg::Observation o = MakeObs("a", 1, t);
+    o.last = t == 2;
+    service_->OnObservation(o);
+  }
+  service_->Drain();
+  const auto a = Of("a");
+  ASSERT_EQ(a.size(), 3u);
+  for (uint32_t t = 0; t < 3; ++t) {
+    EXPECT_EQ(a[t].step, t);
+    EXPECT_EQ(a[t].status, Status::kPlanFailed);
+    EXPECT_NE(a[t].message.find("always fails"), std::string::npos) << a[t].message;
+  }
+  service_->OnObservation(MakeObs("a", 1, 3));
+  service_->Drain();
+  EXPECT_EQ(Of("a").back().status, Status::kEpisodeEnded);
 }
 
 }  // namespace
