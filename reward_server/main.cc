@@ -3,6 +3,10 @@
 //   tevir-server serve --config FILE     serve rewards over DDS until SIGINT/SIGTERM
 //   tevir-server score FILE              score a trajectory of embeddings (JSON) offline
 
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 
@@ -13,6 +17,7 @@
 #include "idl/stop_signals.h"
 #include "reward_server/core/check.h"
 #include "reward_server/service/score.h"
+#include "reward_server/service/server_bench.h"
 #include "reward_server/service/server_config.h"
 #include "reward_server/service/server_models.h"
 #include "reward_server/service/server_node.h"
@@ -53,6 +58,15 @@ int Serve(const std::string& config_path, const std::string& log_level) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // libtorch's OpenMP pool defaults to one thread per core in every thread that runs a model,
+  // and the server already runs one thread per worker: the nested pools only contend
+  // (tevir-server bench, 8 workers: 355 steps/s with the default, 1008 with one OpenMP thread;
+  // docs/BENCHMARKS.md). OpenMP reads OMP_NUM_THREADS when it loads, so set it and start again
+  // once. Set OMP_NUM_THREADS yourself to choose another value.
+  if (std::getenv("OMP_NUM_THREADS") == nullptr) {
+    ::setenv("OMP_NUM_THREADS", "1", 1);
+    ::execv("/proc/self/exe", argv);  // returns only on failure: carry on with the default
+  }
   CLI::App app{"tevir-server: the TeViR reward service"};
   app.require_subcommand(1);
   std::string config_path;
@@ -64,10 +78,37 @@ int main(int argc, char** argv) {
   std::string score_file;
   CLI::App* score = app.add_subcommand("score", "score a JSON trajectory of embeddings offline");
   score->add_option("file", score_file, "input JSON (docs/reward.md)")->required();
+  tevir::ServerBenchOptions bench_options;
+  bool bench_json = false;
+  CLI::App* bench =
+      app.add_subcommand("bench", "latency and throughput with simulated RL workers on loopback");
+  bench->add_option("--workers", bench_options.workers, "simulated workers in lockstep");
+  bench->add_option("--seconds", bench_options.seconds, "how long they send");
+  bench->add_option("--steps", bench_options.episode_steps, "steps per episode");
+  bench->add_option("-c,--config", bench_options.config_path, "server config")
+      ->check(CLI::ExistingFile);
+  bench->add_flag("--json", bench_json, "print JSON");
   CLI11_PARSE(app, argc, argv);
 
   try {
     if (*score) return Score(score_file);
+    if (*bench) {
+      spdlog::set_level(spdlog::level::warn);
+      const nlohmann::json r = tevir::RunServerBench(bench_options);
+      if (bench_json) {
+        std::cout << r.dump() << "\n";
+      } else {
+        std::printf(
+            "%d workers, %.1f s: %.0f steps/s; reward latency p50 %.2f ms, p99 %.2f ms, max %.1f "
+            "ms; first step of an episode p50 %.1f ms; plan %.1f ms (%d plans); %d errors; RSS "
+            "%.0f MB\n",
+            r["workers"].get<int>(), r["seconds"].get<double>(), r["steps_per_s"].get<double>(),
+            r["p50_ms"].get<double>(), r["p99_ms"].get<double>(), r["max_ms"].get<double>(),
+            r["first_step_p50_ms"].get<double>(), r["plan_ms"].get<double>(), r["plans"].get<int>(),
+            r["errors"].get<int>(), r["rss_mb"].get<double>());
+      }
+      return 0;
+    }
     return Serve(config_path, log_level);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());

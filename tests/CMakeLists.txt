@@ -77,7 +77,8 @@ tevir_test(server_main_test
   LIBS nlohmann_json::nlohmann_json)
 target_compile_definitions(server_main_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>"
-  TEVIR_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  TEVIR_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(server_main_test tevir-server)
 
 tevir_test(sim_env_test

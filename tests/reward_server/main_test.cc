@@ -63,5 +63,21 @@ TEST(ServerMainTest, BadInputExitsNonZero) {
   std::filesystem::remove(zero);
 }
 
+// `tevir-server bench` runs the default bundle's server with simulated workers on loopback and
+// prints every figure it promises, with every step answered.
+TEST(ServerMainTest, BenchPrintsItsFigures) {
+  const Result r = RunCommand(std::string(TEVIR_SERVER_BIN) + " bench --workers 2 --seconds 1 " +
+                              "--steps 20 --json -c " + TEVIR_SOURCE_DIR +
+                              "/reward_server/config/default.yaml 2>&1");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  for (const char* key : {"p50_ms", "p99_ms", "steps_per_s", "plan_ms", "rss_mb"}) {
+    ASSERT_TRUE(j.contains(key)) << key << " in " << r.out;
+    EXPECT_GT(j[key].get<double>(), 0.0) << key;
+  }
+  EXPECT_EQ(j["errors"], 0);
+  EXPECT_GE(j["plans"].get<int>(), 2);
+}
+
 }  // namespace
 }  // namespace tevir
