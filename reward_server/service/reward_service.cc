@@ -56,13 +56,24 @@ struct RewardService::Episode {
 };
 
 RewardService::RewardService(ServerConfig config, const ImageEncoder& encoder,
-                             const PlanSource& plans, Sinks sinks, Clock clock)
+                             const PlanSource& plans, Sinks sinks, Clock clock,
+                             ExplorationSource* exploration)
     : config_(std::move(config)),
       encoder_(encoder),
       plans_(plans),
+      exploration_(exploration),
       sinks_(std::move(sinks)),
       clock_(std::move(clock)) {
   config_.Validate();
+  if (exploration_ == nullptr) {
+    // No silent zero: β > 0 needs the exploration term.
+    TEVIR_THROW_UNLESS(config_.defaults.params.beta == 0.0, "beta ", config_.defaults.params.beta,
+                       " > 0 needs the RND exploration term, which this server lacks");
+    for (const auto& [name, task] : config_.tasks) {
+      TEVIR_THROW_UNLESS(task.params.beta == 0.0, "task '", name, "': beta ", task.params.beta,
+                         " > 0 needs the RND exploration term, which this server lacks");
+    }
+  }
   TEVIR_THROW_UNLESS(encoder.input_width() == config_.image_width &&
                          encoder.input_height() == config_.image_height,
                      "encoder takes ", encoder.input_width(), "x", encoder.input_height(),
@@ -155,7 +166,7 @@ void RewardService::OnTask(const msg::Task& task) {
     }
     ep.params.Validate();
     ep.views.Validate();
-    TEVIR_THROW_UNLESS(ep.params.beta == 0.0, "beta ", ep.params.beta,
+    TEVIR_THROW_UNLESS(ep.params.beta == 0.0 || exploration_ != nullptr, "beta ", ep.params.beta,
                        " > 0 needs the learned RND exploration term, which this server lacks");
   } catch (const InvalidArgument& e) {
     ep.task_error = std::string("invalid Task overrides: ") + e.what();
@@ -309,7 +320,14 @@ void RewardService::Resume(const std::shared_ptr<Episode>& episode) {
   ep.planning = false;
   if (ep.plan_result) {
     try {
-      ep.reward = std::make_unique<EpisodeReward>(ep.plan_result->latents, ep.views, ep.params);
+      // The task's exploration term, over the whole observation's latent (all views).
+      ExplorationTerm* exploration =
+          ep.params.beta > 0.0 && exploration_ != nullptr
+              ? exploration_->ForTask(ep.task.task_name, static_cast<int>(ep.views.names.size()) *
+                                                             encoder_.latent_dim())
+              : nullptr;
+      ep.reward = std::make_unique<EpisodeReward>(ep.plan_result->latents, ep.views, ep.params,
+                                                  exploration);
       ++plans_made_;
       PublishPlan(ep, *ep.plan_result, ep.plan_s);
     } catch (const std::exception& e) {

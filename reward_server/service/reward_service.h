@@ -20,6 +20,7 @@
 #include "reward_server/model/plan_source.h"
 #include "reward_server/model/rgb_image.h"
 #include "reward_server/service/episode_key.h"
+#include "reward_server/service/exploration_source.h"
 #include "reward_server/service/server_config.h"
 
 namespace tevir {
@@ -60,9 +61,11 @@ class RewardService {
   };
   using Clock = std::function<int64_t()>;
 
-  /// `encoder` and `plans` must outlive the service. Starts the worker threads.
+  /// `encoder`, `plans` and `exploration` must outlive the service. Without `exploration`,
+  /// β > 0 is refused (in the config: InvalidArgument; in a Task: BAD_VALUE). Starts the
+  /// worker threads.
   RewardService(ServerConfig config, const ImageEncoder& encoder, const PlanSource& plans,
-                Sinks sinks, Clock clock);
+                Sinks sinks, Clock clock, ExplorationSource* exploration = nullptr);
   /// Stops the workers after they finish the queued observations.
   ~RewardService();
   RewardService(const RewardService&) = delete;
@@ -140,6 +143,7 @@ class RewardService {
   ServerConfig config_;
   const ImageEncoder& encoder_;
   const PlanSource& plans_;
+  ExplorationSource* exploration_;
   Sinks sinks_;
   Clock clock_;
 

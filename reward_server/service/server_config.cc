@@ -122,17 +122,15 @@ void ServerConfig::Validate() const {
   // Every task's parameters and weights must make a valid reward.
   ViewSet set{views, WeightsFor("")};
   set.Validate();
-  // The learned RND exploration term is not in this build: β must stay 0 (no silent zero).
-  auto check_beta = [](const RewardParams& p) {
-    TEVIR_THROW_UNLESS(p.beta == 0.0, "beta ", p.beta,
-                       " > 0 needs the learned RND exploration term, which this build lacks");
-  };
+  TEVIR_THROW_UNLESS(std::isfinite(rnd_save_every_s) && rnd_save_every_s > 0,
+                     "rnd.save_every_s must be > 0");
+  TEVIR_THROW_UNLESS(rnd_hidden >= 1 && rnd_output_dim >= 1, "rnd sizes must be >= 1");
+  TEVIR_THROW_UNLESS(std::isfinite(rnd_learning_rate) && rnd_learning_rate > 0,
+                     "rnd.learning_rate must be > 0");
   defaults.params.Validate();
-  check_beta(defaults.params);
   for (const auto& [name, task] : tasks) {
     try {
       task.params.Validate();
-      check_beta(task.params);
       ViewSet{views, WeightsFor(name)}.Validate();
     } catch (const InvalidArgument& e) {
       TEVIR_THROW_UNLESS(false, "task '", name, "': ", e.what());
@@ -158,7 +156,7 @@ ServerConfig LoadServerConfig(const std::string& path) {
   try {
     CheckKeys(root,
               {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle", "workers",
-               "plan_workers", "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
+               "plan_workers", "rnd", "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
               where);
     Read(root, "server_id", &c.server_id, where);
     Read(root, "heartbeat_s", &c.heartbeat_s, where);
@@ -200,6 +198,18 @@ ServerConfig LoadServerConfig(const std::string& path) {
           c.demos[task] = dir.lexically_normal().string();
         }
       }
+    }
+    if (const YAML::Node rnd = root["rnd"]) {
+      CheckKeys(rnd, {"dir", "save_every_s", "hidden", "output_dim", "learning_rate"}, "rnd");
+      if (rnd["dir"]) {
+        fs::path dir = rnd["dir"].as<std::string>();
+        if (dir.is_relative()) dir = fs::absolute(path).parent_path() / dir;
+        c.rnd_dir = dir.lexically_normal().string();
+      }
+      Read(rnd, "save_every_s", &c.rnd_save_every_s, "rnd");
+      Read(rnd, "hidden", &c.rnd_hidden, "rnd");
+      Read(rnd, "output_dim", &c.rnd_output_dim, "rnd");
+      Read(rnd, "learning_rate", &c.rnd_learning_rate, "rnd");
     }
     if (const YAML::Node bundle = root["bundle"]) {
       fs::path dir = bundle.as<std::string>();

@@ -45,6 +45,14 @@ struct ServerConfig {
 
   /// The model bundle folder (docs/model.md) for "vq" and "diffusion".
   std::string bundle;
+
+  /// The RND exploration term (β > 0): its sizes, and the folder its per-task state is saved
+  /// to every rnd_save_every_s and at shutdown, and restored from at start ("" keeps nothing).
+  std::string rnd_dir;
+  double rnd_save_every_s = 60.0;
+  int rnd_hidden = 256;
+  int rnd_output_dim = 64;
+  double rnd_learning_rate = 1e-4;
   /// Task name -> demonstration folder; "" is the fallback for any task.
   std::map<std::string, std::string> demos;
 

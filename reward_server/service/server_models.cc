@@ -5,12 +5,29 @@
 #include "reward_server/core/check.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/demo_plan_source.h"
+#include "reward_server/service/rnd_bank.h"
 
 namespace tevir {
 
+namespace {
+
+std::unique_ptr<ExplorationSource> MakeExploration(const ServerConfig& config) {
+  RndConfig rnd;
+  rnd.hidden = config.rnd_hidden;
+  rnd.output_dim = config.rnd_output_dim;
+  rnd.learning_rate = config.rnd_learning_rate;
+  return std::make_unique<RndBank>(config.rnd_dir, rnd);
+}
+
+}  // namespace
+
 ServerModels MakeServerModels(const ServerConfig& config) {
   config.Validate();
-  if (config.encoder == "pixels") return MakeBasicServerModels(config);
+  if (config.encoder == "pixels") {
+    ServerModels m = MakeBasicServerModels(config);
+    m.exploration = MakeExploration(config);
+    return m;
+  }
   const auto bundle = ModelBundle::Load(config.bundle);
   TEVIR_THROW_UNLESS(
       bundle->image_size() == config.image_width && bundle->image_size() == config.image_height,
@@ -39,6 +56,7 @@ ServerModels MakeServerModels(const ServerConfig& config) {
         std::make_unique<DemoPlanSource>(config.demos, config.views, config.horizon, *encoder);
   }
   m.encoder = std::move(encoder);
+  m.exploration = MakeExploration(config);
   return m;
 }
 

@@ -37,7 +37,7 @@ struct ServerNode::Impl {
                 RewardService::Sinks{[this](const msg::Reward& r) { WriteReward(r); },
                                      [this](const msg::Plan& p) { WritePlan(p); },
                                      [this](const EpisodeKey& k) { CloseEpisode(k); }},
-                &msg::SteadyNs) {
+                &msg::SteadyNs, models.exploration.get()) {
     waitset.Attach(task_reader.read_condition(), kTaskToken);
     waitset.Attach(observation_reader.read_condition(), kObservationToken);
     waitset.Attach(stop_condition.handle(), kStopToken);
@@ -154,6 +154,8 @@ void ServerNode::Run() {
                s.config.dds.topic_prefix, s.config.workers);
   const int64_t heartbeat_ns = static_cast<int64_t>(s.config.heartbeat_s * 1e9);
   int64_t next_heartbeat = msg::SteadyNs();
+  const int64_t save_ns = static_cast<int64_t>(s.config.rnd_save_every_s * 1e9);
+  int64_t next_save = msg::SteadyNs() + save_ns;
   std::vector<msg::Task> tasks;
   std::vector<msg::Observation> observations;
   while (!s.stop) {
@@ -170,9 +172,14 @@ void ServerNode::Run() {
       s.Heartbeat();
       next_heartbeat = msg::SteadyNs() + heartbeat_ns;
     }
+    if (s.models.exploration && msg::SteadyNs() >= next_save) {
+      s.models.exploration->Save();
+      next_save = msg::SteadyNs() + save_ns;
+    }
   }
   spdlog::info("stopping: answering queued observations");
   s.service.Shutdown();
+  if (s.models.exploration) s.models.exploration->Save();
   s.Heartbeat();
   spdlog::info("stopped");
 }

@@ -5,6 +5,7 @@
 
 #include "reward_server/model/image_encoder.h"
 #include "reward_server/model/plan_source.h"
+#include "reward_server/service/exploration_source.h"
 #include "reward_server/service/server_config.h"
 
 namespace tevir {
@@ -17,6 +18,7 @@ namespace tevir {
 struct ServerModels {
   std::unique_ptr<ImageEncoder> encoder;
   std::unique_ptr<PlanSource> plans;
+  std::unique_ptr<ExplorationSource> exploration;  ///< may be null: then β must be 0
 };
 
 /// The non-learned models of `config` (encoder "pixels", plan source "demo"); throws

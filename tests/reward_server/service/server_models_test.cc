@@ -12,6 +12,7 @@
 #include "clients/synthetic_scene.h"
 #include "reward_server/core/check.h"
 #include "reward_server/service/reward_service.h"
+#include "reward_server/service/rnd_bank.h"
 #include "tests/support/small_bundle.h"
 
 namespace tevir {
@@ -119,6 +120,61 @@ TEST_F(ServerModelsTest, RefusesConfigsThatDoNotFit) {
   c = config_;
   c.encoder = "pixels";
   ExpectRefused(c, "needs encoder 'vq'");
+}
+
+// β > 0 adds the task's RND novelty to every reward; its state is saved to rnd_dir and a new
+// server restores it (what a restart relies on).
+TEST_F(ServerModelsTest, RndExplorationIsServedSavedAndRestored) {
+  config_.rnd_dir = (dir_ / "rnd").string();
+  ServerModels models = MakeServerModels(config_);
+  ASSERT_NE(models.exploration, nullptr);
+  std::mutex mutex;
+  std::vector<msg::Reward> rewards;
+  {
+    RewardService service(
+        config_, *models.encoder, *models.plans,
+        RewardService::Sinks{[&](const msg::Reward& r) {
+                               std::lock_guard<std::mutex> lock(mutex);
+                               rewards.push_back(r);
+                             },
+                             {},
+                             {}},
+        [] { return int64_t{1'000'000'000}; }, models.exploration.get());
+    msg::Task task;
+    task.source = "env";
+    task.episode = 1;
+    task.task_name = "drawer-open";
+    task.text = "Open a drawer.";
+    task.overrides.has_beta = true;
+    task.overrides.beta = 0.5;
+    service.OnTask(task);
+    for (uint32_t t = 0; t < 6; ++t) service.OnObservation(Obs(t));
+    service.Drain();
+  }
+  ASSERT_EQ(rewards.size(), 6u);
+  EXPECT_EQ(rewards[0].status, msg::Status::kOk) << rewards[0].message;
+  EXPECT_DOUBLE_EQ(rewards[0].expl, 0.5);  // β · 1: the first observation's novelty is 1
+  for (const msg::Reward& r : rewards) {
+    EXPECT_GE(r.expl, 0.0);
+    EXPECT_DOUBLE_EQ(r.total, r.dist + r.prog + r.expl);
+  }
+  models.exploration->Save();
+  EXPECT_TRUE(fs::exists(dir_ / "rnd" / "drawer-open.rnd"));
+
+  // A new server (as after a restart) restores the task's RND from the folder.
+  ServerModels again = MakeServerModels(config_);
+  auto* bank = dynamic_cast<RndBank*>(again.exploration.get());
+  ASSERT_NE(bank, nullptr);
+  bank->ForTask("drawer-open", 3 * again.encoder->latent_dim());
+  ASSERT_NE(bank->Find("drawer-open"), nullptr);
+  EXPECT_EQ(bank->Find("drawer-open")->updates(), 6);
+
+  // Without an exploration term, a config with β > 0 is refused at start.
+  ServerConfig with_beta = config_;
+  with_beta.defaults.params.beta = 0.1;
+  EXPECT_THROW(RewardService(with_beta, *models.encoder, *models.plans, RewardService::Sinks{},
+                             [] { return int64_t{0}; }),
+               InvalidArgument);
 }
 
 }  // namespace
