@@ -150,3 +150,11 @@ if(NOT TEVIR_SANITIZE)
     LABELS egl)
   target_compile_definitions(train_test PRIVATE TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+tevir_test(server_restart_test
+  SOURCES reward_server/service/server_restart_test.cc
+  LIBS tevir_model tevir_dds tevir_clients
+  LABELS dds)
+target_compile_definitions(server_restart_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
+add_dependencies(server_restart_test tevir-server)

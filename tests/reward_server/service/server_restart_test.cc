@@ -1,0 +1,142 @@
+// Restart behaviour of the real tevir-server process over loopback DDS: after kill -9 and a
+// restart, a Task published before the restart is still known (durable topic), new episodes are
+// served, and the RND state comes back from disk.
+
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "clients/observation.h"
+#include "clients/synthetic_scene.h"
+#include "idl/dds.h"
+#include "reward_server/model/demonstration.h"
+#include "tests/support/child_process.h"
+
+namespace tevir {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+constexpr uint32_t kDomain = 23;
+
+msg::Observation Frame(uint64_t episode, uint32_t step) {
+  const SyntheticScene scene(9);
+  return MakeObservation("rs", episode, step, SyntheticScene::views(),
+                         scene.Render(scene.ExpertState(step / 11.0)));
+}
+
+// Rewards of `count` observations, or fewer if they do not come within 30 s.
+std::vector<msg::Reward> Collect(dds::Reader<msg::Reward>& reader, size_t count) {
+  std::vector<msg::Reward> got;
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (got.size() < count && std::chrono::steady_clock::now() < deadline) {
+    std::vector<msg::Reward> batch;
+    reader.Take(&batch);
+    got.insert(got.end(), batch.begin(), batch.end());
+    if (batch.empty()) std::this_thread::sleep_for(5ms);
+  }
+  return got;
+}
+
+TEST(ServerRestartTest, DurableTaskNewEpisodesAndRndSurviveKill9) {
+  const fs::path dir = fs::temp_directory_path() / ("tevir_restart_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  SaveDemonstration((dir / "demo").string(), SyntheticScene(0).ExpertDemo(12));
+  const std::string tag = "tevir-rs-" + std::to_string(::getpid());
+  std::ofstream(dir / "server.yaml") << "dds: {domain_id: " << kDomain << ", tag: " << tag << "}\n"
+                                     << "plan_source: {kind: demo, horizon: 8, demos: "
+                                        "{default: demo}}\n"
+                                     << "rnd: {dir: rnd, save_every_s: 0.2}\n";
+  const std::vector<std::string> args = {TEVIR_SERVER_BIN, "serve", "--config",
+                                         (dir / "server.yaml").string()};
+  auto server = std::make_unique<testing::ChildProcess>(args, (dir / "first.log").string());
+
+  dds::DdsConfig config = dds::TestConfig(kDomain);
+  config.tag = tag;
+  dds::Participant p(config);
+  dds::Writer<msg::Task> tasks(p, dds::kTaskTopic, dds::QosProfile::kTask);
+  dds::Writer<msg::Observation> obs(p, dds::kObservationTopic, dds::QosProfile::kObservation);
+  dds::Reader<msg::Reward> rewards(p, dds::kRewardTopic, dds::QosProfile::kReward);
+  dds::Reader<msg::ServerStatus> status(p, dds::kServerStatusTopic, dds::QosProfile::kStatus);
+  ASSERT_TRUE(obs.WaitForReaders(1, 20s)) << server->Log();
+  ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << server->Log();
+  auto task = [&](uint64_t episode) {
+    msg::Task t;
+    t.source = "rs";
+    t.episode = episode;
+    t.task_name = "drawer-open";
+    t.text = "Open a drawer.";
+    t.overrides.has_beta = true;
+    t.overrides.beta = 0.5;
+    tasks.Write(t);
+  };
+
+  // Before: episode 1, five steps with the exploration term.
+  task(1);
+  for (uint32_t t = 0; t < 5; ++t) obs.Write(Frame(1, t));
+  auto before = Collect(rewards, 5);
+  ASSERT_EQ(before.size(), 5u) << server->Log();
+  for (const msg::Reward& r : before) {
+    EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
+    EXPECT_GT(r.expl, 0.0);
+  }
+  // The RND state reaches the disk (saved every 0.2 s).
+  const fs::path state = dir / "rnd" / "drawer-open.rnd";
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (!fs::exists(state) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_TRUE(fs::exists(state)) << server->Log();
+  std::this_thread::sleep_for(600ms);  // three more save periods, after the fifth update
+
+  // kill -9, then a new server on the same config.
+  ASSERT_TRUE(server->Signal(SIGKILL, 5s).has_value());
+  server = std::make_unique<testing::ChildProcess>(args, (dir / "second.log").string());
+  // The killed server's reader stays matched until its lease runs out, so a matched reader
+  // proves nothing: wait for the new server's first heartbeat (by then its endpoints are
+  // discovered too).
+  std::vector<msg::ServerStatus> statuses;
+  status.Take(&statuses);  // the first server's
+  bool fresh = false;
+  const auto up = std::chrono::steady_clock::now() + 20s;
+  while (!fresh && std::chrono::steady_clock::now() < up) {
+    statuses.clear();
+    status.Take(&statuses);
+    for (const msg::ServerStatus& st : statuses) fresh = fresh || st.uptime_s < 5.0;
+    if (!fresh) std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_TRUE(fresh) << server->Log();
+  ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << server->Log();
+
+  // Episode 1 goes on without re-sending its Task: the durable Task reaches the new server.
+  for (uint32_t t = 5; t < 8; ++t) obs.Write(Frame(1, t));
+  // Episode 2 is new.
+  task(2);
+  for (uint32_t t = 0; t < 3; ++t) obs.Write(Frame(2, t));
+  const auto after = Collect(rewards, 6);
+  ASSERT_EQ(after.size(), 6u) << server->Log();
+  int episode1 = 0, episode2 = 0;
+  for (const msg::Reward& r : after) {
+    EXPECT_EQ(r.status, msg::Status::kOk) << r.episode << "/" << r.step << ": " << r.message;
+    (r.episode == 1 ? episode1 : episode2) += 1;
+  }
+  EXPECT_EQ(episode1, 3);
+  EXPECT_EQ(episode2, 3);
+  // The task's RND was restored with the five updates of the first server.
+  const std::string log = server->Log();
+  EXPECT_NE(log.find("RND of task 'drawer-open' restored from"), std::string::npos) << log;
+  EXPECT_NE(log.find("(5 updates)"), std::string::npos) << log;
+  server.reset();
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace tevir
