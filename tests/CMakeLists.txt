@@ -158,3 +158,11 @@ tevir_test(server_restart_test
 target_compile_definitions(server_restart_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
 add_dependencies(server_restart_test tevir-server)
+
+tevir_test(server_shard_test
+  SOURCES reward_server/service/server_shard_test.cc
+  LIBS tevir_model tevir_dds tevir_clients
+  LABELS dds)
+target_compile_definitions(server_shard_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
+add_dependencies(server_shard_test tevir-server)

@@ -27,4 +27,18 @@ struct EpisodeKeyHash {
   }
 };
 
+/// The shard of `key` among `count` servers sharing a domain: FNV-1a over the source's bytes
+/// and the episode number's 8 little-endian bytes, modulo count. Spelled out (not std::hash)
+/// so that servers of different builds and machines agree.
+inline uint32_t ShardOf(const EpisodeKey& key, uint32_t count) {
+  uint64_t h = 1469598103934665603ull;
+  const auto mix = [&h](unsigned char c) {
+    h ^= c;
+    h *= 1099511628211ull;
+  };
+  for (char c : key.source) mix(static_cast<unsigned char>(c));
+  for (int i = 0; i < 8; ++i) mix(static_cast<unsigned char>((key.episode >> (8 * i)) & 0xff));
+  return count == 0 ? 0 : static_cast<uint32_t>(h % count);
+}
+
 }  // namespace tevir

@@ -108,6 +108,9 @@ void ServerConfig::Validate() const {
   TEVIR_THROW_UNLESS(plan_source != "demo" || !demos.empty(),
                      "plan_source 'demo' needs at least one entry under 'demos'");
   TEVIR_THROW_UNLESS(workers >= 1 && workers <= 256, "workers must be in [1, 256], got ", workers);
+  TEVIR_THROW_UNLESS(shard_count >= 1 && shard_index >= 0 && shard_index < shard_count,
+                     "shard.index must be in [0, shard.count), got ", shard_index, " of ",
+                     shard_count);
   TEVIR_THROW_UNLESS(plan_workers >= 1 && plan_workers <= 64,
                      "plan_workers must be in [1, 64], got ", plan_workers);
   TEVIR_THROW_UNLESS(max_episodes >= 1, "max_episodes must be >= 1");
@@ -154,10 +157,11 @@ ServerConfig LoadServerConfig(const std::string& path) {
   }
   const std::string where = "'" + path + "'";
   try {
-    CheckKeys(root,
-              {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle", "workers",
-               "plan_workers", "rnd", "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
-              where);
+    CheckKeys(
+        root,
+        {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle", "workers",
+         "plan_workers", "rnd", "shard", "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
+        where);
     Read(root, "server_id", &c.server_id, where);
     Read(root, "heartbeat_s", &c.heartbeat_s, where);
     Read(root, "log_level", &c.log_level, where);
@@ -198,6 +202,11 @@ ServerConfig LoadServerConfig(const std::string& path) {
           c.demos[task] = dir.lexically_normal().string();
         }
       }
+    }
+    if (const YAML::Node shard = root["shard"]) {
+      CheckKeys(shard, {"index", "count"}, "shard");
+      Read(shard, "index", &c.shard_index, "shard");
+      Read(shard, "count", &c.shard_count, "shard");
     }
     if (const YAML::Node rnd = root["rnd"]) {
       CheckKeys(rnd, {"dir", "save_every_s", "hidden", "output_dim", "learning_rate"}, "rnd");

@@ -56,6 +56,12 @@ struct ServerConfig {
   /// Task name -> demonstration folder; "" is the fallback for any task.
   std::map<std::string, std::string> demos;
 
+  /// Scale-out: this server answers only the episodes whose ShardOf(key, shard_count) is
+  /// shard_index (episode_key.h), so several servers on one domain share the episodes, each
+  /// answered by exactly one. Every server of a domain must use the same shard_count.
+  int shard_index = 0;
+  int shard_count = 1;
+
   /// Threads that decode, encode and compute rewards. Episodes are pinned to one worker each.
   int workers = 2;
   /// Threads that generate plans, so that a plan (≈0.3 s with the default bundle) never holds

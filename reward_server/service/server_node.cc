@@ -78,6 +78,12 @@ struct ServerNode::Impl {
     }
   }
 
+  // Whether this server answers the episode (scale-out by key hash, ServerConfig::shard_*).
+  bool Mine(const EpisodeKey& key) const {
+    return config.shard_count <= 1 || ShardOf(key, static_cast<uint32_t>(config.shard_count)) ==
+                                          static_cast<uint32_t>(config.shard_index);
+  }
+
   void Heartbeat() {
     const ServiceStats s = service.stats();
     msg::ServerStatus st;
@@ -152,6 +158,10 @@ void ServerNode::Run() {
   spdlog::info("tevir-server '{}' serving on domain {} (interface {}, topics {}*), {} workers",
                s.config.server_id, s.config.dds.domain_id, s.config.dds.interface,
                s.config.dds.topic_prefix, s.config.workers);
+  if (s.config.shard_count > 1) {
+    spdlog::info("shard {} of {}: answering the episodes whose key hashes here",
+                 s.config.shard_index, s.config.shard_count);
+  }
   const int64_t heartbeat_ns = static_cast<int64_t>(s.config.heartbeat_s * 1e9);
   int64_t next_heartbeat = msg::SteadyNs();
   const int64_t save_ns = static_cast<int64_t>(s.config.rnd_save_every_s * 1e9);
@@ -163,10 +173,14 @@ void ServerNode::Run() {
     // Tasks first, so observations that arrive together with their Task need not wait.
     tasks.clear();
     s.task_reader.Take(&tasks, 256);
-    for (const msg::Task& t : tasks) s.service.OnTask(t);
+    for (const msg::Task& t : tasks) {
+      if (s.Mine(EpisodeKey{t.source, t.episode})) s.service.OnTask(t);
+    }
     observations.clear();
     s.observation_reader.Take(&observations, 256);
-    for (msg::Observation& o : observations) s.service.OnObservation(std::move(o));
+    for (msg::Observation& o : observations) {
+      if (s.Mine(EpisodeKey{o.source, o.episode})) s.service.OnObservation(std::move(o));
+    }
     s.service.Tick();
     if (msg::SteadyNs() >= next_heartbeat) {
       s.Heartbeat();
