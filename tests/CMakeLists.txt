@@ -166,3 +166,12 @@ tevir_test(server_shard_test
 target_compile_definitions(server_shard_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
 add_dependencies(server_shard_test tevir-server)
+
+# Sim bridge + server with the default bundle + client (needs EGL for the bridge's rendering).
+tevir_test(end_to_end_test
+  SOURCES reward_server/service/end_to_end_test.cc
+  LIBS tevir_sim tevir_dds
+  LABELS dds egl)
+target_compile_definitions(end_to_end_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>" TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(end_to_end_test tevir-server)
