@@ -299,6 +299,38 @@ TEST_F(RewardServiceTest, TaskOverrides) {
   EXPECT_NE(by_episode[10][0].message.find("wrist"), std::string::npos);
 }
 
+// TeViR+ is chosen per task (config) and per episode (the Task's override): then the
+// observation's sparse reward replaces the final-frame indicator in r_prog.
+TEST_F(RewardServiceTest, TevirPlusPerTaskAndPerEpisode) {
+  config_.tasks["button-press"].params.use_sparse = true;
+  Start();
+  msg::Task plain = MakeTask("env", 20);  // drawer-open: TeViR
+  msg::Task per_episode = MakeTask("env", 21);
+  per_episode.overrides.has_use_sparse = true;
+  per_episode.overrides.use_sparse = true;
+  msg::Task per_task = MakeTask("env", 22);
+  per_task.task_name = "button-press";
+  for (const msg::Task& t : {plain, per_episode, per_task}) service_->OnTask(t);
+  for (uint64_t e : {20, 21, 22}) {
+    msg::Observation o = MakeObs("env", e, 0);
+    o.has_sparse = true;
+    o.sparse_reward = 0.75;
+    service_->OnObservation(o);
+  }
+  std::map<uint64_t, msg::Reward> by_episode;
+  for (const auto& r : Rewards()) by_episode[r.episode] = r;
+  ASSERT_EQ(by_episode.size(), 3u);
+  EXPECT_FALSE(by_episode[20].used_sparse);
+  for (uint64_t e : {21, 22}) {
+    const msg::Reward& r = by_episode[e];
+    ASSERT_EQ(r.status, Status::kOk) << r.message;
+    EXPECT_TRUE(r.used_sparse) << e;
+    EXPECT_DOUBLE_EQ(
+        r.prog, config_.ParamsFor(e == 22 ? "button-press" : "drawer-open").alpha * r.h_star + 0.75)
+        << e;
+  }
+}
+
 // At max_episodes (counting episodes that have observations) a new episode is answered BUSY;
 // existing ones keep being served, and Task-only episodes do not count.
 TEST_F(RewardServiceTest, BusyAtCapacity) {
