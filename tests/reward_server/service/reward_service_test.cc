@@ -594,3 +594,54 @@ TEST_F(PlanPoolTest, FailedPlanIsAnsweredInOrder) {
 
 }  // namespace
 }  // namespace tevir
+
+namespace tevir {
+namespace {
+
+// Backpressure: with the worker held up, observations beyond max_queue_per_worker are answered
+// BUSY (their images are not kept), in step order with the others, once the worker moves on.
+TEST_F(RewardServiceTest, FullWorkerQueueAnswersBusy) {
+  config_.workers = 1;
+  config_.max_queue_per_worker = 2;
+  encoder_ = std::make_unique<PixelEncoder>(64, 64, 16);
+  plans_ =
+      std::make_unique<DemoPlanSource>(config_.demos, config_.views, config_.horizon, *encoder_);
+  std::mutex gate_mutex;
+  std::condition_variable gate;
+  bool open = false;
+  service_ = std::make_unique<RewardService>(
+      config_, *encoder_, *plans_,
+      RewardService::Sinks{[&](const msg::Reward& r) {
+                             {
+                               // Step 1's reward holds the worker until the test opens the gate.
+                               std::unique_lock<std::mutex> lock(gate_mutex);
+                               gate.wait(lock, [&] { return open || r.step != 1; });
+                             }
+                             std::lock_guard<std::mutex> lock(mutex_);
+                             rewards_.push_back(r);
+                           },
+                           {},
+                           {}},
+      [this] { return now_ns_.load(); });
+  service_->OnTask(MakeTask("env", 30));
+  service_->OnObservation(MakeObs("env", 30, 0));  // builds the plan
+  service_->Drain();
+  service_->OnObservation(MakeObs("env", 30, 1));  // the worker takes it and blocks in the sink
+  while (service_->stats().queue_depth != 0) std::this_thread::yield();
+  for (uint32_t t = 2; t < 7; ++t) service_->OnObservation(MakeObs("env", 30, t));
+  {
+    std::lock_guard<std::mutex> lock(gate_mutex);
+    open = true;
+  }
+  gate.notify_all();
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 7u);
+  for (uint32_t t = 0; t < 7; ++t) {
+    EXPECT_EQ(rewards[t].step, t);
+    EXPECT_EQ(rewards[t].status, t <= 3 ? Status::kOk : Status::kBusy) << t;
+  }
+  EXPECT_NE(rewards[6].message.find("queue full"), std::string::npos) << rewards[6].message;
+}
+
+}  // namespace
+}  // namespace tevir
