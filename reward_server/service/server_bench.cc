@@ -131,7 +131,8 @@ nlohmann::json RunServerBench(const ServerBenchOptions& options) {
       Slot& slot = *slots[k];
       std::vector<double> mine, first;
       int my_errors = 0;
-      for (uint64_t episode = 1; Clock::now() < end; ++episode) {
+      // Until the time is up, and at least one whole episode per worker.
+      for (uint64_t episode = 1; episode == 1 || Clock::now() < end; ++episode) {
         msg::Task task;
         task.source = source;
         task.episode = episode;
@@ -139,7 +140,7 @@ nlohmann::json RunServerBench(const ServerBenchOptions& options) {
         task.text = "Open a drawer.";
         task.overrides.seed = episode;
         task_writer.Write(task);
-        for (int t = 0; t < options.episode_steps && Clock::now() < end; ++t) {
+        for (int t = 0; t < options.episode_steps && (episode == 1 || Clock::now() < end); ++t) {
           msg::Observation o = MakeObservation(source, episode, static_cast<uint32_t>(t),
                                                SyntheticScene::views(), frames[t]);
           o.last = t + 1 == options.episode_steps;

@@ -16,7 +16,8 @@ struct ServerBenchOptions {
 
 /// Starts a tevir-server (in this process, on a private loopback domain, with the config's
 /// models) and `workers` simulated RL workers that each play episodes of the drawn synthetic
-/// scene in lockstep: send an observation, wait for its reward, send the next. Returns
+/// scene in lockstep: send an observation, wait for its reward, send the next; for `seconds`,
+/// and at least one whole episode each. Returns
 /// {"workers", "seconds", "steps", "steps_per_s", "p50_ms", "p99_ms", "max_ms" (observation to
 /// reward, every step but each episode's first), "first_step_p50_ms" (which includes the
 /// plan), "plan_ms" (mean Plan.generation_s), "plans", "errors", "rss_mb" (this process,

@@ -67,7 +67,7 @@ TEST(ServerMainTest, BadInputExitsNonZero) {
 // prints every figure it promises, with every step answered.
 TEST(ServerMainTest, BenchPrintsItsFigures) {
   const Result r = RunCommand(std::string(TEVIR_SERVER_BIN) + " bench --workers 2 --seconds 1 " +
-                              "--steps 20 --json -c " + TEVIR_SOURCE_DIR +
+                              "--steps 5 --json -c " + TEVIR_SOURCE_DIR +
                               "/reward_server/config/default.yaml 2>&1");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
