@@ -282,24 +282,28 @@ std::shared_ptr<const ModelBundle> ModelBundle::Load(const std::string& dir) {
   return b;
 }
 
+void ModelBundle::Standardise(Eigen::VectorXf& v) const {
+  const int d = encoder_->config().latent_channels;
+  for (int i = 0; i < v.size(); ++i) v[i] = (v[i] - latent_mean_[i % d]) / latent_std_[i % d];
+}
+
+void ModelBundle::Destandardise(Eigen::VectorXf& v) const {
+  const int d = encoder_->config().latent_channels;
+  for (int i = 0; i < v.size(); ++i) v[i] = v[i] * latent_std_[i % d] + latent_mean_[i % d];
+}
+
 MultiViewLatent ModelBundle::EncodeViews(const std::vector<const RgbImage*>& views) const {
   MultiViewLatent z = encoder_->Encode(views);
-  const int d = encoder_->config().latent_channels;
-  for (Eigen::VectorXf& v : z) {
-    for (int i = 0; i < v.size(); ++i) {
-      v[i] = (v[i] - latent_mean_[i % d]) / latent_std_[i % d];
-    }
-  }
+  for (Eigen::VectorXf& v : z) Standardise(v);
   return z;
 }
 
 std::vector<RgbImage> ModelBundle::DecodeViews(const MultiViewLatent& latent) const {
-  const int d = encoder_->config().latent_channels;
   MultiViewLatent raw = latent;
   for (Eigen::VectorXf& v : raw) {
     TEVIR_THROW_UNLESS(v.size() == latent_dim(), "a latent has ", v.size(), " values, expected ",
                        latent_dim());
-    for (int i = 0; i < v.size(); ++i) v[i] = v[i] * latent_std_[i % d] + latent_mean_[i % d];
+    Destandardise(v);
   }
   return encoder_->Decode(encoder_->Snap(raw));
 }
@@ -326,14 +330,13 @@ std::vector<MultiViewLatent> ModelBundle::GeneratePlan(const MultiViewLatent& fi
   const std::vector<float> video = video_->Sample(flat, EmbedText(text), options);
   // Every generated cell is snapped to its nearest codebook vector: plan frames then live in
   // the same discrete set as encoded observations, and small sampling noise disappears.
-  const int d = encoder_->config().latent_channels;
   MultiViewLatent raw;
   const size_t frame = flat.size();
   for (int h = 1; h < horizon(); ++h) {
     for (size_t v = 0; v < views_.size(); ++v) {
       const float* p = video.data() + (h - 1) * frame + v * static_cast<size_t>(latent_dim());
       Eigen::VectorXf z = Eigen::Map<const Eigen::VectorXf>(p, latent_dim());
-      for (int i = 0; i < z.size(); ++i) z[i] = z[i] * latent_std_[i % d] + latent_mean_[i % d];
+      Destandardise(z);
       raw.push_back(std::move(z));
     }
   }
@@ -343,7 +346,7 @@ std::vector<MultiViewLatent> ModelBundle::GeneratePlan(const MultiViewLatent& fi
     MultiViewLatent z;
     for (size_t v = 0; v < views_.size(); ++v) {
       Eigen::VectorXf s = snapped[(h - 1) * views_.size() + v];
-      for (int i = 0; i < s.size(); ++i) s[i] = (s[i] - latent_mean_[i % d]) / latent_std_[i % d];
+      Standardise(s);
       z.push_back(std::move(s));
     }
     plan.push_back(std::move(z));

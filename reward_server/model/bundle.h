@@ -77,6 +77,9 @@ class ModelBundle {
 
  private:
   ModelBundle() = default;
+  // Raw codebook latent ↔ the standardised space, in place (per channel, cell-major).
+  void Standardise(Eigen::VectorXf& v) const;
+  void Destandardise(Eigen::VectorXf& v) const;
   nlohmann::json manifest_;
   std::vector<std::string> views_;
   std::shared_ptr<const VqAutoencoder> encoder_;

@@ -119,6 +119,31 @@ torch::Tensor ToFlat(const torch::Tensor& z) {
   return z.permute({0, 2, 3, 1}).reshape({z.size(0), -1}).contiguous();
 }
 
+// Cell-major latents (latent_dim() floats each) → N×D×g×g; throws for a wrong size.
+torch::Tensor ToGrid(const std::vector<Eigen::VectorXf>& latents, const VqConfig& c) {
+  const int g = c.grid();
+  auto z = torch::empty({static_cast<int64_t>(latents.size()), c.latent_dim()});
+  for (size_t i = 0; i < latents.size(); ++i) {
+    TEVIR_THROW_UNLESS(latents[i].size() == c.latent_dim(), "latent ", i, " has ",
+                       latents[i].size(), " values, expected ", c.latent_dim());
+    std::memcpy(z[static_cast<int64_t>(i)].data_ptr<float>(), latents[i].data(),
+                sizeof(float) * static_cast<size_t>(c.latent_dim()));
+  }
+  return z.reshape({-1, g, g, c.latent_channels}).permute({0, 3, 1, 2});
+}
+
+// N×(g·g·D) flat latents → one Eigen vector each.
+std::vector<Eigen::VectorXf> ToVectors(const torch::Tensor& flat) {
+  std::vector<Eigen::VectorXf> out;
+  for (int64_t i = 0; i < flat.size(0); ++i) {
+    Eigen::VectorXf v(flat.size(1));
+    std::memcpy(v.data(), flat[i].data_ptr<float>(),
+                sizeof(float) * static_cast<size_t>(flat.size(1)));
+    out.push_back(std::move(v));
+  }
+  return out;
+}
+
 }  // namespace
 
 void VqConfig::Validate() const {
@@ -159,28 +184,13 @@ std::vector<Eigen::VectorXf> VqAutoencoder::Encode(
     const std::vector<const RgbImage*>& images) const {
   torch::NoGradGuard no_grad;
   auto x = ToTensor(images, config_.image_size);
-  auto z = ToFlat(impl_->net->Quantize(impl_->net->encoder->forward(x)).second);
-  std::vector<Eigen::VectorXf> out;
-  for (int64_t i = 0; i < z.size(0); ++i) {
-    Eigen::VectorXf v(z.size(1));
-    std::memcpy(v.data(), z[i].data_ptr<float>(), sizeof(float) * static_cast<size_t>(z.size(1)));
-    out.push_back(std::move(v));
-  }
-  return out;
+  return ToVectors(ToFlat(impl_->net->Quantize(impl_->net->encoder->forward(x)).second));
 }
 
 std::vector<RgbImage> VqAutoencoder::Decode(const std::vector<Eigen::VectorXf>& latents) const {
   TEVIR_THROW_UNLESS(!latents.empty(), "no latents");
   torch::NoGradGuard no_grad;
-  const int g = config_.grid();
-  auto z = torch::empty({static_cast<int64_t>(latents.size()), config_.latent_dim()});
-  for (size_t i = 0; i < latents.size(); ++i) {
-    TEVIR_THROW_UNLESS(latents[i].size() == config_.latent_dim(), "latent ", i, " has ",
-                       latents[i].size(), " values, expected ", config_.latent_dim());
-    std::memcpy(z[static_cast<int64_t>(i)].data_ptr<float>(), latents[i].data(),
-                sizeof(float) * static_cast<size_t>(config_.latent_dim()));
-  }
-  z = z.reshape({-1, g, g, config_.latent_channels}).permute({0, 3, 1, 2});
+  auto z = ToGrid(latents, config_);
   auto pixels = impl_->net->Decode(z)
                     .mul(255.0)
                     .round()
@@ -289,24 +299,8 @@ std::vector<Eigen::VectorXf> VqAutoencoder::Snap(
     const std::vector<Eigen::VectorXf>& latents) const {
   TEVIR_THROW_UNLESS(!latents.empty(), "no latents");
   torch::NoGradGuard no_grad;
-  const int g = config_.grid();
-  auto z = torch::empty({static_cast<int64_t>(latents.size()), config_.latent_dim()});
-  for (size_t i = 0; i < latents.size(); ++i) {
-    TEVIR_THROW_UNLESS(latents[i].size() == config_.latent_dim(), "latent ", i, " has ",
-                       latents[i].size(), " values, expected ", config_.latent_dim());
-    std::memcpy(z[static_cast<int64_t>(i)].data_ptr<float>(), latents[i].data(),
-                sizeof(float) * static_cast<size_t>(config_.latent_dim()));
-  }
-  z = z.reshape({-1, g, g, config_.latent_channels}).permute({0, 3, 1, 2});
-  auto snapped = ToFlat(impl_->net->Quantize(z).second);
-  std::vector<Eigen::VectorXf> out;
-  for (int64_t i = 0; i < snapped.size(0); ++i) {
-    Eigen::VectorXf v(snapped.size(1));
-    std::memcpy(v.data(), snapped[i].data_ptr<float>(),
-                sizeof(float) * static_cast<size_t>(snapped.size(1)));
-    out.push_back(std::move(v));
-  }
-  return out;
+  auto z = ToGrid(latents, config_);
+  return ToVectors(ToFlat(impl_->net->Quantize(z).second));
 }
 
 VqImageEncoder::VqImageEncoder(std::shared_ptr<const VqAutoencoder> model)

@@ -10,23 +10,18 @@
 #include <sstream>
 
 #include "reward_server/core/check.h"
+#include "reward_server/core/similarity.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/demonstration.h"
 #include "reward_server/model/train/expert_dataset.h"
-#include "sim_bridge/collector.h"
 
 namespace tevir {
 namespace fs = std::filesystem;
 namespace {
 
-// σ with equal view weights: the mean of the per-view cosines.
+// σ with equal view weights (the calibration's assumption).
 double Similarity(const MultiViewLatent& a, const MultiViewLatent& b) {
-  double sum = 0;
-  for (size_t v = 0; v < a.size(); ++v) {
-    const double n = a[v].norm() * b[v].norm();
-    sum += n > 0 ? a[v].dot(b[v]) / n : 0.0;
-  }
-  return sum / static_cast<double>(a.size());
+  return ViewSimilarity(a, b, std::vector<double>(a.size(), 1.0));
 }
 
 double Quantile(std::vector<double> v, double q) {
@@ -46,20 +41,9 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   std::vector<std::string> tasks = options.tasks;
   if (tasks.empty()) tasks = bundle->text_classes();
   fs::create_directories(options.out_dir);
-  std::string data = options.data_dir;
-  if (data.empty()) {
-    data = (fs::path(options.out_dir) / "episodes").string();
-    sim::CollectOptions c;
-    c.tasks = tasks;
-    c.episodes = options.episodes;
-    c.first_seed = options.first_seed;
-    c.image_size = bundle->image_size();
-    c.out_dir = data;
-    log << "[calibrate] collecting " << options.episodes << " expert episodes per task (seeds "
-        << options.first_seed << "..) into " << data << "\n"
-        << std::flush;
-    sim::CollectDataset(c);
-  }
+  const std::string data =
+      ExpertDataOrCollect(options.data_dir, options.out_dir, tasks, options.episodes,
+                          options.first_seed, bundle->image_size(), "calibrate", log);
   const auto episodes = ListExpertDataset(data, tasks);
   const SampleOptions sampling = bundle->default_sampling();
   nlohmann::json out;

@@ -10,10 +10,10 @@
 #include <fstream>
 
 #include "reward_server/core/check.h"
+#include "reward_server/core/similarity.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/paraphrases.h"
 #include "reward_server/model/train/expert_dataset.h"
-#include "sim_bridge/collector.h"
 
 namespace tevir {
 namespace fs = std::filesystem;
@@ -25,19 +25,16 @@ double Ms(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
 }
 
-double Cosine(const Eigen::VectorXf& a, const Eigen::VectorXf& b) {
-  const double na = a.norm(), nb = b.norm();
-  return na > 0 && nb > 0 ? a.dot(b) / (na * nb) : 0.0;
-}
-
 // Mean over views of the cosine of two frames' latents.
 double FrameCosine(const MultiViewLatent& a, const MultiViewLatent& b) {
-  double sum = 0;
-  for (size_t v = 0; v < a.size(); ++v) sum += Cosine(a[v], b[v]);
-  return sum / static_cast<double>(a.size());
+  return ViewSimilarity(a, b, std::vector<double>(a.size(), 1.0));
 }
 
+}  // namespace
+
 double Psnr(const RgbImage& a, const RgbImage& b) {
+  TEVIR_THROW_UNLESS(a.pixels.size() == b.pixels.size() && !a.pixels.empty(),
+                     "PSNR needs two images of one size");
   double se = 0;
   for (size_t p = 0; p < a.pixels.size(); ++p) {
     const double d = (a.pixels[p] - b.pixels[p]) / 255.0;
@@ -45,6 +42,8 @@ double Psnr(const RgbImage& a, const RgbImage& b) {
   }
   return 10 * std::log10(1.0 / std::max(se / static_cast<double>(a.pixels.size()), 1e-10));
 }
+
+namespace {
 
 double FramePsnr(const std::vector<RgbImage>& a, const std::vector<RgbImage>& b) {
   double sum = 0;
@@ -106,20 +105,9 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
                        task, "'");
   }
   fs::create_directories(options.out_dir);
-  std::string data = options.data_dir;
-  if (data.empty()) {
-    data = (fs::path(options.out_dir) / "episodes").string();
-    sim::CollectOptions c;
-    c.tasks = tasks;
-    c.episodes = options.episodes;
-    c.first_seed = options.first_seed;
-    c.image_size = bundle->image_size();
-    c.out_dir = data;
-    log << "[eval] collecting " << options.episodes << " held-out expert episodes per task (seeds "
-        << options.first_seed << "..) into " << data << "\n"
-        << std::flush;
-    sim::CollectDataset(c);
-  }
+  const std::string data =
+      ExpertDataOrCollect(options.data_dir, options.out_dir, tasks, options.episodes,
+                          options.first_seed, bundle->image_size(), "eval", log);
   const auto episodes = ListExpertDataset(data, tasks);
   const auto para = LoadParaphrases(options.paraphrases);
   const SampleOptions sampling = bundle->default_sampling();

@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "reward_server/model/rgb_image.h"
+
 namespace tevir {
 
 /// What `tevir-train eval` does (docs/model.md, "Evaluation").
@@ -32,6 +34,10 @@ struct EvalOptions {
 /// per task (out_dir/contact-<task>.png: real key frames above generated ones). Returns the
 /// metrics. Throws InvalidArgument for a bad bundle, task or folder.
 nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log);
+
+/// Peak signal-to-noise ratio of two RGB images of one size, in dB (pixels scaled to [0, 1];
+/// identical images give 100 dB).
+double Psnr(const RgbImage& a, const RgbImage& b);
 
 /// Times plan generation with the bundle's default sampler: encoding the first observation,
 /// sampling, decoding the plan frames; `runs` plans after one warm-up. Returns

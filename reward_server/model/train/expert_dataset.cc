@@ -8,6 +8,7 @@
 
 #include "reward_server/core/check.h"
 #include "reward_server/core/key_frames.h"
+#include "sim_bridge/collector.h"
 
 namespace tevir {
 namespace fs = std::filesystem;
@@ -59,6 +60,25 @@ std::vector<ExpertEpisode> ListExpertDataset(const std::string& dir,
     }
   }
   return out;
+}
+
+std::string ExpertDataOrCollect(const std::string& data_dir, const std::string& out_dir,
+                                const std::vector<std::string>& tasks, int episodes,
+                                uint64_t first_seed, int image_size, const std::string& who,
+                                std::ostream& log) {
+  if (!data_dir.empty()) return data_dir;
+  const std::string data = (fs::path(out_dir) / "episodes").string();
+  sim::CollectOptions c;
+  c.tasks = tasks;
+  c.episodes = episodes;
+  c.first_seed = first_seed;
+  c.image_size = image_size;
+  c.out_dir = data;
+  log << "[" << who << "] collecting " << episodes << " expert episodes per task (seeds "
+      << first_seed << "..) into " << data << "\n"
+      << std::flush;
+  sim::CollectDataset(c);
+  return data;
 }
 
 std::vector<std::vector<RgbImage>> LoadKeyFrames(const ExpertEpisode& episode,

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,14 @@ struct ExpertEpisode {
 /// seed. Throws InvalidArgument if a task has no folder or an episode.json is malformed.
 std::vector<ExpertEpisode> ListExpertDataset(const std::string& dir,
                                              const std::vector<std::string>& tasks);
+
+/// `data_dir` if it is given; otherwise collects `episodes` expert episodes per task (seeds
+/// first_seed ..) with the sim into out_dir/episodes and returns that folder. `who` prefixes
+/// the progress line (e.g. "eval").
+std::string ExpertDataOrCollect(const std::string& data_dir, const std::string& out_dir,
+                                const std::vector<std::string>& tasks, int episodes,
+                                uint64_t first_seed, int image_size, const std::string& who,
+                                std::ostream& log);
 
 /// The H key frames of an episode, taken uniformly from frame 0 to the success
 /// (KeyFrameIndices): result[h][v]. Throws InvalidArgument if a frame is missing.

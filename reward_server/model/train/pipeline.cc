@@ -207,14 +207,7 @@ struct Pipeline {
       std::vector<const RgbImage*> batch;
       for (size_t j = i; j < std::min(heldout.size(), i + 48); ++j) batch.push_back(&heldout[j]);
       const auto back = model->Decode(model->Encode(batch));
-      for (size_t j = 0; j < batch.size(); ++j) {
-        double se = 0;
-        for (size_t p = 0; p < back[j].pixels.size(); ++p) {
-          const double d = (back[j].pixels[p] - batch[j]->pixels[p]) / 255.0;
-          se += d * d;
-        }
-        psnr_sum += 10 * std::log10(1.0 / std::max(se / back[j].pixels.size(), 1e-10));
-      }
+      for (size_t j = 0; j < batch.size(); ++j) psnr_sum += Psnr(back[j], *batch[j]);
     }
     const double psnr = psnr_sum / heldout.size();
     WriteLossPlot((dir / "loss.png").string(), "image autoencoder: reconstruction MSE",
