@@ -1,7 +1,14 @@
-# Client-side tools. The full client library and evaluation worker grow here.
-add_library(tevir_clients STATIC observation.cc synthetic_scene.cc)
+# The client library (RewardClient, SimClient) and the client-side tools.
+add_library(tevir_clients STATIC observation.cc reward_client.cc sim_client.cc synthetic_scene.cc)
 target_link_libraries(tevir_clients PUBLIC tevir_model tevir_dds)
 tevir_warnings(tevir_clients)
+
+# Two short programs that show the library (docs/clients.md).
+foreach(example score_frames sim_episode)
+  add_executable(${example} examples/${example}.cc)
+  target_link_libraries(${example} PRIVATE tevir_clients CLI11::CLI11)
+  tevir_warnings(${example})
+endforeach()
 
 add_executable(tevir-play play_main.cc)
 target_link_libraries(tevir-play PRIVATE tevir_clients tevir_dds CLI11::CLI11
@@ -26,3 +33,21 @@ add_executable(tevir-bag bag/bag_main.cc)
 target_link_libraries(tevir-bag PRIVATE tevir_bag tevir_clients CLI11::CLI11
   nlohmann_json::nlohmann_json)
 tevir_warnings(tevir-bag)
+
+# tevir-eval, the reward-quality benchmark (docs/reward-quality.md). The library is torch-free;
+# the tool links the server's models for its robustness mode.
+add_library(tevir_eval STATIC
+  eval/episode.cc
+  eval/metrics.cc
+  eval/peers.cc
+  eval/report.cc
+  eval/robustness.cc)
+target_link_libraries(tevir_eval PUBLIC tevir_clients tevir_core nlohmann_json::nlohmann_json)
+tevir_warnings(tevir_eval)
+
+add_executable(tevir-eval eval/eval_main.cc)
+target_link_libraries(tevir-eval PRIVATE tevir_eval tevir_server_models tevir_service
+  tevir_sim_physics CLI11::CLI11 spdlog::spdlog)
+target_compile_definitions(tevir-eval PRIVATE
+  TEVIR_DEFAULT_CONFIG="${CMAKE_SOURCE_DIR}/reward_server/config/default.yaml")
+tevir_warnings(tevir-eval)

@@ -78,6 +78,42 @@ std::vector<msg::Image> OwnImages(const dds_sequence_tevir_msg_Image& seq) {
   return out;
 }
 
+void OverridesToC(const msg::RewardOverrides& o, tevir_msg_RewardOverrides* out, Scratch* scratch) {
+  tevir_msg_RewardOverrides& c = *out;
+  c.has_theta = o.has_theta;
+  c.theta = o.theta;
+  c.has_alpha = o.has_alpha;
+  c.alpha = o.alpha;
+  c.has_beta = o.has_beta;
+  c.beta = o.beta;
+  c.has_use_sparse = o.has_use_sparse;
+  c.use_sparse = o.use_sparse;
+  c.seed = o.seed;
+  scratch->weights.resize(o.weights.size());
+  for (size_t i = 0; i < o.weights.size(); ++i) {
+    scratch->weights[i].view = Borrow(o.weights[i].view);
+    scratch->weights[i].weight = o.weights[i].weight;
+  }
+  BorrowSeq(&c.weights, scratch->weights);
+}
+
+msg::RewardOverrides OverridesFromC(const tevir_msg_RewardOverrides& c) {
+  msg::RewardOverrides o;
+  o.has_theta = c.has_theta;
+  o.theta = c.theta;
+  o.has_alpha = c.has_alpha;
+  o.alpha = c.alpha;
+  o.has_beta = c.has_beta;
+  o.beta = c.beta;
+  o.has_use_sparse = c.has_use_sparse;
+  o.use_sparse = c.use_sparse;
+  o.seed = c.seed;
+  for (uint32_t i = 0; i < c.weights._length; ++i) {
+    o.weights.push_back({Own(c.weights._buffer[i].view), c.weights._buffer[i].weight});
+  }
+  return o;
+}
+
 // Wire<M> names the C type and descriptor of M and converts both ways.
 template <typename M>
 struct Wire;
@@ -91,23 +127,7 @@ struct Wire<msg::Task> {
     out->episode = in.episode;
     out->task_name = Borrow(in.task_name);
     out->text = Borrow(in.text);
-    const msg::RewardOverrides& o = in.overrides;
-    tevir_msg_RewardOverrides& c = out->overrides;
-    c.has_theta = o.has_theta;
-    c.theta = o.theta;
-    c.has_alpha = o.has_alpha;
-    c.alpha = o.alpha;
-    c.has_beta = o.has_beta;
-    c.beta = o.beta;
-    c.has_use_sparse = o.has_use_sparse;
-    c.use_sparse = o.use_sparse;
-    c.seed = o.seed;
-    scratch->weights.resize(o.weights.size());
-    for (size_t i = 0; i < o.weights.size(); ++i) {
-      scratch->weights[i].view = Borrow(o.weights[i].view);
-      scratch->weights[i].weight = o.weights[i].weight;
-    }
-    BorrowSeq(&c.weights, scratch->weights);
+    OverridesToC(in.overrides, &out->overrides, scratch);
     out->stamp_ns = in.stamp_ns;
   }
   static msg::Task FromC(const C& in) {
@@ -116,20 +136,7 @@ struct Wire<msg::Task> {
     out.episode = in.episode;
     out.task_name = Own(in.task_name);
     out.text = Own(in.text);
-    const tevir_msg_RewardOverrides& c = in.overrides;
-    msg::RewardOverrides& o = out.overrides;
-    o.has_theta = c.has_theta;
-    o.theta = c.theta;
-    o.has_alpha = c.has_alpha;
-    o.alpha = c.alpha;
-    o.has_beta = c.has_beta;
-    o.beta = c.beta;
-    o.has_use_sparse = c.has_use_sparse;
-    o.use_sparse = c.use_sparse;
-    o.seed = c.seed;
-    for (uint32_t i = 0; i < c.weights._length; ++i) {
-      o.weights.push_back({Own(c.weights._buffer[i].view), c.weights._buffer[i].weight});
-    }
+    out.overrides = OverridesFromC(in.overrides);
     out.stamp_ns = in.stamp_ns;
     return out;
   }
@@ -149,6 +156,7 @@ struct Wire<msg::Observation> {
     out->last = in.last;
     BorrowSeq(&out->state, in.state);
     out->stamp_ns = in.stamp_ns;
+    BorrowSeq(&out->expert_action, in.expert_action);
   }
   static msg::Observation FromC(const C& in) {
     msg::Observation out;
@@ -161,6 +169,7 @@ struct Wire<msg::Observation> {
     out.last = in.last;
     out.state = OwnSeq<double>(in.state);
     out.stamp_ns = in.stamp_ns;
+    out.expert_action = OwnSeq<double>(in.expert_action);
     return out;
   }
 };
@@ -243,13 +252,15 @@ template <>
 struct Wire<msg::Reset> {
   using C = tevir_msg_Reset;
   static const dds_topic_descriptor_t* desc() { return &tevir_msg_Reset_desc; }
-  static void ToC(const msg::Reset& in, C* out, Scratch*) {
+  static void ToC(const msg::Reset& in, C* out, Scratch* scratch) {
     out->source = Borrow(in.source);
     out->episode = in.episode;
     out->task_name = Borrow(in.task_name);
     out->seed = in.seed;
     out->max_steps = in.max_steps;
     out->stamp_ns = in.stamp_ns;
+    out->text = Borrow(in.text);
+    OverridesToC(in.overrides, &out->overrides, scratch);
   }
   static msg::Reset FromC(const C& in) {
     msg::Reset out;
@@ -259,6 +270,8 @@ struct Wire<msg::Reset> {
     out.seed = in.seed;
     out.max_steps = in.max_steps;
     out.stamp_ns = in.stamp_ns;
+    out.text = Own(in.text);
+    out.overrides = OverridesFromC(in.overrides);
     return out;
   }
 };
@@ -759,11 +772,10 @@ size_t RawReader::Take(std::vector<RawSample>* out, size_t max) {
         // The key: from the data, or for a disposal (which may carry only a key hash) from
         // the reader's instance.
         CSample sample(desc);
-        const bool have_key =
-            infos[i].valid_data
-                ? ddsi_serdata_to_sample(sd, sample.data, nullptr, nullptr)
-                : dds_instance_get_key(reader_.handle(), infos[i].instance_handle, sample.data) ==
-                      DDS_RETCODE_OK;
+        const bool have_key = infos[i].valid_data
+                                  ? ddsi_serdata_to_sample(sd, sample.data, nullptr, nullptr)
+                                  : dds_instance_get_key(reader_.handle(), infos[i].instance_handle,
+                                                         sample.data) == DDS_RETCODE_OK;
         if (have_key) ReadKey(kind_, sample.data, &s.source, &s.episode);
         out->push_back(std::move(s));
         ++appended;

@@ -80,6 +80,8 @@ struct Observation {
   bool last = false;
   std::vector<double> state;
   int64_t stamp_ns = 0;
+  /// A simulator's scripted expert action for this state (empty: none, e.g. a real robot).
+  std::vector<double> expert_action;
 };
 
 struct Reward {
@@ -118,6 +120,8 @@ struct Reset {
   uint64_t seed = 0;
   uint32_t max_steps = 0;
   int64_t stamp_ns = 0;
+  std::string text;           ///< the Task's instruction; empty: the task's own
+  RewardOverrides overrides;  ///< copied into the Task; overrides.seed 0: the Reset's seed
 };
 
 struct Action {

@@ -1,6 +1,7 @@
 // tevir-server: the TeViR reward daemon, and its offline scoring command.
 //
-//   tevir-server serve --config FILE     serve rewards over DDS until SIGINT/SIGTERM
+//   tevir-server serve --config FILE [--domain D] [--tag T] [--bundle DIR]
+//                                        serve rewards over DDS until SIGINT/SIGTERM
 //   tevir-server score FILE              score a trajectory of embeddings (JSON) offline
 
 #include <unistd.h>
@@ -43,9 +44,20 @@ int Score(const std::string& path) {
   return 0;
 }
 
-int Serve(const std::string& config_path, const std::string& log_level) {
+// Command-line settings that replace the config file's.
+struct ServeOverrides {
+  int domain = -1;     // dds.domain_id
+  std::string tag;     // dds.tag
+  std::string bundle;  // bundle folder (relative to the working directory)
+};
+
+int Serve(const std::string& config_path, const std::string& log_level,
+          const ServeOverrides& overrides) {
   tevir::ServerConfig config;
   if (!config_path.empty()) config = tevir::LoadServerConfig(config_path);
+  if (overrides.domain >= 0) config.dds.domain_id = overrides.domain;
+  if (!overrides.tag.empty()) config.dds.tag = overrides.tag;
+  if (!overrides.bundle.empty()) config.bundle = overrides.bundle;
   config.Validate();
   spdlog::set_level(spdlog::level::from_str(log_level.empty() ? config.log_level : log_level));
 
@@ -75,6 +87,11 @@ int main(int argc, char** argv) {
   serve->add_option("-c,--config", config_path, "YAML config file (docs/operations.md)")
       ->check(CLI::ExistingFile);
   serve->add_option("--log-level", log_level, "trace, debug, info, warn, error (overrides config)");
+  ServeOverrides serve_overrides;
+  serve->add_option("--domain", serve_overrides.domain, "DDS domain id (overrides config)");
+  serve->add_option("--tag", serve_overrides.tag, "DDS discovery tag (overrides config)");
+  serve->add_option("--bundle", serve_overrides.bundle, "model bundle folder (overrides config)")
+      ->check(CLI::ExistingDirectory);
   std::string score_file;
   CLI::App* score = app.add_subcommand("score", "score a JSON trajectory of embeddings offline");
   score->add_option("file", score_file, "input JSON (docs/reward.md)")->required();
@@ -109,7 +126,7 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
-    return Serve(config_path, log_level);
+    return Serve(config_path, log_level, serve_overrides);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

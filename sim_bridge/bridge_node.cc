@@ -89,6 +89,8 @@ struct BridgeNode::Impl {
     o.last = slot.env->done();
     o.state = slot.env->State();
     o.stamp_ns = msg::NowNs();
+    const std::array<double, 4> expert = slot.env->ExpertAction();
+    o.expert_action.assign(expert.begin(), expert.end());
     dds::RetryOnTimeout([&] { obs_writer.Write(o); }, kWriteAttempts);
     if (o.last) {
       slot.active = false;
@@ -142,8 +144,9 @@ struct BridgeNode::Impl {
       slot.task.source = r.source;
       slot.task.episode = r.episode;
       slot.task.task_name = r.task_name;
-      slot.task.text = slot.env->text();
-      slot.task.overrides.seed = r.seed;
+      slot.task.text = r.text.empty() ? slot.env->text() : r.text;
+      slot.task.overrides = r.overrides;
+      if (slot.task.overrides.seed == 0) slot.task.overrides.seed = r.seed;
       slot.task.stamp_ns = msg::NowNs();
       dds::RetryOnTimeout([&] { task_writer.Write(slot.task); }, kWriteAttempts);
       slot.active = true;

@@ -175,3 +175,34 @@ tevir_test(end_to_end_test
 target_compile_definitions(end_to_end_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>" TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(end_to_end_test tevir-server)
+
+# The client library against a running server and a sim bridge.
+tevir_test(reward_client_test
+  SOURCES clients/reward_client_test.cc
+  LIBS tevir_clients
+  LABELS dds)
+target_compile_definitions(reward_client_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
+add_dependencies(reward_client_test tevir-server)
+
+tevir_test(sim_client_test
+  SOURCES clients/sim_client_test.cc
+  LIBS tevir_clients tevir_sim
+  LABELS dds egl)
+
+# tevir-eval: metrics, perturbations, the report, and the tool on the tiny bundle.
+tevir_test(eval_test
+  SOURCES
+    clients/eval/metrics_test.cc
+    clients/eval/report_test.cc
+    clients/eval/robustness_test.cc
+  LIBS tevir_eval)
+
+tevir_test(eval_main_test
+  SOURCES clients/eval/eval_main_test.cc
+  LIBS nlohmann_json::nlohmann_json
+  LABELS dds egl)
+target_compile_definitions(eval_main_test PRIVATE
+  TEVIR_EVAL_BIN="$<TARGET_FILE:tevir-eval>" TEVIR_TRAIN_BIN="$<TARGET_FILE:tevir-train>"
+  TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(eval_main_test tevir-eval tevir-train tevir-server tevir-sim)

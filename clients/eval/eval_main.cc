@@ -1,0 +1,355 @@
+// tevir-eval: the reward-quality benchmark (docs/reward-quality.md).
+//
+//   tevir-eval --tasks all|NAME[,NAME] --episodes N --first-seed S --out DIR [--text "..."]
+//              [--behaviours expert,noisy,random,mismatched] [--noise 1.0] [--max-steps 150]
+//              [--robustness] [--live] [--config FILE] [--bundle DIR]
+//              [--connect --domain D --tag T --sim-source sim/0]
+//
+// Runs episodes of each task in the sim bridge with four behaviours, gets their TeViR rewards
+// from tevir-server, and writes DIR/metrics.json, DIR/report.md, DIR/report.html and PNG plots.
+// By default it starts its own server (the config's bundle) and sim bridge on a private
+// loopback domain and stops them at the end; --connect joins running ones.
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include "clients/eval/episode.h"
+#include "clients/eval/metrics.h"
+#include "clients/eval/peers.h"
+#include "clients/eval/report.h"
+#include "clients/eval/robustness.h"
+#include "idl/stop_signals.h"
+#include "reward_server/core/check.h"
+#include "reward_server/service/server_config.h"
+#include "reward_server/service/server_models.h"
+#include "sim_bridge/tasks/task.h"
+
+namespace {
+
+using namespace tevir;
+using namespace tevir::eval;
+using std::chrono::milliseconds;
+
+struct Options {
+  std::string tasks = "all";
+  int episodes = 10;
+  uint64_t first_seed = 1000;
+  std::string out;
+  std::string text;
+  std::string behaviours = "expert,noisy,random,mismatched";
+  double noise = 1.0;
+  uint32_t max_steps = 150;
+  bool robustness = false;
+  bool live = false;
+  std::string config = TEVIR_DEFAULT_CONFIG;
+  std::string bundle;
+  bool connect = false;
+  int domain = -1;
+  std::string tag;
+  std::string sim_source = "sim/0";
+  double timeout_s = 60.0;
+};
+
+std::vector<std::string> Split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+std::string TaskText(const std::string& task) { return sim::MakeTask(task)->text(); }
+
+std::string Duration(double s) {
+  char buf[32];
+  if (s < 90) {
+    std::snprintf(buf, sizeof(buf), "%.0f s", s);
+  } else {
+    std::snprintf(buf, sizeof(buf), "%.1f min", s / 60.0);
+  }
+  return buf;
+}
+
+int Run(const Options& o, const std::string& command_line) {
+  const auto started = std::chrono::steady_clock::now();
+  // What to run.
+  std::vector<std::string> tasks = o.tasks == "all" ? sim::AllTaskNames() : Split(o.tasks);
+  for (const std::string& t : tasks) {
+    const auto& all = sim::AllTaskNames();
+    TEVIR_THROW_UNLESS(
+        std::find(all.begin(), all.end(), t) != all.end(), "unknown task '", t,
+        "' (tevir-sim knows: all, or ",
+        [&] {
+          std::string s;
+          for (const auto& n : all) s += (s.empty() ? "" : ", ") + n;
+          return s;
+        }(),
+        ")");
+  }
+  std::vector<Behaviour> behaviours;
+  for (const std::string& b : Split(o.behaviours)) behaviours.push_back(ParseBehaviour(b));
+  TEVIR_THROW_UNLESS(!behaviours.empty(), "no behaviours to run");
+  TEVIR_THROW_UNLESS(o.episodes >= 1, "--episodes must be at least 1");
+
+  ServerConfig config = LoadServerConfig(o.config);
+  if (!o.bundle.empty()) config.bundle = o.bundle;
+  std::filesystem::create_directories(o.out);
+
+  // The peers: our own on a private domain, or the running ones.
+  dds::DdsConfig dds = config.dds;
+  dds.domain_id = o.domain >= 0 ? static_cast<uint32_t>(o.domain)
+                                : (o.connect ? config.dds.domain_id : 150 + getpid() % 80);
+  dds.tag = !o.tag.empty()
+                ? o.tag
+                : (o.connect ? config.dds.tag : "tevir-eval-" + std::to_string(getpid()));
+  std::unique_ptr<ChildPeer> server, bridge;
+  std::string sim_source = o.sim_source;
+  if (!o.connect) {
+    const std::string bin = ExecutableDir();
+    std::filesystem::create_directories(o.out + "/logs");
+    std::vector<std::string> server_args = {
+        bin + "/tevir-server",         "serve", "--config", o.config,      "--domain",
+        std::to_string(dds.domain_id), "--tag", dds.tag,    "--log-level", "warn"};
+    if (!o.bundle.empty()) {
+      server_args.push_back("--bundle");
+      server_args.push_back(o.bundle);
+    }
+    server = std::make_unique<ChildPeer>(server_args, o.out + "/logs/tevir-server.log");
+    bridge = std::make_unique<ChildPeer>(
+        std::vector<std::string>{bin + "/tevir-sim", "serve", "--domain",
+                                 std::to_string(dds.domain_id), "--tag", dds.tag, "--prefix",
+                                 "eval", "--max-steps", std::to_string(o.max_steps)},
+        o.out + "/logs/tevir-sim.log");
+    sim_source = "eval/0";
+    std::printf(
+        "tevir-eval: started tevir-server (%s) and tevir-sim on private domain %u; logs in "
+        "%s/logs\n",
+        config.bundle.empty() ? config.plan_source.c_str() : config.bundle.c_str(), dds.domain_id,
+        o.out.c_str());
+  }
+
+  std::atomic<bool> stop{false};
+  const StopSignals signals([&] { stop = true; });
+  const dds::Participant participant(dds);
+  clients::SimClient sim(participant, sim_source);
+  clients::RewardClient rewards(participant, "tevir-eval");
+  const milliseconds timeout(static_cast<int64_t>(o.timeout_s * 1000));
+  {
+    // The server loads its bundle first; say why if it exits instead.
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (true) {
+      if (server && !server->Running()) {
+        TEVIR_THROW_UNLESS(false, "tevir-server exited at start:\n", server->LogTail());
+      }
+      if (bridge && !bridge->Running())
+        TEVIR_THROW_UNLESS(false, "tevir-sim exited at start:\n", bridge->LogTail());
+      try {
+        rewards.WaitForServer(milliseconds(500));
+        break;
+      } catch (const clients::TimeoutError&) {
+        if (std::chrono::steady_clock::now() > deadline || stop) throw;
+      }
+    }
+    sim.WaitForBridge(timeout);
+  }
+  const msg::ServerStatus status = *rewards.LatestServerStatus();
+  std::printf("tevir-eval: server %s, model %s\n", status.server_id.c_str(),
+              status.model_id.c_str());
+
+  // Robustness mode rescores offline with the server's own encoder and per-task parameters.
+  std::unique_ptr<ImageEncoder> encoder;
+  std::vector<Perturbation> settings;
+  if (o.robustness) {
+    encoder = MakeServerModels(config).encoder;
+    settings = PaperPerturbations();
+  }
+
+  ReportInput report;
+  report.settings = settings;
+  report.run = {{"command", command_line},
+                {"model", status.model_id},
+                {"server", status.server_id},
+                {"tasks", tasks},
+                {"episodes", o.episodes},
+                {"first_seed", o.first_seed},
+                {"noise_sigma", o.noise},
+                {"max_steps", o.max_steps},
+                {"text", o.text},
+                {"robustness", o.robustness}};
+  const size_t total = tasks.size() * static_cast<size_t>(o.episodes) * behaviours.size();
+  size_t done = 0;
+  double clean_gap = 0.0;  // |server return − rescored clean return|, summed
+  for (const std::string& task : tasks) {
+    std::vector<RgbImage> irrelevant;
+    if (o.robustness) {
+      // Task-irrelevant frames: the first views of the mismatched task's scene.
+      clients::SimResetSpec spec{MismatchedTask(task), o.first_seed, o.max_steps, "", {}};
+      const msg::Observation first = sim.Reset(spec, timeout);
+      for (const char* name : {"left", "top", "close"}) {
+        for (const msg::Image& v : first.views) {
+          if (v.name == name) {
+            RgbImage image;
+            image.width = static_cast<int>(v.width);
+            image.height = static_cast<int>(v.height);
+            image.pixels = v.data;
+            irrelevant.push_back(std::move(image));
+          }
+        }
+      }
+    }
+    const ViewSet views{config.views, config.WeightsFor(task)};
+    const RewardParams params = config.ParamsFor(task);
+    bool have_figure = false;
+    for (int k = 0; k < o.episodes; ++k) {
+      const uint64_t seed = o.first_seed + static_cast<uint64_t>(k);
+      for (Behaviour b : behaviours) {
+        if (stop) {
+          std::printf("tevir-eval: stopped; no report written\n");
+          return 130;
+        }
+        EpisodeRequest req;
+        req.task = task;
+        req.seed = seed;
+        req.behaviour = b;
+        req.text = b == Behaviour::kMismatched ? TaskText(MismatchedTask(task))
+                                               : (o.text.empty() ? TaskText(task) : o.text);
+        req.noise_sigma = o.noise;
+        req.max_steps = o.max_steps;
+        req.timeout = timeout;
+        const bool figure = b == Behaviour::kExpert && !have_figure;
+        req.keep_frames = o.robustness || figure;
+        StepCallback live;
+        if (o.live) {
+          live = [](const EpisodeRecord& r, const StepRecord& s) {
+            std::printf(
+                "  %s seed %lu %-10s step %3u  r %.4f (dist %.4f, prog %.4f)  M %u  success %d\n",
+                r.task.c_str(), static_cast<unsigned long>(r.seed), BehaviourName(r.behaviour),
+                s.step, s.total, s.dist, s.prog, s.m, s.success ? 1 : 0);
+            std::fflush(stdout);
+          };
+        }
+        const EpisodeRecord record = RunEpisode(sim, rewards, req, live);
+        EpisodeSummary summary = Summarise(record);
+        if (o.robustness && record.error.empty()) {
+          const PlanImages plan = eval::PlanFrames(record.plan);
+          if (plan.empty()) {
+            summary.error = "no plan frames arrived for rescoring";
+          } else {
+            const std::vector<MultiViewLatent> latents = EncodeFrames(*encoder, record.frames);
+            for (size_t i = 0; i < settings.size(); ++i) {
+              const PlanImages perturbed = Perturb(plan, settings[i], irrelevant, seed * 31 + i);
+              const std::vector<double> r =
+                  Rescore(*encoder, views, params, perturbed, latents, record.sparse);
+              double sum = 0.0;
+              for (double x : r) sum += x;
+              summary.setting_returns.push_back(sum);
+              summary.setting_voc.push_back(ValueOrderCorrelation(r));
+            }
+            clean_gap += std::abs(summary.setting_returns[0] - summary.ret);
+          }
+        }
+        if (figure && record.error.empty() && !record.plan.frames.empty()) {
+          report.figures.push_back(MakeFigure(record));
+          have_figure = true;
+        }
+        report.episodes.push_back(std::move(summary));
+        ++done;
+        const double elapsed =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+        const double eta = elapsed / static_cast<double>(done) * static_cast<double>(total - done);
+        std::printf(
+            "[%zu/%zu] %s seed %lu %-10s return %8.3f  success %d%s  (%s elapsed, ETA %s)\n", done,
+            total, task.c_str(), static_cast<unsigned long>(seed), BehaviourName(b), record.ret,
+            record.success ? 1 : 0, record.error.empty() ? "" : ("  ERROR " + record.error).c_str(),
+            Duration(elapsed).c_str(), Duration(eta).c_str());
+        std::fflush(stdout);
+      }
+    }
+  }
+  if (o.robustness)
+    report.run["clean_rescore_mean_abs_gap"] = clean_gap / static_cast<double>(done);
+  const nlohmann::json metrics = WriteReport(o.out, report);
+  const nlohmann::json& ov = metrics["overall"];
+  auto fmt = [](const nlohmann::json& v) {
+    char buf[32];
+    if (!v.is_number()) return std::string("n/a");
+    std::snprintf(buf, sizeof(buf), "%.3f", v.get<double>());
+    return std::string(buf);
+  };
+  std::printf(
+      "tevir-eval: overall AUROC %s, VOC %s, returns expert %s noisy %s random %s mismatched %s; "
+      "expert above random on %d of %zu tasks\n",
+      fmt(ov["auroc"]).c_str(), fmt(ov["voc"]).c_str(), fmt(ov["returns"]["expert"]).c_str(),
+      fmt(ov["returns"]["noisy"]).c_str(), fmt(ov["returns"]["random"]).c_str(),
+      fmt(ov["returns"]["mismatched"]).c_str(), ov["tasks_expert_above_random"].get<int>(),
+      tasks.size());
+  std::printf(
+      "tevir-eval: wrote %s/metrics.json, report.md, report.html and plots (%s)\n", o.out.c_str(),
+      Duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())
+          .c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // As tevir-server does (docs/operations.md, "Threads"): one OpenMP thread per libtorch
+  // caller. The robustness mode's encoder shares the two cores with the server it started;
+  // OpenMP's spinning pools made it several times slower. OpenMP reads the variable when it
+  // loads, so set it and start again once.
+  if (std::getenv("OMP_NUM_THREADS") == nullptr) {
+    ::setenv("OMP_NUM_THREADS", "1", 1);
+    ::execv("/proc/self/exe", argv);  // returns only on failure: carry on with the default
+  }
+  CLI::App app{"tevir-eval: how good is the TeViR reward on a task (docs/reward-quality.md)"};
+  Options o;
+  app.add_option("--tasks", o.tasks, "all, or a comma-separated list of task names");
+  app.add_option("--episodes", o.episodes, "seeds per task and behaviour");
+  app.add_option("--first-seed", o.first_seed,
+                 "first sim seed (default 1000: not a training seed)");
+  app.add_option("--out", o.out, "report folder")->required();
+  app.add_option("--text", o.text, "instruction given to the server instead of the task's own");
+  app.add_option("--behaviours", o.behaviours,
+                 "comma-separated: expert, noisy, random, mismatched");
+  app.add_option("--noise", o.noise, "σ of the noisy expert's Gaussian action noise");
+  app.add_option("--max-steps", o.max_steps, "steps per episode");
+  app.add_flag("--robustness", o.robustness,
+               "also rescore every episode against perturbed plans (the paper's study)");
+  app.add_flag("--live", o.live, "print every step's reward as it arrives");
+  app.add_option("--config", o.config, "server config (its bundle, views and per-task θ)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--bundle", o.bundle, "model bundle instead of the config's")
+      ->check(CLI::ExistingDirectory);
+  app.add_flag("--connect", o.connect, "join a running tevir-server and tevir-sim");
+  app.add_option("--domain", o.domain, "DDS domain (with --connect: the config's by default)");
+  app.add_option("--tag", o.tag, "DDS discovery tag");
+  app.add_option("--sim-source", o.sim_source, "with --connect: the sim environment to drive");
+  app.add_option("--timeout", o.timeout_s, "seconds to wait for a peer's answer");
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::warn);
+  std::string command_line = "tevir-eval";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    command_line += a.find(' ') == std::string::npos ? " " + a : " \"" + a + "\"";
+  }
+  try {
+    return Run(o, command_line);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tevir-eval: %s\n", e.what());
+    return 1;
+  }
+}

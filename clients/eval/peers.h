@@ -1,0 +1,37 @@
+#pragma once
+
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+namespace tevir::eval {
+
+/// A child process (a tevir-server or tevir-sim that tevir-eval starts for itself), its output
+/// in a log file. The child gets SIGTERM when this process dies, whatever the cause, so no peer
+/// outlives the evaluation; Stop() (and the destructor) ends it with SIGTERM, then SIGKILL after
+/// 5 s.
+class ChildPeer {
+ public:
+  /// Starts `argv` (argv[0] a path). Throws std::runtime_error if it cannot be started.
+  ChildPeer(std::vector<std::string> argv, std::string log_path);
+  ~ChildPeer();
+  ChildPeer(const ChildPeer&) = delete;
+  ChildPeer& operator=(const ChildPeer&) = delete;
+
+  /// True while the child runs (false once it exited, e.g. on a bad config).
+  bool Running();
+  void Stop();
+  const std::string& log_path() const { return log_path_; }
+  /// The last lines of the log, for an error message.
+  std::string LogTail(size_t max_bytes = 2000) const;
+
+ private:
+  pid_t pid_ = -1;
+  std::string log_path_;
+};
+
+/// The folder of the running executable (to find tevir-server and tevir-sim beside it).
+std::string ExecutableDir();
+
+}  // namespace tevir::eval

@@ -1,0 +1,68 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "clients/eval/episode.h"
+#include "clients/eval/robustness.h"
+
+namespace tevir::eval {
+
+/// What the report keeps of one episode.
+struct EpisodeSummary {
+  std::string task;
+  uint64_t seed = 0;
+  Behaviour behaviour = Behaviour::kExpert;
+  std::string text;
+  bool success = false;
+  double ret = 0.0;
+  std::vector<double> rewards;  ///< per step, from the server
+  std::string error;            ///< non-empty: left out of the metrics
+  /// Robustness mode: the return and the value-order correlation per perturbation setting
+  /// (index-aligned with the settings), from the episode rescored offline.
+  std::vector<double> setting_returns;
+  std::vector<double> setting_voc;
+};
+
+/// The picture of a task: the plan's key frames and the real frames at the steps where the
+/// expert unlocked each of them (an empty entry where it never did).
+struct TaskFigure {
+  std::string task;
+  PlanImages plan;
+  std::vector<std::vector<RgbImage>> real;
+  std::vector<int> real_steps;  ///< -1 where not reached
+};
+
+EpisodeSummary Summarise(const EpisodeRecord& record);
+/// The figure of an expert episode kept with its frames (keep_frames).
+TaskFigure MakeFigure(const EpisodeRecord& record);
+/// The plan of a Plan message as images, frames[h][v] (empty if the message has no frames).
+PlanImages PlanFrames(const msg::Plan& plan);
+
+/// The metrics of the shape over `episodes`:
+/// {"tasks": {"<task>": {"auroc", "voc", "returns": {"expert", "noisy", "random",
+/// "mismatched"}, ...}}, "overall": {...}}. AUROC: the return separating successful from
+/// failed episodes among the expert, noisy and random ones (null when one class is empty);
+/// overall it pools every task's episodes. VOC: the mean over expert episodes of the Spearman
+/// correlation of per-step reward with time. `setting` -1 takes the server's rewards, i >= 0
+/// the rescored ones of robustness setting i. Extra keys: success rates, episode counts,
+/// errors and the mean of the per-task AUROCs.
+nlohmann::json Metrics(const std::vector<EpisodeSummary>& episodes, int setting = -1);
+
+/// Everything the report needs.
+struct ReportInput {
+  nlohmann::json run;  ///< the command's settings, written into the report
+  std::vector<EpisodeSummary> episodes;
+  std::vector<TaskFigure> figures;
+  std::vector<Perturbation> settings;  ///< empty without robustness mode
+};
+
+/// Writes DIR/metrics.json, DIR/report.md, DIR/report.html and the PNGs
+/// (rewards-<task>.png: mean per-step reward of each behaviour; plan-<task>.png: plan frames
+/// above real frames). Returns the metrics. Throws InvalidArgument if a file cannot be written.
+nlohmann::json WriteReport(const std::string& dir, const ReportInput& input);
+
+}  // namespace tevir::eval

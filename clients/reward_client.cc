@@ -1,0 +1,314 @@
+#include "clients/reward_client.h"
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include "idl/dds_error.h"
+#include "reward_server/core/check.h"
+
+namespace tevir::clients {
+namespace {
+
+using Key = std::tuple<std::string, uint64_t, uint32_t>;  // source, episode, step
+using Clock = std::chrono::steady_clock;
+
+constexpr size_t kMaxEarlyRewards = 4096;
+constexpr auto kEarlyRewardLife = std::chrono::seconds(60);
+constexpr size_t kMaxPlans = 64;
+constexpr auto kStatusFresh = std::chrono::seconds(3);
+constexpr int64_t kWakeToken = 1;
+constexpr int64_t kDataToken = 2;
+
+std::string Describe(const Key& k) {
+  return "'" + std::get<0>(k) + "' episode " + std::to_string(std::get<1>(k)) + " step " +
+         std::to_string(std::get<2>(k));
+}
+
+RewardResult Outcome(const msg::Reward& r) {
+  RewardResult out;
+  if (r.status == msg::Status::kOk) {
+    out.reward = r;
+  } else {
+    out.error = std::make_exception_ptr(
+        StatusError(r.status, r.message,
+                    std::string("tevir-server answered ") + msg::StatusName(r.status) + " for " +
+                        Describe({r.source, r.episode, r.step}) + ": " + r.message));
+  }
+  return out;
+}
+
+}  // namespace
+
+const msg::Reward& RewardResult::get() const {
+  if (error) std::rethrow_exception(error);
+  return *reward;
+}
+
+struct RewardClient::Impl {
+  using Callback = std::function<void(const RewardResult&)>;
+  struct Pending {
+    Clock::time_point deadline;
+    Callback callback;
+  };
+
+  Impl(const dds::Participant& p, std::string src)
+      : source(std::move(src)),
+        task_writer(p, dds::kTaskTopic, dds::QosProfile::kTask),
+        obs_writer(p, dds::kObservationTopic, dds::QosProfile::kObservation),
+        reward_reader(p, dds::kRewardTopic, dds::QosProfile::kReward),
+        plan_reader(p, dds::kPlanTopic, dds::QosProfile::kPlan),
+        status_reader(p, dds::kServerStatusTopic, dds::QosProfile::kStatus),
+        wake(p),
+        waitset(p) {
+    TEVIR_THROW_UNLESS(!source.empty(), "a RewardClient needs a non-empty source name");
+    waitset.Attach(reward_reader.read_condition(), kDataToken);
+    waitset.Attach(plan_reader.read_condition(), kDataToken);
+    waitset.Attach(status_reader.read_condition(), kDataToken);
+    waitset.Attach(wake.handle(), kWakeToken);
+    thread = std::thread([this] { Loop(); });
+  }
+
+  ~Impl() {
+    stop = true;
+    wake.Trigger();
+    thread.join();
+    // Whatever is still pending ends now, with a timeout: no future is left without a value.
+    std::multimap<Key, Pending> left;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      left.swap(pending);
+    }
+    for (auto& [key, p] : left) {
+      RewardResult r;
+      r.error = std::make_exception_ptr(TimeoutError(
+          "the RewardClient was destroyed before the Reward of " + Describe(key) + " arrived"));
+      p.callback(r);
+    }
+  }
+
+  void Register(const Key& key, std::chrono::milliseconds timeout, Callback callback) {
+    std::optional<msg::Reward> early;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      auto it = early_rewards.find(key);
+      if (it != early_rewards.end()) {
+        early = it->second.first;
+        early_rewards.erase(it);
+      } else {
+        pending.emplace(key, Pending{Clock::now() + timeout, std::move(callback)});
+      }
+    }
+    if (early) callback(Outcome(*early));
+    wake.Trigger();  // the loop's next deadline may now be sooner
+  }
+
+  void Loop() {
+    std::vector<msg::Reward> rewards;
+    std::vector<msg::Plan> plans;
+    std::vector<msg::ServerStatus> statuses;
+    while (!stop) {
+      waitset.Wait(std::chrono::milliseconds(20));
+      wake.Reset();
+      rewards.clear();
+      plans.clear();
+      statuses.clear();
+      reward_reader.Take(&rewards, 1024);
+      plan_reader.Take(&plans, 64);
+      status_reader.Take(&statuses, 64);
+      std::vector<std::pair<Callback, RewardResult>> due;
+      const Clock::time_point now = Clock::now();
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        for (const msg::Reward& r : rewards) {
+          const Key key{r.source, r.episode, r.step};
+          auto [first, last] = pending.equal_range(key);
+          if (first == last) {
+            // Not asked for yet (Expect may come after the Reward): keep it a while.
+            if (early_rewards.emplace(key, std::make_pair(r, now)).second) {
+              early_order.emplace_back(key, now);
+            }
+            continue;
+          }
+          // One Reward answers one request: a step sent twice gets its two answers in order.
+          due.emplace_back(std::move(first->second.callback), Outcome(r));
+          pending.erase(first);
+        }
+        for (auto it = pending.begin(); it != pending.end();) {
+          if (it->second.deadline <= now) {
+            RewardResult r;
+            r.error = std::make_exception_ptr(TimeoutError(
+                "no Reward for " + Describe(it->first) +
+                " within the timeout (is tevir-server running on this domain and tag?)"));
+            due.emplace_back(std::move(it->second.callback), r);
+            it = pending.erase(it);
+          } else {
+            ++it;
+          }
+        }
+        while (!early_order.empty() && (early_order.size() > kMaxEarlyRewards ||
+                                        now - early_order.front().second > kEarlyRewardLife)) {
+          auto it = early_rewards.find(early_order.front().first);
+          if (it != early_rewards.end() && it->second.second == early_order.front().second) {
+            early_rewards.erase(it);
+          }
+          early_order.pop_front();
+        }
+        for (msg::Plan& p : plans) {
+          const std::pair<std::string, uint64_t> key{p.source, p.episode};
+          if (latest_plans.count(key) == 0) plan_order.push_back(key);
+          latest_plans[key] = std::move(p);
+          while (latest_plans.size() > kMaxPlans) {
+            latest_plans.erase(plan_order.front());
+            plan_order.pop_front();
+          }
+        }
+        for (msg::ServerStatus& s : statuses) {
+          status = std::move(s);
+          status_seen = now;
+        }
+      }
+      if (!plans.empty() || !statuses.empty()) changed.notify_all();
+      for (auto& [callback, result] : due) callback(result);
+    }
+  }
+
+  std::string source;
+  dds::Writer<msg::Task> task_writer;
+  dds::Writer<msg::Observation> obs_writer;
+  dds::Reader<msg::Reward> reward_reader;
+  dds::Reader<msg::Plan> plan_reader;
+  dds::Reader<msg::ServerStatus> status_reader;
+  dds::GuardCondition wake;
+  dds::WaitSet waitset;
+
+  mutable std::mutex mutex;
+  std::condition_variable changed;
+  std::multimap<Key, Pending> pending;
+  std::map<Key, std::pair<msg::Reward, Clock::time_point>> early_rewards;
+  std::deque<std::pair<Key, Clock::time_point>> early_order;
+  std::map<std::pair<std::string, uint64_t>, msg::Plan> latest_plans;
+  std::deque<std::pair<std::string, uint64_t>> plan_order;
+  std::optional<msg::ServerStatus> status;
+  Clock::time_point status_seen;
+  std::mutex task_mutex;  // serialises episode numbering and Task writes
+  uint64_t episode = 0;
+  std::optional<msg::Task> task;
+  std::atomic<bool> stop{false};
+  std::thread thread;
+};
+
+RewardClient::RewardClient(const dds::Participant& participant, std::string source)
+    : impl_(std::make_unique<Impl>(participant, std::move(source))) {}
+
+RewardClient::~RewardClient() = default;
+
+const std::string& RewardClient::source() const { return impl_->source; }
+
+msg::ServerStatus RewardClient::WaitForServer(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  const Clock::time_point asked = Clock::now();
+  const bool seen = impl_->changed.wait_for(
+      lock, timeout, [&] { return impl_->status && impl_->status_seen >= asked - kStatusFresh; });
+  if (!seen) {
+    throw TimeoutError("no tevir-server heartbeat within " + std::to_string(timeout.count()) +
+                       " ms (is a server running on this domain and tag?)");
+  }
+  return *impl_->status;
+}
+
+std::optional<msg::ServerStatus> RewardClient::LatestServerStatus() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  if (!impl_->status || Clock::now() - impl_->status_seen > kStatusFresh) return std::nullopt;
+  return impl_->status;
+}
+
+uint64_t RewardClient::StartEpisode(const EpisodeSpec& spec) {
+  TEVIR_THROW_UNLESS(!spec.task_name.empty(), "an episode needs a task name");
+  TEVIR_THROW_UNLESS(!spec.text.empty(), "an episode needs an instruction text");
+  std::lock_guard<std::mutex> lock(impl_->task_mutex);
+  if (impl_->task) impl_->task_writer.Dispose(*impl_->task);
+  msg::Task task;
+  task.source = impl_->source;
+  task.episode = ++impl_->episode;
+  task.task_name = spec.task_name;
+  task.text = spec.text;
+  task.overrides = spec.overrides;
+  task.stamp_ns = msg::NowNs();
+  impl_->task_writer.Write(task);
+  impl_->task = task;
+  return task.episode;
+}
+
+void RewardClient::EndEpisode(uint64_t episode) {
+  std::lock_guard<std::mutex> lock(impl_->task_mutex);
+  if (impl_->task && impl_->task->episode == episode) {
+    impl_->task_writer.Dispose(*impl_->task);
+    impl_->task.reset();
+  }
+}
+
+void RewardClient::Send(const msg::Observation& obs, std::chrono::milliseconds timeout,
+                        std::function<void(const RewardResult&)> callback) {
+  TEVIR_THROW_UNLESS(obs.source == impl_->source, "observation of source '", obs.source,
+                     "' sent by the client of '", impl_->source, "'");
+  impl_->Register({obs.source, obs.episode, obs.step}, timeout, std::move(callback));
+  impl_->obs_writer.Write(obs);
+}
+
+std::future<msg::Reward> RewardClient::Send(const msg::Observation& obs,
+                                            std::chrono::milliseconds timeout) {
+  auto promise = std::make_shared<std::promise<msg::Reward>>();
+  std::future<msg::Reward> future = promise->get_future();
+  Send(obs, timeout, [promise](const RewardResult& r) {
+    if (r.error) {
+      promise->set_exception(r.error);
+    } else {
+      promise->set_value(*r.reward);
+    }
+  });
+  return future;
+}
+
+msg::Reward RewardClient::Score(const msg::Observation& obs, std::chrono::milliseconds timeout) {
+  return Send(obs, timeout).get();
+}
+
+void RewardClient::Expect(const std::string& source, uint64_t episode, uint32_t step,
+                          std::chrono::milliseconds timeout,
+                          std::function<void(const RewardResult&)> callback) {
+  impl_->Register({source, episode, step}, timeout, std::move(callback));
+}
+
+std::future<msg::Reward> RewardClient::Expect(const std::string& source, uint64_t episode,
+                                              uint32_t step, std::chrono::milliseconds timeout) {
+  auto promise = std::make_shared<std::promise<msg::Reward>>();
+  std::future<msg::Reward> future = promise->get_future();
+  Expect(source, episode, step, timeout, [promise](const RewardResult& r) {
+    if (r.error) {
+      promise->set_exception(r.error);
+    } else {
+      promise->set_value(*r.reward);
+    }
+  });
+  return future;
+}
+
+msg::Plan RewardClient::WaitForPlan(const std::string& source, uint64_t episode,
+                                    std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  const std::pair<std::string, uint64_t> key{source, episode};
+  if (!impl_->changed.wait_for(lock, timeout, [&] { return impl_->latest_plans.count(key) > 0; })) {
+    throw TimeoutError("no Plan for '" + source + "' episode " + std::to_string(episode) +
+                       " within " + std::to_string(timeout.count()) + " ms");
+  }
+  return impl_->latest_plans.at(key);
+}
+
+}  // namespace tevir::clients

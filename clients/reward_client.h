@@ -1,0 +1,98 @@
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <future>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "clients/client_errors.h"
+#include "idl/dds.h"
+#include "idl/messages.h"
+
+namespace tevir::clients {
+
+/// What an episode is about: the server's per-task defaults (`task_name`), the instruction the
+/// plan is made from (`text`) and per-episode overrides (θ, α, β, weights, TeViR+, plan seed).
+struct EpisodeSpec {
+  std::string task_name;
+  std::string text;
+  msg::RewardOverrides overrides;
+};
+
+/// The outcome of one Observation: the Reward when its status is OK, otherwise the error.
+struct RewardResult {
+  std::optional<msg::Reward> reward;  ///< set when the server answered OK
+  std::exception_ptr error;           ///< StatusError or TimeoutError otherwise
+  /// The reward, or throws the error.
+  const msg::Reward& get() const;
+};
+
+/// A client of tevir-server (docs/protocol.md) for one `source` (an environment instance or a
+/// robot cell; unique among the peers of a domain).
+///
+/// Two ways to use it:
+///  - the client publishes: StartEpisode() writes the Task, Send() writes an Observation and
+///    returns the Reward by future or callback;
+///  - someone else publishes (the sim bridge writes the Task and the Observations, as
+///    SimClient drives it): Expect() waits for the Reward of a given step.
+/// Every request ends in exactly one outcome: the Reward, a StatusError carrying the server's
+/// status (BAD_IMAGE, PLAN_FAILED, BUSY, ...), or a TimeoutError when nothing arrived in time.
+/// Rewards that arrive before Expect() is called are kept (up to 4096, for 60 s).
+///
+/// Thread-safe: any thread may call any method. A background thread takes Rewards, Plans and
+/// ServerStatus from DDS and completes futures; callbacks run on that thread, so they must be
+/// short and must not wait on this client. The participant must outlive the client.
+class RewardClient {
+ public:
+  RewardClient(const dds::Participant& participant, std::string source);
+  ~RewardClient();
+  RewardClient(const RewardClient&) = delete;
+  RewardClient& operator=(const RewardClient&) = delete;
+
+  const std::string& source() const;
+
+  /// Waits until a server's heartbeat (ServerStatus) arrives and returns it. Wait for this
+  /// rather than for matched readers: a killed server's readers stay matched until their lease
+  /// ends (docs/operations.md). Throws TimeoutError.
+  msg::ServerStatus WaitForServer(std::chrono::milliseconds timeout);
+  /// The latest heartbeat of any server, if one arrived in the last 3 s.
+  std::optional<msg::ServerStatus> LatestServerStatus() const;
+
+  /// Publishes the Task of a new episode of this source and returns its number (1, 2, ... per
+  /// client; the previous episode's Task is disposed). Throws InvalidArgument for an empty
+  /// task name or text, DdsError when the write fails.
+  uint64_t StartEpisode(const EpisodeSpec& spec);
+  /// Disposes the Task of `episode` (the server forgets it after its last Observation).
+  void EndEpisode(uint64_t episode);
+
+  /// Publishes `obs` (its source must be this client's) and returns the future of its Reward.
+  /// The future throws StatusError when the server answered an error and TimeoutError when no
+  /// Reward arrived within `timeout`.
+  std::future<msg::Reward> Send(const msg::Observation& obs, std::chrono::milliseconds timeout);
+  /// The same, with `callback` called once with the outcome (on the client's thread).
+  void Send(const msg::Observation& obs, std::chrono::milliseconds timeout,
+            std::function<void(const RewardResult&)> callback);
+  /// Sends and waits: the Reward, or throws StatusError / TimeoutError.
+  msg::Reward Score(const msg::Observation& obs, std::chrono::milliseconds timeout);
+
+  /// The future of the Reward of (`source`, `episode`, `step`), for Observations another peer
+  /// publishes (any source may be watched).
+  std::future<msg::Reward> Expect(const std::string& source, uint64_t episode, uint32_t step,
+                                  std::chrono::milliseconds timeout);
+  void Expect(const std::string& source, uint64_t episode, uint32_t step,
+              std::chrono::milliseconds timeout, std::function<void(const RewardResult&)> callback);
+
+  /// Waits for the Plan of (`source`, `episode`); the server publishes it once the plan is
+  /// made (the first observation of the episode asks for it). Throws TimeoutError.
+  msg::Plan WaitForPlan(const std::string& source, uint64_t episode,
+                        std::chrono::milliseconds timeout);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tevir::clients

@@ -1,0 +1,103 @@
+#include "clients/eval/report.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+namespace tevir::eval {
+namespace {
+
+namespace fs = std::filesystem;
+
+EpisodeSummary Episode(const std::string& task, Behaviour b, double ret, bool success,
+                       std::vector<double> rewards = {0.1, 0.2, 0.3}) {
+  EpisodeSummary e;
+  e.task = task;
+  e.behaviour = b;
+  e.ret = ret;
+  e.success = success;
+  e.rewards = std::move(rewards);
+  return e;
+}
+
+std::vector<EpisodeSummary> Episodes() {
+  return {Episode("a", Behaviour::kExpert, 10, true),
+          Episode("a", Behaviour::kNoisy, 6, true),
+          Episode("a", Behaviour::kNoisy, 7, false),  // a failure above a success
+          Episode("a", Behaviour::kRandom, 2, false),
+          Episode("a", Behaviour::kMismatched, 5, true, {0.3, 0.2, 0.1}),
+          Episode("b", Behaviour::kExpert, 4, true, {0.3, 0.2, 0.1}),
+          Episode("b", Behaviour::kRandom, 5, false)};
+}
+
+TEST(MetricsTest, TheIssuesShapeAndValues) {
+  const nlohmann::json m = Metrics(Episodes());
+  const nlohmann::json& a = m["tasks"]["a"];
+  // Successes {10, 6} against failures {7, 2}: 3 of 4 pairs ordered.
+  EXPECT_DOUBLE_EQ(a["auroc"].get<double>(), 0.75);
+  EXPECT_DOUBLE_EQ(a["voc"].get<double>(), 1.0);  // the expert's rewards rise
+  EXPECT_DOUBLE_EQ(a["returns"]["expert"].get<double>(), 10.0);
+  EXPECT_DOUBLE_EQ(a["returns"]["noisy"].get<double>(), 6.5);
+  EXPECT_DOUBLE_EQ(a["returns"]["random"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(a["returns"]["mismatched"].get<double>(), 5.0);
+  const nlohmann::json& b = m["tasks"]["b"];
+  EXPECT_DOUBLE_EQ(b["auroc"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(b["voc"].get<double>(), -1.0);
+  EXPECT_TRUE(b["returns"]["noisy"].is_null());  // none ran
+  // Overall pools the episodes: successes {10, 6, 4} against failures {7, 2, 5}: 6 of 9.
+  EXPECT_NEAR(m["overall"]["auroc"].get<double>(), 6.0 / 9.0, 1e-12);
+  EXPECT_DOUBLE_EQ(m["overall"]["voc"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(m["overall"]["auroc_mean_over_tasks"].get<double>(), 0.375);
+  EXPECT_EQ(m["overall"]["tasks_expert_above_random"].get<int>(), 1);
+}
+
+TEST(MetricsTest, EpisodesWithErrorsAreLeftOutAndCounted) {
+  std::vector<EpisodeSummary> episodes = Episodes();
+  episodes[3].error = "timeout";
+  const nlohmann::json m = Metrics(episodes);
+  EXPECT_EQ(m["tasks"]["a"]["errors"].get<int>(), 1);
+  EXPECT_TRUE(m["tasks"]["a"]["returns"]["random"].is_null());
+}
+
+TEST(WriteReportTest, WritesMetricsMarkdownHtmlAndPlots) {
+  const fs::path dir = fs::temp_directory_path() / ("tevir_report_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  ReportInput input;
+  input.run = {{"command", "tevir-eval --test"}, {"model", "m"}, {"episodes", 1}};
+  input.episodes = Episodes();
+  input.settings = {Perturbation{}, Perturbation{Perturbation::Kind::kNoise, 20, 0}};
+  for (EpisodeSummary& e : input.episodes) {
+    e.setting_returns = {e.ret, e.ret / 2};
+    e.setting_voc = {0.5, 0.25};
+  }
+  TaskFigure figure;
+  figure.task = "a";
+  figure.plan.assign(8, std::vector<RgbImage>(3, RgbImage(64, 64)));
+  figure.real.assign(8, {});
+  figure.real[0] = figure.plan[0];
+  figure.real_steps.assign(8, -1);
+  figure.real_steps[0] = 0;
+  input.figures = {figure};
+  const nlohmann::json m = WriteReport(dir.string(), input);
+  for (const char* f : {"metrics.json", "report.md", "report.html", "rewards-a.png",
+                        "rewards-b.png", "plan-a.png"}) {
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  }
+  std::ifstream in(dir / "metrics.json");
+  const nlohmann::json file = nlohmann::json::parse(in);
+  EXPECT_EQ(file["tasks"], m["tasks"]);
+  EXPECT_DOUBLE_EQ(
+      file["robustness"]["noise 20 dB"]["tasks"]["a"]["returns"]["expert"].get<double>(), 5.0);
+  EXPECT_EQ(file["episodes"].size(), input.episodes.size());
+  std::ifstream md(dir / "report.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("| noise 20 dB |"), std::string::npos);
+  EXPECT_NE(text.find("tevir-eval --test"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace tevir::eval
