@@ -206,3 +206,13 @@ target_compile_definitions(eval_main_test PRIVATE
   TEVIR_EVAL_BIN="$<TARGET_FILE:tevir-eval>" TEVIR_TRAIN_BIN="$<TARGET_FILE:tevir-train>"
   TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(eval_main_test tevir-eval tevir-train tevir-server tevir-sim)
+
+# The README's main-job command, as CI runs it: to completion, with its HTML report, within
+# two minutes (the ctest timeout). The build is already done, so the demo skips its setup.
+add_test(NAME DemoScript.RunsToCompletionWithItsReport
+  COMMAND bash -c "scripts/demo --out \"$0\" && test -s \"$0/report.html\" && test -s \"$0/plan-drawer-open.png\" && grep -q '\"expert\"' \"$0/metrics.json\""
+    ${CMAKE_BINARY_DIR}/demo-test-report
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(DemoScript.RunsToCompletionWithItsReport PROPERTIES
+  LABELS "dds;egl" TIMEOUT 120
+  ENVIRONMENT "TEVIR_DEMO_NO_SETUP=1;TEVIR_BUILD_DIR=${CMAKE_BINARY_DIR}")

@@ -57,7 +57,7 @@ class BridgeNodeTest : public ::testing::Test {
   }
 
   void Reset(const std::string& source, uint64_t episode, const std::string& task = "drawer-open") {
-    resets_->Write(msg::Reset{source, episode, task, 3, 0, msg::NowNs()});
+    resets_->Write(msg::Reset{source, episode, task, 3, 0, msg::NowNs(), "", {}});
   }
   void Act(const std::string& source, uint64_t episode, uint32_t step,
            std::vector<double> values = {0.1, 0.0, -0.1, -1.0}) {

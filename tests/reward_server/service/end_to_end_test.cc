@@ -73,7 +73,7 @@ TEST(EndToEndTest, SimBridgeServerAndClientTwoEpisodes) {
     }
   };
   for (uint64_t episode = 1; episode <= 2; ++episode) {
-    resets.Write(msg::Reset{"e2e/0", episode, "drawer-open", episode, 0, msg::NowNs()});
+    resets.Write(msg::Reset{"e2e/0", episode, "drawer-open", episode, 0, msg::NowNs(), "", {}});
     bool last = false;
     const auto deadline = std::chrono::steady_clock::now() + 60s;
     while (!last && std::chrono::steady_clock::now() < deadline) {
