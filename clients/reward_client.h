@@ -43,8 +43,9 @@ struct RewardResult {
 /// Rewards that arrive before Expect() is called are kept (up to 4096, for 60 s).
 ///
 /// Thread-safe: any thread may call any method. A background thread takes Rewards, Plans and
-/// ServerStatus from DDS and completes futures; callbacks run on that thread, so they must be
-/// short and must not wait on this client. The participant must outlive the client.
+/// ServerStatus from DDS and completes futures. Callbacks run on that thread (or, for a Reward
+/// that had already arrived, on the thread that registers it), so they must be short and must
+/// not wait on this client. The participant must outlive the client.
 class RewardClient {
  public:
   RewardClient(const dds::Participant& participant, std::string source);

@@ -26,18 +26,10 @@
 
 namespace {
 
+// "all" (or nothing) keeps the recipe's tasks: every task.
 std::vector<std::string> ParseTasks(const std::string& spec) {
   if (spec.empty() || spec == "all") return {};
-  std::vector<std::string> out;
-  std::stringstream in(spec);
-  std::string name;
-  const auto& known = tevir::sim::AllTaskNames();
-  while (std::getline(in, name, ',')) {
-    TEVIR_THROW_UNLESS(std::find(known.begin(), known.end(), name) != known.end(), "unknown task '",
-                       name, "'");
-    out.push_back(name);
-  }
-  return out;
+  return tevir::sim::ParseTaskList(spec);
 }
 
 }  // namespace

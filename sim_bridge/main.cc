@@ -25,25 +25,13 @@
 #include "sim_bridge/contact_sheet.h"
 #include "sim_bridge/evaluate.h"
 #include "sim_bridge/sim_env.h"
+#include "sim_bridge/tasks/task.h"
 
 namespace {
 
 using namespace tevir::sim;
 
-std::vector<std::string> ParseTasks(const std::string& spec) {
-  if (spec == "all") return TaskNames();
-  std::vector<std::string> out;
-  std::stringstream in(spec);
-  std::string name;
-  const std::vector<std::string> known = TaskNames();
-  while (std::getline(in, name, ',')) {
-    TEVIR_THROW_UNLESS(std::find(known.begin(), known.end(), name) != known.end(), "unknown task '",
-                       name, "'");
-    out.push_back(name);
-  }
-  TEVIR_THROW_UNLESS(!out.empty(), "no task given");
-  return out;
-}
+std::vector<std::string> ParseTasks(const std::string& spec) { return ParseTaskList(spec); }
 
 int Serve(const BridgeConfig& config) {
   BridgeNode node(config);

@@ -87,19 +87,7 @@ std::string Duration(double s) {
 int Run(const Options& o, const std::string& command_line) {
   const auto started = std::chrono::steady_clock::now();
   // What to run.
-  std::vector<std::string> tasks = o.tasks == "all" ? sim::AllTaskNames() : Split(o.tasks);
-  for (const std::string& t : tasks) {
-    const auto& all = sim::AllTaskNames();
-    TEVIR_THROW_UNLESS(
-        std::find(all.begin(), all.end(), t) != all.end(), "unknown task '", t,
-        "' (tevir-sim knows: all, or ",
-        [&] {
-          std::string s;
-          for (const auto& n : all) s += (s.empty() ? "" : ", ") + n;
-          return s;
-        }(),
-        ")");
-  }
+  const std::vector<std::string> tasks = sim::ParseTaskList(o.tasks);
   std::vector<Behaviour> behaviours;
   for (const std::string& b : Split(o.behaviours)) behaviours.push_back(ParseBehaviour(b));
   TEVIR_THROW_UNLESS(!behaviours.empty(), "no behaviours to run");

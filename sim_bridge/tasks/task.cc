@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <utility>
 
 #include "reward_server/core/check.h"
@@ -86,6 +87,25 @@ const std::vector<std::string>& AllTaskNames() {
       "drawer-close",         "drawer-open",  "handle-press-side", "handle-press", "window-close",
       "window-open"};
   return kNames;
+}
+
+std::vector<std::string> ParseTaskList(const std::string& spec) {
+  const std::vector<std::string>& known = AllTaskNames();
+  if (spec == "all") return known;
+  std::vector<std::string> out;
+  std::stringstream in(spec);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    if (name.empty()) continue;
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      std::string names;
+      for (const std::string& k : known) names += (names.empty() ? "" : ", ") + k;
+      TEVIR_THROW_UNLESS(false, "unknown task '", name, "' (known: all, or ", names, ")");
+    }
+    out.push_back(name);
+  }
+  TEVIR_THROW_UNLESS(!out.empty(), "no task given");
+  return out;
 }
 
 std::unique_ptr<Task> MakeTask(const std::string& name) {

@@ -99,6 +99,10 @@ double Norm(const Vec3& a, int dims = 3);
 const std::vector<std::string>& AllTaskNames();
 /// A new task by name, or nullptr if the name is unknown.
 std::unique_ptr<Task> MakeTask(const std::string& name);
+/// The tasks of a command-line list: "all" (every task, in the paper's order) or names
+/// separated by commas. Throws InvalidArgument naming an unknown task and listing the known
+/// ones, or when the list is empty.
+std::vector<std::string> ParseTaskList(const std::string& spec);
 
 // One factory per task (defined in the family files).
 std::unique_ptr<Task> MakeButtonPressTopdown();
