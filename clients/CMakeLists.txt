@@ -1,6 +1,6 @@
 # The client library (RewardClient, SimClient) and the client-side tools.
 add_library(tevir_clients STATIC observation.cc reward_client.cc sim_client.cc synthetic_scene.cc)
-target_link_libraries(tevir_clients PUBLIC tevir_model tevir_dds)
+target_link_libraries(tevir_clients PUBLIC tevir_model tevir_dds PRIVATE spdlog::spdlog)
 tevir_warnings(tevir_clients)
 
 # Two short programs that show the library (docs/clients.md).

@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include <spdlog/spdlog.h>
+
 #include "idl/dds_error.h"
 #include "reward_server/core/check.h"
 
@@ -21,7 +23,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr size_t kMaxEarlyRewards = 4096;
 constexpr auto kEarlyRewardLife = std::chrono::seconds(60);
-constexpr size_t kMaxPlans = 64;
+constexpr size_t kMaxPlans = 256;
 constexpr auto kStatusFresh = std::chrono::seconds(3);
 constexpr int64_t kWakeToken = 1;
 constexpr int64_t kDataToken = 2;
@@ -29,6 +31,17 @@ constexpr int64_t kDataToken = 2;
 std::string Describe(const Key& k) {
   return "'" + std::get<0>(k) + "' episode " + std::to_string(std::get<1>(k)) + " step " +
          std::to_string(std::get<2>(k));
+}
+
+// A user callback must not take the client's thread down.
+void Call(const std::function<void(const RewardResult&)>& callback, const RewardResult& result) {
+  try {
+    callback(result);
+  } catch (const std::exception& e) {
+    spdlog::error("RewardClient: a reward callback threw: {}", e.what());
+  } catch (...) {
+    spdlog::error("RewardClient: a reward callback threw");
+  }
 }
 
 RewardResult Outcome(const msg::Reward& r) {
@@ -56,9 +69,10 @@ struct RewardClient::Impl {
   struct Pending {
     Clock::time_point deadline;
     Callback callback;
+    uint64_t id = 0;
   };
 
-  Impl(const dds::Participant& p, std::string src)
+  Impl(const dds::Participant& p, std::string src, uint64_t first_episode)
       : source(std::move(src)),
         task_writer(p, dds::kTaskTopic, dds::QosProfile::kTask),
         obs_writer(p, dds::kObservationTopic, dds::QosProfile::kObservation),
@@ -68,6 +82,7 @@ struct RewardClient::Impl {
         wake(p),
         waitset(p) {
     TEVIR_THROW_UNLESS(!source.empty(), "a RewardClient needs a non-empty source name");
+    episode = first_episode > 0 ? first_episode - 1 : static_cast<uint64_t>(msg::NowNs() / 1000);
     waitset.Attach(reward_reader.read_condition(), kDataToken);
     waitset.Attach(plan_reader.read_condition(), kDataToken);
     waitset.Attach(status_reader.read_condition(), kDataToken);
@@ -89,11 +104,14 @@ struct RewardClient::Impl {
       RewardResult r;
       r.error = std::make_exception_ptr(TimeoutError(
           "the RewardClient was destroyed before the Reward of " + Describe(key) + " arrived"));
-      p.callback(r);
+      Call(p.callback, r);
     }
   }
 
-  void Register(const Key& key, std::chrono::milliseconds timeout, Callback callback) {
+  // Registers a request; returns false when its Reward had already arrived (then `callback`
+  // has been called). `id` identifies the request for Withdraw.
+  bool Register(const Key& key, std::chrono::milliseconds timeout, Callback callback,
+                uint64_t* id) {
     std::optional<msg::Reward> early;
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -102,11 +120,28 @@ struct RewardClient::Impl {
         early = it->second.first;
         early_rewards.erase(it);
       } else {
-        pending.emplace(key, Pending{Clock::now() + timeout, std::move(callback)});
+        *id = ++next_id;
+        pending.emplace(key, Pending{Clock::now() + timeout, std::move(callback), *id});
       }
     }
-    if (early) callback(Outcome(*early));
+    if (early) {
+      Call(callback, Outcome(*early));
+      return false;
+    }
     wake.Trigger();  // the loop's next deadline may now be sooner
+    return true;
+  }
+
+  // Removes a request that is still pending (its Observation could not be written).
+  void Withdraw(const Key& key, uint64_t id) {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto [first, last] = pending.equal_range(key);
+    for (auto it = first; it != last; ++it) {
+      if (it->second.id == id) {
+        pending.erase(it);
+        return;
+      }
+    }
   }
 
   void Loop() {
@@ -114,14 +149,20 @@ struct RewardClient::Impl {
     std::vector<msg::Plan> plans;
     std::vector<msg::ServerStatus> statuses;
     while (!stop) {
-      waitset.Wait(std::chrono::milliseconds(20));
-      wake.Reset();
       rewards.clear();
       plans.clear();
       statuses.clear();
-      reward_reader.Take(&rewards, 1024);
-      plan_reader.Take(&plans, 64);
-      status_reader.Take(&statuses, 64);
+      try {
+        waitset.Wait(std::chrono::milliseconds(20));
+        wake.Reset();
+        reward_reader.Take(&rewards, 1024);
+        plan_reader.Take(&plans, 64);
+        status_reader.Take(&statuses, 64);
+      } catch (const std::exception& e) {
+        // Deadlines are still kept below; DDS errors here are not expected to last.
+        spdlog::error("RewardClient: taking from DDS failed: {}", e.what());
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
       std::vector<std::pair<Callback, RewardResult>> due;
       const Clock::time_point now = Clock::now();
       {
@@ -175,7 +216,7 @@ struct RewardClient::Impl {
         }
       }
       if (!plans.empty() || !statuses.empty()) changed.notify_all();
-      for (auto& [callback, result] : due) callback(result);
+      for (auto& [callback, result] : due) Call(callback, result);
     }
   }
 
@@ -198,14 +239,16 @@ struct RewardClient::Impl {
   std::optional<msg::ServerStatus> status;
   Clock::time_point status_seen;
   std::mutex task_mutex;  // serialises episode numbering and Task writes
-  uint64_t episode = 0;
+  uint64_t episode = 0;   // the last episode started (first_episode - 1 before any)
+  uint64_t next_id = 0;
   std::optional<msg::Task> task;
   std::atomic<bool> stop{false};
   std::thread thread;
 };
 
-RewardClient::RewardClient(const dds::Participant& participant, std::string source)
-    : impl_(std::make_unique<Impl>(participant, std::move(source))) {}
+RewardClient::RewardClient(const dds::Participant& participant, std::string source,
+                           uint64_t first_episode)
+    : impl_(std::make_unique<Impl>(participant, std::move(source), first_episode)) {}
 
 RewardClient::~RewardClient() = default;
 
@@ -258,8 +301,15 @@ void RewardClient::Send(const msg::Observation& obs, std::chrono::milliseconds t
                         std::function<void(const RewardResult&)> callback) {
   TEVIR_THROW_UNLESS(obs.source == impl_->source, "observation of source '", obs.source,
                      "' sent by the client of '", impl_->source, "'");
-  impl_->Register({obs.source, obs.episode, obs.step}, timeout, std::move(callback));
-  impl_->obs_writer.Write(obs);
+  const Key key{obs.source, obs.episode, obs.step};
+  uint64_t id = 0;
+  if (!impl_->Register(key, timeout, std::move(callback), &id)) return;  // answered already
+  try {
+    impl_->obs_writer.Write(obs);
+  } catch (...) {
+    impl_->Withdraw(key, id);  // one outcome: the exception
+    throw;
+  }
 }
 
 std::future<msg::Reward> RewardClient::Send(const msg::Observation& obs,
@@ -283,7 +333,8 @@ msg::Reward RewardClient::Score(const msg::Observation& obs, std::chrono::millis
 void RewardClient::Expect(const std::string& source, uint64_t episode, uint32_t step,
                           std::chrono::milliseconds timeout,
                           std::function<void(const RewardResult&)> callback) {
-  impl_->Register({source, episode, step}, timeout, std::move(callback));
+  uint64_t id = 0;
+  impl_->Register({source, episode, step}, timeout, std::move(callback), &id);
 }
 
 std::future<msg::Reward> RewardClient::Expect(const std::string& source, uint64_t episode,

@@ -45,10 +45,15 @@ struct RewardResult {
 /// Thread-safe: any thread may call any method. A background thread takes Rewards, Plans and
 /// ServerStatus from DDS and completes futures. Callbacks run on that thread (or, for a Reward
 /// that had already arrived, on the thread that registers it), so they must be short and must
-/// not wait on this client. The participant must outlive the client.
+/// not wait on this client; an exception a callback throws is logged and dropped. If the write
+/// of an Observation fails, Send throws and the request is withdrawn (no callback follows).
+/// The participant must outlive the client.
 class RewardClient {
  public:
-  RewardClient(const dds::Participant& participant, std::string source);
+  /// Episodes of StartEpisode() are numbered first_episode, first_episode + 1, ...; 0 (the
+  /// default) takes the current time in microseconds, so that a restarted client never reuses
+  /// the key of an episode the server already ended (it would answer EPISODE_ENDED).
+  RewardClient(const dds::Participant& participant, std::string source, uint64_t first_episode = 0);
   ~RewardClient();
   RewardClient(const RewardClient&) = delete;
   RewardClient& operator=(const RewardClient&) = delete;
@@ -62,8 +67,8 @@ class RewardClient {
   /// The latest heartbeat of any server, if one arrived in the last 3 s.
   std::optional<msg::ServerStatus> LatestServerStatus() const;
 
-  /// Publishes the Task of a new episode of this source and returns its number (1, 2, ... per
-  /// client; the previous episode's Task is disposed). Throws InvalidArgument for an empty
+  /// Publishes the Task of a new episode of this source and returns its number (see the
+  /// constructor; the previous episode's Task is disposed). Throws InvalidArgument for an empty
   /// task name or text, DdsError when the write fails.
   uint64_t StartEpisode(const EpisodeSpec& spec);
   /// Disposes the Task of `episode` (the server forgets it after its last Observation).

@@ -1,5 +1,6 @@
 #include "clients/sim_client.h"
 
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <deque>
@@ -7,6 +8,8 @@
 #include <optional>
 #include <thread>
 #include <utility>
+
+#include <spdlog/spdlog.h>
 
 #include "reward_server/core/check.h"
 
@@ -21,7 +24,7 @@ constexpr size_t kMaxQueued = 256;
 }  // namespace
 
 struct SimClient::Impl {
-  Impl(const dds::Participant& p, std::string src)
+  Impl(const dds::Participant& p, std::string src, uint64_t first_episode)
       : source(std::move(src)),
         reset_writer(p, dds::kResetTopic, dds::QosProfile::kCommand),
         action_writer(p, dds::kActionTopic, dds::QosProfile::kCommand),
@@ -30,6 +33,7 @@ struct SimClient::Impl {
         wake(p),
         waitset(p) {
     TEVIR_THROW_UNLESS(!source.empty(), "a SimClient needs a non-empty source name");
+    episode = first_episode > 0 ? first_episode - 1 : static_cast<uint64_t>(msg::NowNs() / 1000);
     waitset.Attach(obs_reader.read_condition(), kDataToken);
     waitset.Attach(status_reader.read_condition(), kDataToken);
     waitset.Attach(wake.handle(), kWakeToken);
@@ -48,12 +52,17 @@ struct SimClient::Impl {
     std::vector<msg::Observation> observations;
     std::vector<msg::SimStatus> statuses;
     while (!stop) {
-      waitset.Wait(std::chrono::milliseconds(50));
-      wake.Reset();
       observations.clear();
       statuses.clear();
-      obs_reader.Take(&observations, 256);
-      status_reader.Take(&statuses, 256);
+      try {
+        waitset.Wait(std::chrono::milliseconds(50));
+        wake.Reset();
+        obs_reader.Take(&observations, 256);
+        status_reader.Take(&statuses, 256);
+      } catch (const std::exception& e) {
+        spdlog::error("SimClient: taking from DDS failed: {}", e.what());
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
       bool any = false;
       std::lock_guard<std::mutex> lock(mutex);
       for (msg::Observation& o : observations) {
@@ -121,20 +130,29 @@ struct SimClient::Impl {
   std::deque<msg::SimStatus> status_queue;
   uint64_t episode = 0;
   uint32_t current_step = 0;
+  bool started = false;  // a Reset was sent
   std::atomic<bool> stop{false};
   std::thread thread;
 };
 
-SimClient::SimClient(const dds::Participant& participant, std::string source)
-    : impl_(std::make_unique<Impl>(participant, std::move(source))) {}
+SimClient::SimClient(const dds::Participant& participant, std::string source,
+                     uint64_t first_episode)
+    : impl_(std::make_unique<Impl>(participant, std::move(source), first_episode)) {}
 
 SimClient::~SimClient() = default;
 
 const std::string& SimClient::source() const { return impl_->source; }
 
 void SimClient::WaitForBridge(std::chrono::milliseconds timeout) {
-  if (!impl_->reset_writer.WaitForReaders(1, timeout) ||
-      !impl_->action_writer.WaitForReaders(1, timeout)) {
+  const Clock::time_point deadline = Clock::now() + timeout;
+  auto left = [&] {
+    return std::max(std::chrono::milliseconds(0),
+                    std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()));
+  };
+  if (!impl_->reset_writer.WaitForReaders(1, left()) ||
+      !impl_->action_writer.WaitForReaders(1, left()) ||
+      !impl_->obs_reader.WaitForWriters(1, left()) ||
+      !impl_->status_reader.WaitForWriters(1, left())) {
     throw TimeoutError("no tevir-sim bridge within " + std::to_string(timeout.count()) +
                        " ms (is one running on this domain and tag?)");
   }
@@ -146,6 +164,8 @@ msg::Observation SimClient::Reset(const SimResetSpec& spec, std::chrono::millise
   {
     std::lock_guard<std::mutex> lock(impl_->mutex);
     r.episode = ++impl_->episode;
+    impl_->started = true;
+    impl_->current_step = 0;
     impl_->obs_queue.clear();
     impl_->status_queue.clear();
   }
@@ -166,7 +186,7 @@ msg::Observation SimClient::Step(const std::vector<double>& action,
   msg::Action a;
   {
     std::lock_guard<std::mutex> lock(impl_->mutex);
-    TEVIR_THROW_UNLESS(impl_->episode > 0, "SimClient::Step before the first Reset");
+    TEVIR_THROW_UNLESS(impl_->started, "SimClient::Step before the first Reset");
     a.episode = impl_->episode;
     a.step = impl_->current_step + 1;
   }

@@ -32,23 +32,27 @@ struct SimResetSpec {
 /// steps it in order). The participant must outlive the client.
 class SimClient {
  public:
-  SimClient(const dds::Participant& participant, std::string source);
+  /// Episodes are numbered first_episode, first_episode + 1, ...; 0 (the default) takes the
+  /// current time in microseconds, so that a restarted worker never reuses the key of an
+  /// episode the reward server already ended.
+  SimClient(const dds::Participant& participant, std::string source, uint64_t first_episode = 0);
   ~SimClient();
   SimClient(const SimClient&) = delete;
   SimClient& operator=(const SimClient&) = delete;
 
   const std::string& source() const;
-  /// Waits until a bridge subscribes to Resets; throws TimeoutError.
+  /// Waits until a bridge is matched both ways (it reads our Resets and Actions, we read its
+  /// Observations and SimStatus); throws TimeoutError.
   void WaitForBridge(std::chrono::milliseconds timeout);
 
-  /// Starts a new episode (numbered 1, 2, ... by this client) and returns its first
+  /// Starts a new episode (see the constructor for its number) and returns its first
   /// Observation.
   msg::Observation Reset(const SimResetSpec& spec, std::chrono::milliseconds timeout);
   /// Applies `action` (Meta-World: dx, dy, dz, gripper in [-1, 1]) and returns the next
   /// Observation (`last` is set at the episode's final step).
   msg::Observation Step(const std::vector<double>& action, std::chrono::milliseconds timeout);
 
-  uint64_t episode() const;  ///< the current episode, 0 before the first Reset
+  uint64_t episode() const;  ///< the current episode (first_episode - 1 before any Reset)
   uint32_t step() const;     ///< the step of the latest Observation
 
  private:

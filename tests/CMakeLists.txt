@@ -198,14 +198,17 @@ tevir_test(eval_test
     clients/eval/robustness_test.cc
   LIBS tevir_eval)
 
-tevir_test(eval_main_test
-  SOURCES clients/eval/eval_main_test.cc
-  LIBS nlohmann_json::nlohmann_json
-  LABELS dds egl)
-target_compile_definitions(eval_main_test PRIVATE
-  TEVIR_EVAL_BIN="$<TARGET_FILE:tevir-eval>" TEVIR_TRAIN_BIN="$<TARGET_FILE:tevir-train>"
-  TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_dependencies(eval_main_test tevir-eval tevir-train tevir-server tevir-sim)
+# It trains the tiny bundle with libtorch, so like train_test it stays out of the sanitizer build.
+if(NOT TEVIR_SANITIZE)
+  tevir_test(eval_main_test
+    SOURCES clients/eval/eval_main_test.cc
+    LIBS nlohmann_json::nlohmann_json
+    LABELS dds egl)
+  target_compile_definitions(eval_main_test PRIVATE
+    TEVIR_EVAL_BIN="$<TARGET_FILE:tevir-eval>" TEVIR_TRAIN_BIN="$<TARGET_FILE:tevir-train>"
+    TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_dependencies(eval_main_test tevir-eval tevir-train tevir-server tevir-sim)
+endif()
 
 # The README's main-job command, as CI runs it: to completion, with its HTML report, within
 # two minutes (the ctest timeout). The build is already done, so the demo skips its setup.

@@ -23,9 +23,9 @@ uint64_t Next(uint64_t* s) {
 double Uniform(uint64_t* s) { return static_cast<double>(Next(s) >> 11) * 0x1.0p-53; }
 
 // The views of an observation as images (the sim sends RGB8; PNG and JPEG are decoded).
-std::vector<RgbImage> ViewsOf(const msg::Observation& obs) {
+std::vector<RgbImage> ViewsOf(const msg::Observation& obs, const std::vector<std::string>& views) {
   std::vector<RgbImage> out;
-  for (const char* name : {"left", "top", "close"}) {
+  for (const std::string& name : views) {
     auto it = std::find_if(obs.views.begin(), obs.views.end(),
                            [&](const msg::Image& v) { return v.name == name; });
     TEVIR_THROW_UNLESS(it != obs.views.end(), "observation step ", obs.step, " has no view '", name,
@@ -151,6 +151,15 @@ EpisodeRecord RunEpisode(clients::SimClient& sim, clients::RewardClient& rewards
       f.step.h_star = r.h_star;
       record.ret += r.total;
       record.steps.push_back(f.step);
+      if (record.steps.size() == 1) {
+        // The server publishes the Plan before it answers the first observation; take it now,
+        // while it is surely still in the client's cache.
+        try {
+          record.plan = rewards.WaitForPlan(source, episode, request.timeout);
+        } catch (const clients::TimeoutError&) {
+          // Reported without plan frames.
+        }
+      }
       if (on_step) on_step(record, f.step);
     } catch (const std::exception& e) {
       record.error = e.what();
@@ -164,7 +173,7 @@ EpisodeRecord RunEpisode(clients::SimClient& sim, clients::RewardClient& rewards
     f.reward = rewards.Expect(source, episode, obs.step, request.timeout);
     in_flight.push_back(std::move(f));
     record.sparse.push_back(obs.has_sparse ? obs.sparse_reward : 0.0);
-    if (request.keep_frames) record.frames.push_back(ViewsOf(obs));
+    if (request.keep_frames) record.frames.push_back(ViewsOf(obs, request.views));
     while (!in_flight.empty() && (static_cast<int>(in_flight.size()) > request.window ||
                                   in_flight.front().reward.wait_for(std::chrono::seconds(0)) ==
                                       std::future_status::ready)) {
@@ -174,11 +183,6 @@ EpisodeRecord RunEpisode(clients::SimClient& sim, clients::RewardClient& rewards
     obs = sim.Step(ActionFor(request.behaviour, obs, request.noise_sigma, &rng), request.timeout);
   }
   while (!in_flight.empty()) settle_one();
-  try {
-    record.plan = rewards.WaitForPlan(source, episode, request.timeout);
-  } catch (const clients::TimeoutError&) {
-    // Reported without plan frames.
-  }
   return record;
 }
 

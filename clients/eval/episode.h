@@ -61,6 +61,8 @@ struct EpisodeRecord {
 
 struct EpisodeRequest {
   std::string task;
+  /// The views to keep, in the order of the server's `views` config (and of its Plan).
+  std::vector<std::string> views = {"left", "top", "close"};
   uint64_t seed = 0;
   Behaviour behaviour = Behaviour::kExpert;
   std::string text;          ///< the instruction for the server ("" for the task's own)

@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -136,27 +137,26 @@ int Run(const Options& o, const std::string& command_line) {
   clients::SimClient sim(participant, sim_source);
   clients::RewardClient rewards(participant, "tevir-eval");
   const milliseconds timeout(static_cast<int64_t>(o.timeout_s * 1000));
+  std::optional<msg::ServerStatus> status;
   {
     // The server loads its bundle first; say why if it exits instead.
     const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (true) {
+    while (!status) {
       if (server && !server->Running()) {
         TEVIR_THROW_UNLESS(false, "tevir-server exited at start:\n", server->LogTail());
       }
       if (bridge && !bridge->Running())
         TEVIR_THROW_UNLESS(false, "tevir-sim exited at start:\n", bridge->LogTail());
       try {
-        rewards.WaitForServer(milliseconds(500));
-        break;
+        status = rewards.WaitForServer(milliseconds(500));
       } catch (const clients::TimeoutError&) {
         if (std::chrono::steady_clock::now() > deadline || stop) throw;
       }
     }
     sim.WaitForBridge(timeout);
   }
-  const msg::ServerStatus status = *rewards.LatestServerStatus();
-  std::printf("tevir-eval: server %s, model %s\n", status.server_id.c_str(),
-              status.model_id.c_str());
+  std::printf("tevir-eval: server %s, model %s\n", status->server_id.c_str(),
+              status->model_id.c_str());
 
   // Robustness mode rescores offline with the server's own encoder and per-task parameters.
   std::unique_ptr<ImageEncoder> encoder;
@@ -169,8 +169,8 @@ int Run(const Options& o, const std::string& command_line) {
   ReportInput report;
   report.settings = settings;
   report.run = {{"command", command_line},
-                {"model", status.model_id},
-                {"server", status.server_id},
+                {"model", status->model_id},
+                {"server", status->server_id},
                 {"tasks", tasks},
                 {"episodes", o.episodes},
                 {"first_seed", o.first_seed},
@@ -181,6 +181,7 @@ int Run(const Options& o, const std::string& command_line) {
   const size_t total = tasks.size() * static_cast<size_t>(o.episodes) * behaviours.size();
   size_t done = 0;
   double clean_gap = 0.0;  // |server return − rescored clean return|, summed
+  size_t rescored = 0;
   for (const std::string& task : tasks) {
     std::vector<RgbImage> irrelevant;
     if (o.robustness) {
@@ -211,6 +212,7 @@ int Run(const Options& o, const std::string& command_line) {
         }
         EpisodeRequest req;
         req.task = task;
+        req.views = config.views;
         req.seed = seed;
         req.behaviour = b;
         req.text = b == Behaviour::kMismatched ? TaskText(MismatchedTask(task))
@@ -230,7 +232,17 @@ int Run(const Options& o, const std::string& command_line) {
             std::fflush(stdout);
           };
         }
-        const EpisodeRecord record = RunEpisode(sim, rewards, req, live);
+        EpisodeRecord record;
+        try {
+          record = RunEpisode(sim, rewards, req, live);
+        } catch (const std::exception& e) {
+          // A sim that refused or did not answer: this episode is left out, the run goes on.
+          record.task = task;
+          record.seed = seed;
+          record.behaviour = b;
+          record.text = req.text;
+          record.error = e.what();
+        }
         EpisodeSummary summary = Summarise(record);
         if (o.robustness && record.error.empty()) {
           const PlanImages plan = eval::PlanFrames(record.plan);
@@ -248,6 +260,7 @@ int Run(const Options& o, const std::string& command_line) {
               summary.setting_voc.push_back(ValueOrderCorrelation(r));
             }
             clean_gap += std::abs(summary.setting_returns[0] - summary.ret);
+            ++rescored;
           }
         }
         if (figure && record.error.empty() && !record.plan.frames.empty()) {
@@ -268,8 +281,9 @@ int Run(const Options& o, const std::string& command_line) {
       }
     }
   }
-  if (o.robustness)
-    report.run["clean_rescore_mean_abs_gap"] = clean_gap / static_cast<double>(done);
+  if (o.robustness && rescored > 0) {
+    report.run["clean_rescore_mean_abs_gap"] = clean_gap / static_cast<double>(rescored);
+  }
   const nlohmann::json metrics = WriteReport(o.out, report);
   const nlohmann::json& ov = metrics["overall"];
   auto fmt = [](const nlohmann::json& v) {

@@ -69,7 +69,7 @@ class RewardClientTest : public ::testing::Test {
 };
 
 TEST_F(RewardClientTest, ScoresAnEpisodeByFutureAndCallbackAndReadsThePlan) {
-  RewardClient client(*participant_, "cell-a");
+  RewardClient client(*participant_, "cell-a", /*first_episode=*/1);
   const msg::ServerStatus status = client.WaitForServer(20s);
   EXPECT_EQ(status.server_id, "rc-server");
   ASSERT_TRUE(client.LatestServerStatus().has_value());
@@ -191,6 +191,43 @@ TEST_F(RewardClientTest, TwoClientsAtOnceGetOnlyTheirOwnRewards) {
     EXPECT_EQ(a[t].status, msg::Status::kOk);
     EXPECT_EQ(b[t].status, msg::Status::kOk);
   }
+}
+
+TEST_F(RewardClientTest, ARestartedClientDoesNotReuseAnEndedEpisode) {
+  uint64_t first = 0;
+  {
+    RewardClient client(*participant_, "cell-r");
+    client.WaitForServer(20s);
+    first = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
+    msg::Observation o = Frame("cell-r", first, 0);
+    o.last = true;  // the server forgets the episode, and remembers that it ended
+    EXPECT_EQ(client.Score(o, 10s).status, msg::Status::kOk);
+  }
+  RewardClient again(*participant_, "cell-r");  // the same source, after a restart
+  again.WaitForServer(20s);
+  const uint64_t second = again.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  EXPECT_GT(second, first);
+  EXPECT_EQ(again.Score(Frame("cell-r", second, 0), 10s).status, msg::Status::kOk);
+  // The ended key itself is refused, as the server promises.
+  try {
+    again.Score(Frame("cell-r", first, 1), 10s);
+    FAIL() << "an ended episode was scored";
+  } catch (const StatusError& e) {
+    EXPECT_EQ(e.status(), msg::Status::kEpisodeEnded);
+  }
+}
+
+TEST_F(RewardClientTest, ACallbackThatThrowsDoesNotStopTheClient) {
+  RewardClient client(*participant_, "cell-t");
+  client.WaitForServer(20s);
+  const uint64_t episode = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  std::promise<void> thrown;
+  client.Send(Frame("cell-t", episode, 0), 10s, [&thrown](const RewardResult&) {
+    thrown.set_value();
+    throw std::runtime_error("a careless callback");
+  });
+  thrown.get_future().get();
+  EXPECT_EQ(client.Score(Frame("cell-t", episode, 1), 10s).status, msg::Status::kOk);
 }
 
 TEST(RewardClientNoServerTest, TimesOutWithTypedErrors) {

@@ -38,7 +38,7 @@ class SimClientTest : public ::testing::Test {
 };
 
 TEST_F(SimClientTest, ResetsStepsAndCarriesTheTextIntoTheTask) {
-  SimClient sim(*participant_, "sc/0");
+  SimClient sim(*participant_, "sc/0", /*first_episode=*/1);
   dds::Reader<msg::Task> tasks(*participant_, dds::kTaskTopic, dds::QosProfile::kTask);
   sim.WaitForBridge(10s);
   SimResetSpec spec;
@@ -99,6 +99,11 @@ TEST_F(SimClientTest, RefusedCommandsThrowStatusErrors) {
     EXPECT_EQ(e.status(), msg::Status::kBadValue);
   }
   // The episode goes on after refused actions.
+  EXPECT_EQ(sim.Step({0, 0, 0, 0}, 20s).step, 1u);
+  // A new episode starts again at step 0 and is numbered after the last.
+  const uint64_t before = sim.episode();
+  EXPECT_EQ(sim.Reset({"button-press", 2, 0, "", {}}, 20s).step, 0u);
+  EXPECT_EQ(sim.episode(), before + 1);
   EXPECT_EQ(sim.Step({0, 0, 0, 0}, 20s).step, 1u);
 }
 
