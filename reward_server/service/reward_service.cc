@@ -235,6 +235,7 @@ void RewardService::Enqueue(Job job) {
                         std::to_string(config_.max_queue_per_worker) + "); retry later");
     }
     w.queue.push_back(std::move(job));
+    ++activity_;
   }
   w.wake.notify_one();
 }
@@ -429,6 +430,7 @@ std::optional<msg::Reward> RewardService::ComputeReward(const std::shared_ptr<Ep
     {
       std::lock_guard<std::mutex> lock(plan_mutex_);
       plan_queue_.push_back(PlanJob{episode, std::move(images), z});
+      ++activity_;
     }
     plan_wake_.notify_one();
     return std::nullopt;
@@ -566,8 +568,10 @@ void RewardService::Tick() {
 
 void RewardService::Drain() {
   // Workers and the plan pool feed each other (a plan's resume job goes back to a worker), so
-  // wait until one pass finds both quiet.
+  // wait until one pass finds both quiet and no job was handed out during the pass. (Checking
+  // the two in turn is not enough: a worker can queue a plan and go idle between the checks.)
   for (;;) {
+    const uint64_t before = activity_.load();
     for (auto& w : workers_) {
       std::unique_lock<std::mutex> lock(w->mutex);
       w->idle.wait(lock, [&w] { return w->queue.empty() && !w->busy; });
@@ -581,7 +585,7 @@ void RewardService::Drain() {
       std::lock_guard<std::mutex> lock(w->mutex);
       quiet = quiet && w->queue.empty() && !w->busy;
     }
-    if (quiet) return;
+    if (quiet && activity_.load() == before) return;
   }
 }
 

@@ -164,6 +164,9 @@ class RewardService {
   std::condition_variable plan_idle_;
   std::deque<PlanJob> plan_queue_;
   int plan_busy_ = 0;
+  // Counts every job handed to a worker or to the plan pool, so that Drain can tell a quiet
+  // moment from one between a worker queueing a plan and the plan pool taking it.
+  std::atomic<uint64_t> activity_{0};
   bool plan_stop_ = false;
   std::vector<std::thread> plan_threads_;
   std::atomic<uint64_t> rewards_ok_{0};

@@ -538,6 +538,12 @@ TEST_F(PlanPoolTest, PlanDoesNotBlockOtherEpisodes) {
     ASSERT_TRUE(all_b) << "episode b was held up by a's plan";
   }
   EXPECT_TRUE(Of("a").empty());
+  // b's plan thread counts itself done just after it hands b back to the worker, so b's
+  // rewards can come a moment before the count drops to a's plan alone.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (service_->stats().plans_pending != 1u && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
   EXPECT_EQ(service_->stats().plans_pending, 1u);
   gated_->Open();
   service_->Drain();
