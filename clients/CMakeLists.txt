@@ -42,7 +42,7 @@ add_library(tevir_eval STATIC
   eval/peers.cc
   eval/report.cc
   eval/robustness.cc)
-target_link_libraries(tevir_eval PUBLIC tevir_clients tevir_core nlohmann_json::nlohmann_json)
+target_link_libraries(tevir_eval PUBLIC tevir_clients tevir_service nlohmann_json::nlohmann_json)
 tevir_warnings(tevir_eval)
 
 add_executable(tevir-eval eval/eval_main.cc)

@@ -44,6 +44,18 @@ void Call(const std::function<void(const RewardResult&)>& callback, const Reward
   }
 }
 
+// The callback that completes `promise` with an outcome (the future side of Send and Expect).
+std::function<void(const RewardResult&)> Fulfil(
+    std::shared_ptr<std::promise<msg::Reward>> promise) {
+  return [promise = std::move(promise)](const RewardResult& r) {
+    if (r.error) {
+      promise->set_exception(r.error);
+    } else {
+      promise->set_value(*r.reward);
+    }
+  };
+}
+
 RewardResult Outcome(const msg::Reward& r) {
   RewardResult out;
   if (r.status == msg::Status::kOk) {
@@ -315,15 +327,8 @@ void RewardClient::Send(const msg::Observation& obs, std::chrono::milliseconds t
 std::future<msg::Reward> RewardClient::Send(const msg::Observation& obs,
                                             std::chrono::milliseconds timeout) {
   auto promise = std::make_shared<std::promise<msg::Reward>>();
-  std::future<msg::Reward> future = promise->get_future();
-  Send(obs, timeout, [promise](const RewardResult& r) {
-    if (r.error) {
-      promise->set_exception(r.error);
-    } else {
-      promise->set_value(*r.reward);
-    }
-  });
-  return future;
+  Send(obs, timeout, Fulfil(promise));
+  return promise->get_future();
 }
 
 msg::Reward RewardClient::Score(const msg::Observation& obs, std::chrono::milliseconds timeout) {
@@ -340,15 +345,8 @@ void RewardClient::Expect(const std::string& source, uint64_t episode, uint32_t 
 std::future<msg::Reward> RewardClient::Expect(const std::string& source, uint64_t episode,
                                               uint32_t step, std::chrono::milliseconds timeout) {
   auto promise = std::make_shared<std::promise<msg::Reward>>();
-  std::future<msg::Reward> future = promise->get_future();
-  Expect(source, episode, step, timeout, [promise](const RewardResult& r) {
-    if (r.error) {
-      promise->set_exception(r.error);
-    } else {
-      promise->set_value(*r.reward);
-    }
-  });
-  return future;
+  Expect(source, episode, step, timeout, Fulfil(promise));
+  return promise->get_future();
 }
 
 msg::Plan RewardClient::WaitForPlan(const std::string& source, uint64_t episode,

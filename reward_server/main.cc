@@ -4,10 +4,7 @@
 //                                        serve rewards over DDS until SIGINT/SIGTERM
 //   tevir-server score FILE              score a trajectory of embeddings (JSON) offline
 
-#include <unistd.h>
-
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <iostream>
 
@@ -70,15 +67,8 @@ int Serve(const std::string& config_path, const std::string& log_level,
 }  // namespace
 
 int main(int argc, char** argv) {
-  // libtorch's OpenMP pool defaults to one thread per core in every thread that runs a model,
-  // and the server already runs one thread per worker: the nested pools only contend
-  // (tevir-server bench, 8 workers: 355 steps/s with the default, 1008 with one OpenMP thread;
-  // docs/BENCHMARKS.md). OpenMP reads OMP_NUM_THREADS when it loads, so set it and start again
-  // once. Set OMP_NUM_THREADS yourself to choose another value.
-  if (std::getenv("OMP_NUM_THREADS") == nullptr) {
-    ::setenv("OMP_NUM_THREADS", "1", 1);
-    ::execv("/proc/self/exe", argv);  // returns only on failure: carry on with the default
-  }
+  // One OpenMP thread per worker thread; set OMP_NUM_THREADS yourself to choose another.
+  tevir::UseOneOpenMpThread(argv);
   CLI::App app{"tevir-server: the TeViR reward service"};
   app.require_subcommand(1);
   std::string config_path;

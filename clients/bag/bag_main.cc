@@ -10,7 +10,6 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
-#include <sstream>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -25,20 +24,11 @@
 #include "idl/dds.h"
 #include "idl/stop_signals.h"
 #include "reward_server/core/check.h"
+#include "reward_server/core/string_list.h"
 
 namespace {
 
 using namespace tevir;
-
-std::vector<std::string> Split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
 
 // Runs `body` while SIGINT/SIGTERM call `stop`.
 template <typename Body, typename Stop>
@@ -183,7 +173,7 @@ int main(int argc, char** argv) {
   try {
     if (*record) {
       rec.dds = dds_config;
-      rec.topics = Split(rec_topics);
+      rec.topics = SplitList(rec_topics);
       bag::Recorder recorder(rec);
       const bag::RecordCounts counts = WithSignals(
           [&] {
@@ -203,7 +193,7 @@ int main(int argc, char** argv) {
     }
     if (*pl) {
       play.dds = dds_config;
-      play.topics = Split(play_topics);
+      play.topics = SplitList(play_topics);
       bag::Player player(play);
       const auto published = WithSignals(
           [&] {

@@ -22,27 +22,6 @@ uint64_t Next(uint64_t* s) {
 
 double Uniform(uint64_t* s) { return static_cast<double>(Next(s) >> 11) * 0x1.0p-53; }
 
-// The views of an observation as images (the sim sends RGB8; PNG and JPEG are decoded).
-std::vector<RgbImage> ViewsOf(const msg::Observation& obs, const std::vector<std::string>& views) {
-  std::vector<RgbImage> out;
-  for (const std::string& name : views) {
-    auto it = std::find_if(obs.views.begin(), obs.views.end(),
-                           [&](const msg::Image& v) { return v.name == name; });
-    TEVIR_THROW_UNLESS(it != obs.views.end(), "observation step ", obs.step, " has no view '", name,
-                       "'");
-    if (it->encoding == msg::Encoding::kRgb8) {
-      RgbImage image;
-      image.width = static_cast<int>(it->width);
-      image.height = static_cast<int>(it->height);
-      image.pixels = it->data;
-      out.push_back(std::move(image));
-    } else {
-      out.push_back(DecodeCompressed(it->data));
-    }
-  }
-  return out;
-}
-
 double Gaussian(uint64_t* s) {
   const double u1 = std::max(Uniform(s), 1e-300);
   const double u2 = Uniform(s);
@@ -173,7 +152,8 @@ EpisodeRecord RunEpisode(clients::SimClient& sim, clients::RewardClient& rewards
     f.reward = rewards.Expect(source, episode, obs.step, request.timeout);
     in_flight.push_back(std::move(f));
     record.sparse.push_back(obs.has_sparse ? obs.sparse_reward : 0.0);
-    if (request.keep_frames) record.frames.push_back(ViewsOf(obs, request.views));
+    if (request.keep_frames)
+      record.frames.push_back(DecodeObservation(obs, request.views, request.limits));
     while (!in_flight.empty() && (static_cast<int>(in_flight.size()) > request.window ||
                                   in_flight.front().reward.wait_for(std::chrono::seconds(0)) ==
                                       std::future_status::ready)) {

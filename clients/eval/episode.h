@@ -11,6 +11,7 @@
 #include "clients/sim_client.h"
 #include "idl/messages.h"
 #include "reward_server/model/rgb_image.h"
+#include "reward_server/service/observation_decoder.h"
 
 namespace tevir::eval {
 
@@ -63,6 +64,8 @@ struct EpisodeRequest {
   std::string task;
   /// The views to keep, in the order of the server's `views` config (and of its Plan).
   std::vector<std::string> views = {"left", "top", "close"};
+  /// The server's image size and byte limit, to decode the kept frames as the server does.
+  ObservationLimits limits;
   uint64_t seed = 0;
   Behaviour behaviour = Behaviour::kExpert;
   std::string text;          ///< the instruction for the server ("" for the task's own)

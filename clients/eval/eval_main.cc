@@ -20,7 +20,6 @@
 #include <iostream>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <thread>
 
 #include <spdlog/spdlog.h>
@@ -33,6 +32,7 @@
 #include "clients/eval/robustness.h"
 #include "idl/stop_signals.h"
 #include "reward_server/core/check.h"
+#include "reward_server/core/string_list.h"
 #include "reward_server/service/server_config.h"
 #include "reward_server/service/server_models.h"
 #include "sim_bridge/tasks/task.h"
@@ -63,16 +63,6 @@ struct Options {
   double timeout_s = 60.0;
 };
 
-std::vector<std::string> Split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
 std::string TaskText(const std::string& task) { return sim::MakeTask(task)->text(); }
 
 std::string Duration(double s) {
@@ -90,7 +80,7 @@ int Run(const Options& o, const std::string& command_line) {
   // What to run.
   const std::vector<std::string> tasks = sim::ParseTaskList(o.tasks);
   std::vector<Behaviour> behaviours;
-  for (const std::string& b : Split(o.behaviours)) behaviours.push_back(ParseBehaviour(b));
+  for (const std::string& b : SplitList(o.behaviours)) behaviours.push_back(ParseBehaviour(b));
   TEVIR_THROW_UNLESS(!behaviours.empty(), "no behaviours to run");
   TEVIR_THROW_UNLESS(o.episodes >= 1, "--episodes must be at least 1");
 
@@ -178,6 +168,7 @@ int Run(const Options& o, const std::string& command_line) {
                 {"max_steps", o.max_steps},
                 {"text", o.text},
                 {"robustness", o.robustness}};
+  const ObservationLimits limits{config.image_width, config.image_height, config.max_image_bytes};
   const size_t total = tasks.size() * static_cast<size_t>(o.episodes) * behaviours.size();
   size_t done = 0;
   double clean_gap = 0.0;  // |server return − rescored clean return|, summed
@@ -187,18 +178,7 @@ int Run(const Options& o, const std::string& command_line) {
     if (o.robustness) {
       // Task-irrelevant frames: the first views of the mismatched task's scene.
       clients::SimResetSpec spec{MismatchedTask(task), o.first_seed, o.max_steps, "", {}};
-      const msg::Observation first = sim.Reset(spec, timeout);
-      for (const char* name : {"left", "top", "close"}) {
-        for (const msg::Image& v : first.views) {
-          if (v.name == name) {
-            RgbImage image;
-            image.width = static_cast<int>(v.width);
-            image.height = static_cast<int>(v.height);
-            image.pixels = v.data;
-            irrelevant.push_back(std::move(image));
-          }
-        }
-      }
+      irrelevant = DecodeObservation(sim.Reset(spec, timeout), config.views, limits);
     }
     const ViewSet views{config.views, config.WeightsFor(task)};
     const RewardParams params = config.ParamsFor(task);
@@ -213,6 +193,7 @@ int Run(const Options& o, const std::string& command_line) {
         EpisodeRequest req;
         req.task = task;
         req.views = config.views;
+        req.limits = limits;
         req.seed = seed;
         req.behaviour = b;
         req.text = b == Behaviour::kMismatched ? TaskText(MismatchedTask(task))
@@ -309,14 +290,9 @@ int Run(const Options& o, const std::string& command_line) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // As tevir-server does (docs/operations.md, "Threads"): one OpenMP thread per libtorch
-  // caller. The robustness mode's encoder shares the two cores with the server it started;
-  // OpenMP's spinning pools made it several times slower. OpenMP reads the variable when it
-  // loads, so set it and start again once.
-  if (std::getenv("OMP_NUM_THREADS") == nullptr) {
-    ::setenv("OMP_NUM_THREADS", "1", 1);
-    ::execv("/proc/self/exe", argv);  // returns only on failure: carry on with the default
-  }
+  // As tevir-server does: the robustness mode's encoder shares the cores with the server it
+  // started, and OpenMP's spinning pools made it several times slower (docs/BENCHMARKS.md).
+  UseOneOpenMpThread(argv);
   CLI::App app{"tevir-eval: how good is the TeViR reward on a task (docs/reward-quality.md)"};
   Options o;
   app.add_option("--tasks", o.tasks, "all, or a comma-separated list of task names");

@@ -14,6 +14,7 @@
 
 #include "clients/eval/metrics.h"
 #include "reward_server/core/check.h"
+#include "reward_server/service/observation_decoder.h"
 
 namespace tevir::eval {
 namespace {
@@ -287,11 +288,9 @@ PlanImages PlanFrames(const msg::Plan& plan) {
     std::vector<RgbImage> views;
     for (size_t v = 0; v < n_views; ++v) {
       const msg::Image& m = plan.frames[h * n_views + v];
-      RgbImage image;
-      image.width = static_cast<int>(m.width);
-      image.height = static_cast<int>(m.height);
-      image.pixels = m.data;
-      views.push_back(std::move(image));
+      // The server's own frames: checked against their stated size only.
+      views.push_back(
+          DecodeView(m, {static_cast<int>(m.width), static_cast<int>(m.height), m.data.size()}));
     }
     out.push_back(std::move(views));
   }

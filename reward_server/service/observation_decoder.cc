@@ -13,6 +13,8 @@ std::string ViewNames(const msg::Observation& obs) {
   return out.empty() ? "none" : out;
 }
 
+}  // namespace
+
 RgbImage DecodeView(const msg::Image& view, const ObservationLimits& limits) {
   using msg::Status;
   if (view.data.size() > limits.max_image_bytes) {
@@ -57,8 +59,6 @@ RgbImage DecodeView(const msg::Image& view, const ObservationLimits& limits) {
   }
   return image;
 }
-
-}  // namespace
 
 std::vector<RgbImage> DecodeObservation(const msg::Observation& obs,
                                         const std::vector<std::string>& views,

@@ -27,6 +27,10 @@ struct ObservationLimits {
   size_t max_image_bytes = 1 << 20;  ///< encoded bytes per view
 };
 
+/// Decodes one view and checks its size against `limits`; throws ObservationError with
+/// kTooLarge or kBadImage as DecodeObservation does.
+RgbImage DecodeView(const msg::Image& view, const ObservationLimits& limits);
+
 /// Checks an observation's numbers and decodes the views named in `views`, in that order.
 /// Extra views are ignored. Throws ObservationError with:
 /// kMissingView (absent or duplicated view), kTooLarge (bytes over the limit), kBadImage

@@ -1,5 +1,9 @@
 #include "reward_server/service/server_models.h"
 
+#include <unistd.h>
+
+#include <cstdlib>
+
 #include <spdlog/spdlog.h>
 
 #include "reward_server/core/check.h"
@@ -58,6 +62,12 @@ ServerModels MakeServerModels(const ServerConfig& config) {
   m.encoder = std::move(encoder);
   m.exploration = MakeExploration(config);
   return m;
+}
+
+void UseOneOpenMpThread(char** argv) {
+  if (std::getenv("OMP_NUM_THREADS") != nullptr) return;
+  ::setenv("OMP_NUM_THREADS", "1", 1);
+  ::execv("/proc/self/exe", argv);  // returns only on failure: carry on with the default
 }
 
 }  // namespace tevir

@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <utility>
 
 #include "reward_server/core/check.h"
+#include "reward_server/core/string_list.h"
 #include "sim_bridge/tasks/scene_xml.h"
 
 namespace tevir::sim {
@@ -93,10 +93,7 @@ std::vector<std::string> ParseTaskList(const std::string& spec) {
   const std::vector<std::string>& known = AllTaskNames();
   if (spec == "all") return known;
   std::vector<std::string> out;
-  std::stringstream in(spec);
-  std::string name;
-  while (std::getline(in, name, ',')) {
-    if (name.empty()) continue;
+  for (const std::string& name : SplitList(spec)) {
     if (std::find(known.begin(), known.end(), name) == known.end()) {
       std::string names;
       for (const std::string& k : known) names += (names.empty() ? "" : ", ") + k;
