@@ -51,3 +51,30 @@ target_link_libraries(tevir-eval PRIVATE tevir_eval tevir_server_models tevir_se
 target_compile_definitions(tevir-eval PRIVATE
   TEVIR_DEFAULT_CONFIG="${CMAKE_SOURCE_DIR}/reward_server/config/default.yaml")
 tevir_warnings(tevir-eval)
+
+# tevir-rl, the RL worker (docs/rl.md): SAC in libtorch (sac_agent.cc is its only torch
+# source), the DDS environment, the training loop, the study.
+find_package(Torch REQUIRED)
+add_library(tevir_rl STATIC
+  rl/dds_environment.cc
+  rl/plot.cc
+  rl/policy.cc
+  rl/replay_buffer.cc
+  rl/reward_mode.cc
+  rl/rl_config.cc
+  rl/run_report.cc
+  rl/sac_agent.cc
+  rl/study.cc
+  rl/trainer.cc)
+target_link_libraries(tevir_rl PUBLIC tevir_clients tevir_eval tevir_sim_physics
+  PRIVATE ${TORCH_LIBRARIES} yaml-cpp nlohmann_json::nlohmann_json opencv_imgcodecs
+  opencv_imgproc spdlog::spdlog)
+tevir_warnings(tevir_rl)
+
+add_executable(tevir-rl rl/rl_main.cc)
+target_link_libraries(tevir-rl PRIVATE tevir_rl CLI11::CLI11 nlohmann_json::nlohmann_json
+  spdlog::spdlog)
+target_compile_definitions(tevir-rl PRIVATE
+  TEVIR_DEFAULT_RL_CONFIG="${CMAKE_SOURCE_DIR}/clients/rl/config/default.yaml"
+  TEVIR_DEFAULT_SERVER_CONFIG="${CMAKE_SOURCE_DIR}/reward_server/config/default.yaml")
+tevir_warnings(tevir-rl)

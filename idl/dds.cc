@@ -157,6 +157,8 @@ struct Wire<msg::Observation> {
     BorrowSeq(&out->state, in.state);
     out->stamp_ns = in.stamp_ns;
     BorrowSeq(&out->expert_action, in.expert_action);
+    out->has_shaped = in.has_shaped;
+    out->shaped_reward = in.shaped_reward;
   }
   static msg::Observation FromC(const C& in) {
     msg::Observation out;
@@ -170,6 +172,8 @@ struct Wire<msg::Observation> {
     out.state = OwnSeq<double>(in.state);
     out.stamp_ns = in.stamp_ns;
     out.expert_action = OwnSeq<double>(in.expert_action);
+    out.has_shaped = in.has_shaped;
+    out.shaped_reward = in.shaped_reward;
     return out;
   }
 };

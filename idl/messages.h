@@ -82,6 +82,9 @@ struct Observation {
   int64_t stamp_ns = 0;
   /// A simulator's scripted expert action for this state (empty: none, e.g. a real robot).
   std::vector<double> expert_action;
+  /// A simulator's dense hand-written reward in [0, 10] (docs/rl.md); has_shaped false: none.
+  bool has_shaped = false;
+  double shaped_reward = 0.0;
 };
 
 struct Reward {

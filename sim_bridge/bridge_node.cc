@@ -91,6 +91,8 @@ struct BridgeNode::Impl {
     o.stamp_ns = msg::NowNs();
     const std::array<double, 4> expert = slot.env->ExpertAction();
     o.expert_action.assign(expert.begin(), expert.end());
+    o.has_shaped = true;
+    o.shaped_reward = slot.env->ShapedReward();
     dds::RetryOnTimeout([&] { obs_writer.Write(o); }, kWriteAttempts);
     if (o.last) {
       slot.active = false;

@@ -9,6 +9,7 @@
 
 #include "reward_server/core/check.h"
 #include "sim_bridge/mujoco_error.h"
+#include "sim_bridge/tasks/shaped_reward.h"
 #include "sim_bridge/tasks/task.h"
 
 namespace tevir::sim {
@@ -118,6 +119,22 @@ void SimEnv::Reset(uint64_t seed) {
   std::copy(kHandQuat, kHandQuat + 4, d->qpos + hand_qpos_adr_ + 3);
   SettleHand(start, kHandResetSteps);
   mj_forward(m, d);
+  shaped_tcp0_ = Tcp();
+  shaped_obj0_ = task_->ObjectPos(m, d);
+}
+
+std::array<double, 3> SimEnv::Tcp() const {
+  const mjData* d = data_.get();
+  const double* r = d->site_xpos + 3 * right_tip_site_;
+  const double* l = d->site_xpos + 3 * left_tip_site_;
+  return {0.5 * (r[0] + l[0]), 0.5 * (r[1] + l[1]), 0.5 * (r[2] + l[2])};
+}
+
+double SimEnv::ShapedReward() const {
+  const mjModel* m = model_.get();
+  const mjData* d = data_.get();
+  return sim::ShapedReward(Tcp(), task_->ObjectPos(m, d), task_->GoalPos(m, d),
+                           {shaped_tcp0_, shaped_obj0_}, success());
 }
 
 void SimEnv::SettleHand(const std::array<double, 3>& pos, int steps) {

@@ -60,6 +60,9 @@ class SimEnv {
   /// Low-dimensional state: hand xyz (3), gripper opening in [0, 1] (1), object xyz (3),
   /// task joint position (1), goal xyz (3): 11 values.
   std::vector<double> State() const;
+  /// The dense hand-written reward of the current state, in [0, 10] (ShapedReward in
+  /// sim_bridge/tasks/shaped_reward.h: reach, then object progress, 10 on success).
+  double ShapedReward() const;
 
   const std::string& task_name() const;
   /// The paper's instruction for the task, e.g. "Open a drawer."
@@ -78,6 +81,8 @@ class SimEnv {
   void EnvStep(const std::array<double, 4>& action);
   // Holds the mocap at `pos` with the fingers open for `steps` env steps (the hand reset).
   void SettleHand(const std::array<double, 3>& pos, int steps);
+  // The midpoint of the two fingertip sites (world metres).
+  std::array<double, 3> Tcp() const;
 
   SimOptions options_;
   std::unique_ptr<Task> task_;
@@ -87,11 +92,13 @@ class SimEnv {
   int step_ = 0;
   bool ever_success_ = false;
   int first_success_step_ = -1;
-  int hand_body_ = -1;       // body "hand"
-  int hand_qpos_adr_ = -1;   // its free joint in qpos (pos 3, quat 4)
-  int mocap_index_ = -1;     // body "mocap" in mocap_pos/mocap_quat
-  int right_tip_site_ = -1;  // site "rightEndEffector"
-  int left_tip_site_ = -1;   // site "leftEndEffector"
+  std::array<double, 3> shaped_tcp0_{};  // fingertip centre at reset (ShapedReward)
+  std::array<double, 3> shaped_obj0_{};  // object point at reset
+  int hand_body_ = -1;                   // body "hand"
+  int hand_qpos_adr_ = -1;               // its free joint in qpos (pos 3, quat 4)
+  int mocap_index_ = -1;                 // body "mocap" in mocap_pos/mocap_quat
+  int right_tip_site_ = -1;              // site "rightEndEffector"
+  int left_tip_site_ = -1;               // site "leftEndEffector"
 };
 
 /// The eleven task names, in the paper's order.

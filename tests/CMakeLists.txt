@@ -82,7 +82,7 @@ target_compile_definitions(server_main_test PRIVATE
 add_dependencies(server_main_test tevir-server)
 
 tevir_test(sim_env_test
-  SOURCES sim_bridge/sim_env_test.cc
+  SOURCES sim_bridge/sim_env_test.cc sim_bridge/shaped_reward_test.cc
   LIBS tevir_sim_physics)
 
 tevir_test(renderer_test
@@ -219,3 +219,25 @@ add_test(NAME DemoScript.RunsToCompletionWithItsReport
 set_tests_properties(DemoScript.RunsToCompletionWithItsReport PROPERTIES
   LABELS "dds;egl" TIMEOUT 120
   ENVIRONMENT "TEVIR_DEMO_NO_SETUP=1;TEVIR_BUILD_DIR=${CMAKE_BINARY_DIR}")
+
+# tevir-rl: SAC, replay, reward modes and the training loop in-process (a point mass), and the
+# tool against a real server and sim bridge (with the server killed mid-run).
+if(NOT TEVIR_SANITIZE)
+  tevir_test(rl_test
+    SOURCES
+      clients/rl/replay_buffer_test.cc
+      clients/rl/reward_mode_test.cc
+      clients/rl/sac_agent_test.cc
+      clients/rl/trainer_test.cc
+    LIBS tevir_rl)
+  target_include_directories(rl_test PRIVATE ${CMAKE_SOURCE_DIR})
+  tevir_test(rl_main_test
+    SOURCES clients/rl/rl_main_test.cc
+    LIBS tevir_eval nlohmann_json::nlohmann_json
+    LABELS dds egl)
+  target_compile_definitions(rl_main_test PRIVATE
+    TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>" TEVIR_SIM_BIN="$<TARGET_FILE:tevir-sim>"
+    TEVIR_RL_BIN="$<TARGET_FILE:tevir-rl>" TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_dependencies(rl_main_test tevir-server tevir-sim tevir-rl)
+  set_tests_properties(TevirRlTest.SurvivesAServerKillAndKeepsTraining PROPERTIES TIMEOUT 300)
+endif()

@@ -47,27 +47,32 @@ bool ChildPeer::Running() {
   if (pid_ <= 0) return false;
   int status = 0;
   if (waitpid(pid_, &status, WNOHANG) == pid_) {
-    pid_ = -1;
+    Reap(status);
     return false;
   }
   return true;
 }
 
-void ChildPeer::Stop() {
+void ChildPeer::Reap(int status) {
+  exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  pid_ = -1;
+}
+
+void ChildPeer::Stop(std::chrono::seconds grace) {
   if (pid_ <= 0) return;
   kill(pid_, SIGTERM);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  const auto deadline = std::chrono::steady_clock::now() + grace;
   int status = 0;
   while (std::chrono::steady_clock::now() < deadline) {
     if (waitpid(pid_, &status, WNOHANG) == pid_) {
-      pid_ = -1;
+      Reap(status);
       return;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   kill(pid_, SIGKILL);
   waitpid(pid_, &status, 0);
-  pid_ = -1;
+  Reap(status);
 }
 
 std::string ChildPeer::LogTail(size_t max_bytes) const {

@@ -2,6 +2,8 @@
 
 #include <sys/types.h>
 
+#include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,13 +23,20 @@ class ChildPeer {
 
   /// True while the child runs (false once it exited, e.g. on a bad config).
   bool Running();
-  void Stop();
+  /// SIGTERM, then SIGKILL if it still runs after `grace`.
+  void Stop(std::chrono::seconds grace = std::chrono::seconds(5));
+  /// The exit code once Running() has seen the child end (128 + N for a signal N).
+  std::optional<int> exit_code() const { return exit_code_; }
+  pid_t pid() const { return pid_; }
   const std::string& log_path() const { return log_path_; }
   /// The last lines of the log, for an error message.
   std::string LogTail(size_t max_bytes = 2000) const;
 
  private:
+  void Reap(int status);
+
   pid_t pid_ = -1;
+  std::optional<int> exit_code_;
   std::string log_path_;
 };
 

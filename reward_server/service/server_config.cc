@@ -8,6 +8,7 @@
 
 #include "reward_server/core/check.h"
 #include "reward_server/core/multi_view.h"
+#include "reward_server/service/yaml_read.h"
 
 namespace tevir {
 namespace {
@@ -19,32 +20,12 @@ TaskDefaults Paper(double theta, double left, double top, double close) {
   return d;
 }
 
-// Rejects keys of `node` that are not in `known`, so a typo is an error, not a silent default.
-void CheckKeys(const YAML::Node& node, const std::set<std::string>& known,
-               const std::string& where) {
-  TEVIR_THROW_UNLESS(node.IsMap(), where, " must be a mapping");
-  for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
-    TEVIR_THROW_UNLESS(known.count(key) > 0, "unknown key '", key, "' in ", where);
-  }
-}
-
-template <typename T>
-void Read(const YAML::Node& node, const char* key, T* out, const std::string& where) {
-  if (!node[key]) return;
-  try {
-    *out = node[key].as<T>();
-  } catch (const YAML::Exception& e) {
-    TEVIR_THROW_UNLESS(false, "bad value for '", key, "' in ", where, ": ", e.what());
-  }
-}
-
 void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::string& where) {
-  CheckKeys(node, {"theta", "alpha", "beta", "use_sparse", "weights"}, where);
-  Read(node, "theta", &out->params.theta, where);
-  Read(node, "alpha", &out->params.alpha, where);
-  Read(node, "beta", &out->params.beta, where);
-  Read(node, "use_sparse", &out->params.use_sparse, where);
+  CheckYamlKeys(node, {"theta", "alpha", "beta", "use_sparse", "weights"}, where);
+  ReadYaml(node, "theta", &out->params.theta, where);
+  ReadYaml(node, "alpha", &out->params.alpha, where);
+  ReadYaml(node, "beta", &out->params.beta, where);
+  ReadYaml(node, "use_sparse", &out->params.use_sparse, where);
   if (node["weights"]) {
     TEVIR_THROW_UNLESS(node["weights"].IsMap(), where, ".weights must map view names to numbers");
     for (const auto& kv : node["weights"]) {
@@ -157,41 +138,41 @@ ServerConfig LoadServerConfig(const std::string& path) {
   }
   const std::string where = "'" + path + "'";
   try {
-    CheckKeys(
+    CheckYamlKeys(
         root,
         {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle", "workers",
          "plan_workers", "rnd", "shard", "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
         where);
-    Read(root, "server_id", &c.server_id, where);
-    Read(root, "heartbeat_s", &c.heartbeat_s, where);
-    Read(root, "log_level", &c.log_level, where);
-    Read(root, "workers", &c.workers, where);
-    Read(root, "plan_workers", &c.plan_workers, where);
-    Read(root, "views", &c.views, where);
+    ReadYaml(root, "server_id", &c.server_id, where);
+    ReadYaml(root, "heartbeat_s", &c.heartbeat_s, where);
+    ReadYaml(root, "log_level", &c.log_level, where);
+    ReadYaml(root, "workers", &c.workers, where);
+    ReadYaml(root, "plan_workers", &c.plan_workers, where);
+    ReadYaml(root, "views", &c.views, where);
     if (const YAML::Node dds = root["dds"]) {
-      CheckKeys(dds, {"domain_id", "interface", "tag", "topic_prefix", "extra_xml"}, "dds");
-      Read(dds, "domain_id", &c.dds.domain_id, "dds");
-      Read(dds, "interface", &c.dds.interface, "dds");
-      Read(dds, "tag", &c.dds.tag, "dds");
-      Read(dds, "topic_prefix", &c.dds.topic_prefix, "dds");
-      Read(dds, "extra_xml", &c.dds.extra_xml, "dds");
+      CheckYamlKeys(dds, {"domain_id", "interface", "tag", "topic_prefix", "extra_xml"}, "dds");
+      ReadYaml(dds, "domain_id", &c.dds.domain_id, "dds");
+      ReadYaml(dds, "interface", &c.dds.interface, "dds");
+      ReadYaml(dds, "tag", &c.dds.tag, "dds");
+      ReadYaml(dds, "topic_prefix", &c.dds.topic_prefix, "dds");
+      ReadYaml(dds, "extra_xml", &c.dds.extra_xml, "dds");
     }
     if (const YAML::Node image = root["image"]) {
-      CheckKeys(image, {"width", "height"}, "image");
-      Read(image, "width", &c.image_width, "image");
-      Read(image, "height", &c.image_height, "image");
+      CheckYamlKeys(image, {"width", "height"}, "image");
+      ReadYaml(image, "width", &c.image_width, "image");
+      ReadYaml(image, "height", &c.image_height, "image");
     }
     if (const YAML::Node enc = root["encoder"]) {
-      CheckKeys(enc, {"kind", "side"}, "encoder");
-      Read(enc, "kind", &c.encoder, "encoder");
-      Read(enc, "side", &c.pixel_side, "encoder");
+      CheckYamlKeys(enc, {"kind", "side"}, "encoder");
+      ReadYaml(enc, "kind", &c.encoder, "encoder");
+      ReadYaml(enc, "side", &c.pixel_side, "encoder");
     }
     if (const YAML::Node plan = root["plan_source"]) {
-      CheckKeys(plan, {"kind", "horizon", "demos", "ddim_steps", "guidance"}, "plan_source");
-      Read(plan, "kind", &c.plan_source, "plan_source");
-      Read(plan, "horizon", &c.horizon, "plan_source");
-      Read(plan, "ddim_steps", &c.ddim_steps, "plan_source");
-      Read(plan, "guidance", &c.guidance, "plan_source");
+      CheckYamlKeys(plan, {"kind", "horizon", "demos", "ddim_steps", "guidance"}, "plan_source");
+      ReadYaml(plan, "kind", &c.plan_source, "plan_source");
+      ReadYaml(plan, "horizon", &c.horizon, "plan_source");
+      ReadYaml(plan, "ddim_steps", &c.ddim_steps, "plan_source");
+      ReadYaml(plan, "guidance", &c.guidance, "plan_source");
       if (const YAML::Node demos = plan["demos"]) {
         const fs::path base = fs::absolute(path).parent_path();
         for (const auto& kv : demos) {
@@ -204,21 +185,21 @@ ServerConfig LoadServerConfig(const std::string& path) {
       }
     }
     if (const YAML::Node shard = root["shard"]) {
-      CheckKeys(shard, {"index", "count"}, "shard");
-      Read(shard, "index", &c.shard_index, "shard");
-      Read(shard, "count", &c.shard_count, "shard");
+      CheckYamlKeys(shard, {"index", "count"}, "shard");
+      ReadYaml(shard, "index", &c.shard_index, "shard");
+      ReadYaml(shard, "count", &c.shard_count, "shard");
     }
     if (const YAML::Node rnd = root["rnd"]) {
-      CheckKeys(rnd, {"dir", "save_every_s", "hidden", "output_dim", "learning_rate"}, "rnd");
+      CheckYamlKeys(rnd, {"dir", "save_every_s", "hidden", "output_dim", "learning_rate"}, "rnd");
       if (rnd["dir"]) {
         fs::path dir = rnd["dir"].as<std::string>();
         if (dir.is_relative()) dir = fs::absolute(path).parent_path() / dir;
         c.rnd_dir = dir.lexically_normal().string();
       }
-      Read(rnd, "save_every_s", &c.rnd_save_every_s, "rnd");
-      Read(rnd, "hidden", &c.rnd_hidden, "rnd");
-      Read(rnd, "output_dim", &c.rnd_output_dim, "rnd");
-      Read(rnd, "learning_rate", &c.rnd_learning_rate, "rnd");
+      ReadYaml(rnd, "save_every_s", &c.rnd_save_every_s, "rnd");
+      ReadYaml(rnd, "hidden", &c.rnd_hidden, "rnd");
+      ReadYaml(rnd, "output_dim", &c.rnd_output_dim, "rnd");
+      ReadYaml(rnd, "learning_rate", &c.rnd_learning_rate, "rnd");
     }
     if (const YAML::Node bundle = root["bundle"]) {
       fs::path dir = bundle.as<std::string>();
@@ -226,17 +207,17 @@ ServerConfig LoadServerConfig(const std::string& path) {
       c.bundle = dir.lexically_normal().string();
     }
     if (const YAML::Node limits = root["limits"]) {
-      CheckKeys(limits,
-                {"max_episodes", "max_queue_per_worker", "max_pending_per_episode", "task_wait_s",
-                 "idle_timeout_s", "max_image_bytes", "ended_memory"},
-                "limits");
-      Read(limits, "max_episodes", &c.max_episodes, "limits");
-      Read(limits, "max_queue_per_worker", &c.max_queue_per_worker, "limits");
-      Read(limits, "max_pending_per_episode", &c.max_pending_per_episode, "limits");
-      Read(limits, "task_wait_s", &c.task_wait_s, "limits");
-      Read(limits, "idle_timeout_s", &c.idle_timeout_s, "limits");
-      Read(limits, "max_image_bytes", &c.max_image_bytes, "limits");
-      Read(limits, "ended_memory", &c.ended_memory, "limits");
+      CheckYamlKeys(limits,
+                    {"max_episodes", "max_queue_per_worker", "max_pending_per_episode",
+                     "task_wait_s", "idle_timeout_s", "max_image_bytes", "ended_memory"},
+                    "limits");
+      ReadYaml(limits, "max_episodes", &c.max_episodes, "limits");
+      ReadYaml(limits, "max_queue_per_worker", &c.max_queue_per_worker, "limits");
+      ReadYaml(limits, "max_pending_per_episode", &c.max_pending_per_episode, "limits");
+      ReadYaml(limits, "task_wait_s", &c.task_wait_s, "limits");
+      ReadYaml(limits, "idle_timeout_s", &c.idle_timeout_s, "limits");
+      ReadYaml(limits, "max_image_bytes", &c.max_image_bytes, "limits");
+      ReadYaml(limits, "ended_memory", &c.ended_memory, "limits");
     }
     if (const YAML::Node d = root["defaults"]) ReadTaskDefaults(d, &c.defaults, "defaults");
     if (const YAML::Node tasks = root["tasks"]) {

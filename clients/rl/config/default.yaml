@@ -1,0 +1,41 @@
+# tevir-rl defaults (docs/rl.md explains each choice). Command-line flags override these.
+run:
+  task: drawer-open
+  mode: tevir
+  progress_feature: false
+  horizon: 8
+  beta: 0.0              # the server's RND weight β (0: RND halves the loop's speed, docs/rl.md)
+  env_steps: 100000
+  envs: 4                # sim, server and learner overlap across 4 environments
+  max_episode_steps: 150 # Meta-World's episode length
+  random_steps: 4000     # uniform actions before learning (≈ 27 episodes)
+  utd: 0.5               # one update per two env steps: what two cores afford (docs/rl.md)
+  batch_size: 128
+  learner_slack_steps: 64
+  sync_every_updates: 1
+  reward_scale: 1.0
+  normalize_reward: false
+  eval_every: 10000
+  eval_episodes: 10
+  eval_first_seed: 5000
+  seed: 1
+  checkpoint_every: 10000
+  checkpoint_replay: true
+  sim_timeout_s: 30
+  reward_timeout_s: 30
+  server_wait_s: 120
+  busy_retries: 20
+sac:
+  hidden: 128            # 256 costs 3.8x the learner time (tevir-rl bench-learner)
+  layers: 2
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  alpha_lr: 3.0e-4
+  gamma: 0.99
+  tau: 0.005
+  init_alpha: 0.1
+  actor_update_every: 1
+  log_std_min: -5
+  log_std_max: 2
+  critic_layer_norm: false
+  device: cpu

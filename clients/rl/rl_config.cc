@@ -1,0 +1,141 @@
+#include "clients/rl/rl_config.h"
+
+#include <cmath>
+
+#include <yaml-cpp/yaml.h>
+
+#include "reward_server/core/check.h"
+#include "reward_server/service/yaml_read.h"
+
+namespace tevir::rl {
+
+void RlConfig::Validate() const {
+  TEVIR_THROW_UNLESS(!task.empty(), "run.task must not be empty");
+  TEVIR_THROW_UNLESS(horizon >= 1, "run.horizon must be >= 1, got ", horizon);
+  TEVIR_THROW_UNLESS(std::isfinite(beta) && beta >= 0, "run.beta must be >= 0, got ", beta);
+  TEVIR_THROW_UNLESS(env_steps >= 1, "run.env_steps must be >= 1, got ", env_steps);
+  TEVIR_THROW_UNLESS(envs >= 1 && envs <= 64, "run.envs must be in 1..64, got ", envs);
+  TEVIR_THROW_UNLESS(max_episode_steps >= 1, "run.max_episode_steps must be >= 1");
+  TEVIR_THROW_UNLESS(random_steps >= 0, "run.random_steps must be >= 0");
+  TEVIR_THROW_UNLESS(std::isfinite(utd) && utd > 0 && utd <= 64, "run.utd must be in (0, 64], got ",
+                     utd);
+  TEVIR_THROW_UNLESS(batch_size >= 1, "run.batch_size must be >= 1");
+  TEVIR_THROW_UNLESS(replay_capacity >= 0, "run.replay_capacity must be >= 0");
+  TEVIR_THROW_UNLESS(learner_slack_steps >= 1, "run.learner_slack_steps must be >= 1");
+  TEVIR_THROW_UNLESS(sync_every_updates >= 1, "run.sync_every_updates must be >= 1");
+  TEVIR_THROW_UNLESS(std::isfinite(reward_scale) && reward_scale > 0,
+                     "run.reward_scale must be > 0, got ", reward_scale);
+  TEVIR_THROW_UNLESS(eval_every >= 1 && eval_episodes >= 1,
+                     "run.eval_every and run.eval_episodes must be >= 1");
+  TEVIR_THROW_UNLESS(eval_first_seed >= 5000,
+                     "run.eval_first_seed must be >= 5000 (training seeds are below 5000), got ",
+                     eval_first_seed);
+  TEVIR_THROW_UNLESS(checkpoint_every >= 1, "run.checkpoint_every must be >= 1");
+  for (double t : {sim_timeout_s, reward_timeout_s, server_wait_s}) {
+    TEVIR_THROW_UNLESS(std::isfinite(t) && t > 0, "run timeouts must be > 0 s, got ", t);
+  }
+  TEVIR_THROW_UNLESS(busy_retries >= 0, "run.busy_retries must be >= 0");
+  sac.Validate();
+}
+
+RlConfig LoadRlConfig(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    TEVIR_THROW_UNLESS(false, "cannot read RL config '", path, "': ", e.what());
+  }
+  RlConfig c;
+  CheckYamlKeys(root, {"run", "sac"}, path);
+  if (const YAML::Node run = root["run"]) {
+    const std::string where = path + " run";
+    CheckYamlKeys(run,
+                  {"task",
+                   "mode",
+                   "progress_feature",
+                   "horizon",
+                   "text",
+                   "beta",
+                   "env_steps",
+                   "envs",
+                   "max_episode_steps",
+                   "random_steps",
+                   "utd",
+                   "batch_size",
+                   "replay_capacity",
+                   "learner_slack_steps",
+                   "sync_every_updates",
+                   "reward_scale",
+                   "normalize_reward",
+                   "eval_every",
+                   "eval_episodes",
+                   "eval_first_seed",
+                   "seed",
+                   "checkpoint_every",
+                   "checkpoint_replay",
+                   "sim_timeout_s",
+                   "reward_timeout_s",
+                   "server_wait_s",
+                   "busy_retries"},
+                  where);
+    ReadYaml(run, "task", &c.task, where);
+    std::string mode;
+    ReadYaml(run, "mode", &mode, where);
+    if (!mode.empty()) c.mode = ParseRewardMode(mode);
+    ReadYaml(run, "progress_feature", &c.progress_feature, where);
+    ReadYaml(run, "horizon", &c.horizon, where);
+    ReadYaml(run, "text", &c.text, where);
+    ReadYaml(run, "beta", &c.beta, where);
+    ReadYaml(run, "env_steps", &c.env_steps, where);
+    ReadYaml(run, "envs", &c.envs, where);
+    ReadYaml(run, "max_episode_steps", &c.max_episode_steps, where);
+    ReadYaml(run, "random_steps", &c.random_steps, where);
+    ReadYaml(run, "utd", &c.utd, where);
+    ReadYaml(run, "batch_size", &c.batch_size, where);
+    ReadYaml(run, "replay_capacity", &c.replay_capacity, where);
+    ReadYaml(run, "learner_slack_steps", &c.learner_slack_steps, where);
+    ReadYaml(run, "sync_every_updates", &c.sync_every_updates, where);
+    ReadYaml(run, "reward_scale", &c.reward_scale, where);
+    ReadYaml(run, "normalize_reward", &c.normalize_reward, where);
+    ReadYaml(run, "eval_every", &c.eval_every, where);
+    ReadYaml(run, "eval_episodes", &c.eval_episodes, where);
+    ReadYaml(run, "eval_first_seed", &c.eval_first_seed, where);
+    ReadYaml(run, "seed", &c.seed, where);
+    ReadYaml(run, "checkpoint_every", &c.checkpoint_every, where);
+    ReadYaml(run, "checkpoint_replay", &c.checkpoint_replay, where);
+    ReadYaml(run, "sim_timeout_s", &c.sim_timeout_s, where);
+    ReadYaml(run, "reward_timeout_s", &c.reward_timeout_s, where);
+    ReadYaml(run, "server_wait_s", &c.server_wait_s, where);
+    ReadYaml(run, "busy_retries", &c.busy_retries, where);
+  }
+  if (const YAML::Node sac = root["sac"]) {
+    const std::string where = path + " sac";
+    CheckYamlKeys(sac,
+                  {"hidden", "layers", "actor_lr", "critic_lr", "alpha_lr", "gamma", "tau",
+                   "init_alpha", "target_entropy", "actor_update_every", "log_std_min",
+                   "log_std_max", "critic_layer_norm", "device"},
+                  where);
+    ReadYaml(sac, "hidden", &c.sac.hidden, where);
+    ReadYaml(sac, "layers", &c.sac.layers, where);
+    ReadYaml(sac, "actor_lr", &c.sac.actor_lr, where);
+    ReadYaml(sac, "critic_lr", &c.sac.critic_lr, where);
+    ReadYaml(sac, "alpha_lr", &c.sac.alpha_lr, where);
+    ReadYaml(sac, "gamma", &c.sac.gamma, where);
+    ReadYaml(sac, "tau", &c.sac.tau, where);
+    ReadYaml(sac, "init_alpha", &c.sac.init_alpha, where);
+    ReadYaml(sac, "target_entropy", &c.sac.target_entropy, where);
+    ReadYaml(sac, "actor_update_every", &c.sac.actor_update_every, where);
+    ReadYaml(sac, "log_std_min", &c.sac.log_std_min, where);
+    ReadYaml(sac, "log_std_max", &c.sac.log_std_max, where);
+    ReadYaml(sac, "critic_layer_norm", &c.sac.critic_layer_norm, where);
+    ReadYaml(sac, "device", &c.sac.device, where);
+  }
+  try {
+    c.Validate();
+  } catch (const InvalidArgument& e) {
+    TEVIR_THROW_UNLESS(false, path, ": ", e.what());
+  }
+  return c;
+}
+
+}  // namespace tevir::rl

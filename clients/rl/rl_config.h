@@ -1,0 +1,68 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "clients/rl/reward_mode.h"
+#include "clients/rl/sac_agent.h"
+
+namespace tevir::rl {
+
+/// Everything one tevir-rl training run is set by. Every key is read from YAML (the sections
+/// `run:` and `sac:` of clients/rl/config/default.yaml), and every default's reason is in
+/// docs/rl.md. Validate() checks it once.
+struct RlConfig {
+  std::string task = "drawer-open";
+  RewardMode mode = RewardMode::kTevir;
+  /// Append M_t / horizon (the server's progress pointer, from the Reward) to the agent's state.
+  bool progress_feature = false;
+  int horizon = 8;    ///< H of the served plans, for the progress feature
+  std::string text;   ///< instruction for the server ("" for the task's own)
+  double beta = 0.0;  ///< the server's exploration weight β for this run's episodes
+
+  int64_t env_steps = 100000;   ///< agent steps of training in all (every environment's)
+  int envs = 4;                 ///< parallel environments (bridge sources rl/0 .. rl/N-1)
+  int max_episode_steps = 150;  ///< Meta-World's episode length
+  int64_t random_steps = 4000;  ///< uniform-random actions before the policy acts and learns
+  double utd = 0.5;             ///< gradient updates per env step (update-to-data ratio)
+  int batch_size = 128;
+  int64_t replay_capacity = 0;  ///< 0: env_steps (nothing is ever overwritten)
+  /// The learner may run this many env steps behind the UTD ratio before the environments
+  /// wait for it (so sim, server and learner overlap, but the ratio holds).
+  int64_t learner_slack_steps = 64;
+  int sync_every_updates = 1;  ///< the acting policy is refreshed after this many updates
+
+  /// Reward scale: the composed reward is multiplied by reward_scale, and, with
+  /// normalize_reward, divided by the running standard deviation of the composed rewards
+  /// (applied when a batch is drawn, so one batch shares one scale).
+  double reward_scale = 1.0;
+  bool normalize_reward = false;
+
+  int64_t eval_every = 10000;  ///< env steps between deterministic evaluations
+  int eval_episodes = 10;
+  uint64_t eval_first_seed = 5000;  ///< evaluation seeds: eval_first_seed + i (held out)
+  uint64_t seed = 1;                ///< training seeds, exploration noise, networks, sampling
+  /// Checkpoint at the first evaluation at or after every checkpoint_every env steps (and
+  /// at a stop); the replay buffer too with checkpoint_replay.
+  int64_t checkpoint_every = 10000;
+  bool checkpoint_replay = true;
+
+  /// Waiting: a sim command, a Reward, a server that is gone (Reset waits this long for it).
+  double sim_timeout_s = 30.0;
+  double reward_timeout_s = 30.0;
+  double server_wait_s = 120.0;
+  int busy_retries = 20;
+
+  SacConfig sac;
+
+  /// Throws InvalidArgument naming the bad key and value.
+  void Validate() const;
+  /// The agent's input size for an environment state of `state_dim` values.
+  int AgentStateDim(int state_dim) const { return state_dim + (progress_feature ? 1 : 0); }
+};
+
+/// Reads `path` (keys under `run:` and `sac:`) over the defaults above; throws InvalidArgument
+/// naming the file and key for an unknown key or a bad value.
+RlConfig LoadRlConfig(const std::string& path);
+
+}  // namespace tevir::rl

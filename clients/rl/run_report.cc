@@ -1,0 +1,66 @@
+#include "clients/rl/run_report.h"
+
+#include <cstdio>
+#include <fstream>
+
+#include "clients/rl/plot.h"
+
+namespace tevir::rl {
+
+void WriteRunReport(const std::string& out_dir, const RlConfig& c,
+                    const std::vector<EvalRow>& rows) {
+  if (rows.empty()) return;
+  PlotSeries success{"success", {}, {}, {}, {}};
+  PlotSeries tevir{"TeViR return", {}, {}, {}, {}};
+  PlotSeries shaped{"shaped return", {}, {}, {}, {}};
+  for (const EvalRow& r : rows) {
+    for (PlotSeries* s : {&success, &tevir, &shaped}) s->x.push_back(r.env_steps);
+    success.y.push_back(r.success_rate);
+    tevir.y.push_back(r.tevir_return);
+    shaped.y.push_back(r.shaped_return);
+  }
+  const std::string name = c.task + " · " + RewardModeName(c.mode) + " · seed " +
+                           std::to_string(c.seed) + (c.progress_feature ? " · +M" : "");
+  PlotPanel p1{name + ": success", "env steps", "success rate", {success}, 0.0, 1.0};
+  PlotPanel p2{"evaluation returns", "env steps", "return", {tevir, shaped}, {}, {}};
+  WritePanels(out_dir + "/curves.png", {p1, p2}, 2);
+
+  const EvalRow& last = rows.back();
+  std::ofstream md(out_dir + "/report.md");
+  md << "# tevir-rl: " << name << "\n\n"
+     << "SAC learns from the low-dimensional `Observation.state`"
+     << (c.progress_feature ? " plus M_t/H" : "") << "; its reward is `" << RewardModeName(c.mode)
+     << "`"
+     << (UsesServerReward(c.mode) ? ", composed from the reward server's components, which come "
+                                    "only from the camera images"
+                                  : ", from the simulator")
+     << ". Evaluation: the actor's mean action on " << c.eval_episodes << " held-out seeds from "
+     << c.eval_first_seed << "; success is Meta-World's rule (success at any step).\n\n"
+     << "Settings: " << c.envs << " environments, " << c.env_steps << " env steps, "
+     << c.random_steps << " random steps, UTD " << c.utd << ", batch " << c.batch_size << ", "
+     << c.sac.layers << "×" << c.sac.hidden << " networks, γ " << c.sac.gamma << ", β " << c.beta
+     << ", reward scale " << c.reward_scale << (c.normalize_reward ? " / running std" : "")
+     << ".\n\n"
+     << "![curves](curves.png)\n\n"
+     << "| env steps | success | TeViR return | shaped return | mode return | final M | wall s "
+        "|\n|---|---|---|---|---|---|---|\n";
+  for (const EvalRow& r : rows) {
+    char line[256];
+    std::snprintf(line, sizeof(line), "| %lld | %.2f | %.1f | %.1f | %.1f | %.2f | %.0f |\n",
+                  static_cast<long long>(r.env_steps), r.success_rate, r.tevir_return,
+                  r.shaped_return, r.mode_return, r.final_m, r.wall_s);
+    md << line;
+  }
+  char line[512];
+  std::snprintf(line, sizeof(line),
+                "\nThroughput: %.1f env steps/s of training, %.1f updates/s of learner time. "
+                "Dropped transitions: %lld; episodes lost to a missing server: %lld.\n\n"
+                "Time (s, summed over environment threads): sim %.0f, waiting for rewards %.0f, "
+                "acting %.0f, waiting for the learner %.0f; learner updates %.0f.\n",
+                last.env_steps_per_s, last.updates_per_s, static_cast<long long>(last.dropped),
+                static_cast<long long>(last.lost_episodes), last.sim_s, last.reward_s, last.act_s,
+                last.throttle_s, last.learn_s);
+  md << line;
+}
+
+}  // namespace tevir::rl

@@ -1,0 +1,89 @@
+#pragma once
+
+// An in-process environment for the RL tests: a point in the unit square is moved toward a
+// goal by 2-D velocity actions. Its shaped reward is minus the distance to the goal, its
+// sparse reward (and success) being within 0.1 of it. It can drop rewards and lose episodes
+// on chosen steps, as a failing server would.
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <random>
+#include <set>
+
+#include "clients/rl/environment.h"
+
+namespace tevir::rl::testing {
+
+class PointMass final : public Environment {
+ public:
+  struct Faults {
+    std::set<int64_t> drop_steps;  ///< env steps (counted over this instance) answered BUSY
+    std::set<int64_t> lose_steps;  ///< env steps where the server is gone (episode lost)
+  };
+  explicit PointMass(int episode_steps, Faults faults = {},
+                     std::atomic<int64_t>* stop_after = nullptr, std::atomic<bool>* stop = nullptr)
+      : episode_steps_(episode_steps),
+        faults_(std::move(faults)),
+        stop_after_(stop_after),
+        stop_(stop) {}
+
+  int state_dim() const override { return 4; }
+  int action_dim() const override { return 2; }
+
+  StepOutcome Reset(uint64_t seed) override {
+    std::mt19937_64 rng(seed * 7919 + 1);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    pos_ = {u(rng), u(rng)};
+    goal_ = {u(rng), u(rng)};
+    t_ = 0;
+    return Outcome();
+  }
+
+  StepOutcome Step(const std::vector<double>& a) override {
+    for (int i = 0; i < 2; ++i) pos_[i] = std::clamp(pos_[i] + 0.15 * a[i], -1.0, 1.0);
+    ++t_;
+    ++steps_;
+    StepOutcome out = Outcome();
+    const double d = Distance();
+    out.rewarded = true;
+    out.parts.shaped = -d;
+    out.parts.sparse = d < 0.1 ? 1.0 : 0.0;
+    out.parts.total = 1.0 - d;  // a stand-in for the server's reward
+    out.parts.dist = 1.0 - d;
+    out.parts.m = 1;
+    if (faults_.drop_steps.count(steps_) > 0) {
+      out.rewarded = false;
+      out.status = msg::Status::kBusy;
+    }
+    if (faults_.lose_steps.count(steps_) > 0) {
+      out.rewarded = false;
+      out.status = msg::Status::kInternal;
+      out.lost = true;
+    }
+    if (stop_after_ != nullptr && stop_ != nullptr && stop_after_->fetch_sub(1) == 1) *stop_ = true;
+    return out;
+  }
+
+  int64_t steps() const { return steps_; }
+
+ private:
+  double Distance() const { return std::hypot(pos_[0] - goal_[0], pos_[1] - goal_[1]); }
+  StepOutcome Outcome() const {
+    StepOutcome o;
+    o.state = {pos_[0], pos_[1], goal_[0], goal_[1]};
+    o.last = t_ >= episode_steps_;
+    o.success = Distance() < 0.1;
+    return o;
+  }
+
+  int episode_steps_;
+  Faults faults_;
+  std::atomic<int64_t>* stop_after_;
+  std::atomic<bool>* stop_;
+  std::array<double, 2> pos_{}, goal_{};
+  int t_ = 0;
+  int64_t steps_ = 0;
+};
+
+}  // namespace tevir::rl::testing

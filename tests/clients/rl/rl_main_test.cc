@@ -1,0 +1,126 @@
+// tevir-rl end to end: a training run against a real tevir-server (the default bundle) and a
+// real tevir-sim, with the server killed (SIGKILL) mid-run and started again.
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "clients/eval/peers.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using tevir::eval::ChildPeer;
+
+std::string Read(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+std::vector<std::string> ServerArgs(int domain, const std::string& tag) {
+  return {TEVIR_SERVER_BIN, "serve",
+          "--config",       TEVIR_SOURCE_DIR "/reward_server/config/default.yaml",
+          "--domain",       std::to_string(domain),
+          "--tag",          tag,
+          "--log-level",    "warn"};
+}
+
+// The worker outlives a server killed with SIGKILL: the episodes in flight end as lost, the
+// transitions without a reward are dropped and counted, the next episodes wait for the new
+// server, and the run reaches its budget with every evaluation.
+TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
+  const fs::path dir = fs::temp_directory_path() / ("tevir_rl_kill_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const int domain = 90 + getpid() % 50;
+  const std::string tag = "tevir-rl-test-" + std::to_string(getpid());
+  auto server =
+      std::make_unique<ChildPeer>(ServerArgs(domain, tag), (dir / "server1.log").string());
+  ChildPeer bridge({TEVIR_SIM_BIN, "serve", "--domain", std::to_string(domain), "--tag", tag,
+                    "--prefix", "rl", "--envs", "2", "--max-steps", "30"},
+                   (dir / "sim.log").string());
+  ChildPeer rl({TEVIR_RL_BIN,
+                "train",
+                "--connect",
+                "--domain",
+                std::to_string(domain),
+                "--tag",
+                tag,
+                "--task",
+                "drawer-open",
+                "--mode",
+                "tevir",
+                "--steps",
+                "900",
+                "--envs",
+                "2",
+                "--max-episode-steps",
+                "30",
+                "--random-steps",
+                "300",
+                "--eval-every",
+                "450",
+                "--eval-episodes",
+                "2",
+                "--hidden",
+                "32",
+                "--batch",
+                "32",
+                "--out",
+                (dir / "run").string()},
+               (dir / "rl.log").string());
+  // Kill the server once training is under way (after the step-0 evaluation).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (Read(dir / "rl.log").find("eval at 0 ") == std::string::npos) {
+    ASSERT_TRUE(rl.Running()) << Read(dir / "rl.log");
+    ASSERT_LT(std::chrono::steady_clock::now(), deadline) << Read(dir / "rl.log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  ASSERT_TRUE(rl.Running()) << Read(dir / "rl.log");
+  kill(server->pid(), SIGKILL);
+  server->Stop();
+  std::this_thread::sleep_for(std::chrono::seconds(4));
+  server = std::make_unique<ChildPeer>(ServerArgs(domain, tag), (dir / "server2.log").string());
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(100);
+  while (rl.Running()) {
+    ASSERT_LT(std::chrono::steady_clock::now(), end) << Read(dir / "rl.log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  const std::string log = Read(dir / "rl.log");
+  ASSERT_EQ(rl.exit_code(), 0) << log;
+  const nlohmann::json s = nlohmann::json::parse(Read(dir / "run" / "summary.json"));
+  EXPECT_TRUE(s["finished"].get<bool>()) << s.dump();
+  // Lost episodes' unused steps are made up by whole episodes (30 steps each).
+  EXPECT_GE(s["env_steps"].get<int64_t>(), 900) << s.dump();
+  EXPECT_LT(s["env_steps"].get<int64_t>(), 900 + 2 * 30 * 2) << s.dump();
+  EXPECT_GE(s["lost_episodes"].get<int64_t>(), 1) << s.dump() << log;
+  EXPECT_GE(s["dropped_by_status"]["LOST"].get<int64_t>(), 1) << s.dump();
+  int rows = 0;
+  std::ifstream metrics(dir / "run" / "metrics.jsonl");
+  for (std::string line; std::getline(metrics, line);) ++rows;
+  EXPECT_GE(rows, 3) << log;  // at 0, 450, 900 (and at the made-up end) env steps
+  EXPECT_LE(rows, 4) << log;
+  EXPECT_TRUE(fs::exists(dir / "run" / "checkpoint" / "agent.pt"));
+  fs::remove_all(dir);
+}
+
+// An unknown task is refused before any peer starts, with the list of known ones.
+TEST(TevirRlTest, RefusesAnUnknownTask) {
+  const fs::path log = fs::temp_directory_path() / ("tevir_rl_bad_" + std::to_string(getpid()));
+  const std::string cmd = std::string(TEVIR_RL_BIN) + " train --task no-such-task --out " +
+                          log.string() + ".out > " + log.string() + " 2>&1";
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  EXPECT_NE(Read(log).find("unknown task 'no-such-task'"), std::string::npos) << Read(log);
+  fs::remove(log);
+  fs::remove_all(log.string() + ".out");
+}
+
+}  // namespace

@@ -1,0 +1,126 @@
+#include "clients/rl/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "reward_server/core/check.h"
+#include "tests/clients/rl/point_mass.h"
+
+namespace tevir::rl {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+RlConfig SmallConfig() {
+  RlConfig c;
+  c.task = "point-mass";
+  c.mode = RewardMode::kShaped;
+  c.env_steps = 1200;
+  c.envs = 2;
+  c.max_episode_steps = 20;
+  c.random_steps = 200;
+  c.utd = 1.0;
+  c.batch_size = 32;
+  c.eval_every = 400;
+  c.eval_episodes = 4;
+  c.checkpoint_every = 400;
+  c.sac.hidden = 16;
+  return c;
+}
+
+// A run stopped mid-way checkpoints; --resume goes on from there to the same totals a run
+// without a stop has: every env step and update counted once, one metrics row per evaluation.
+TEST(TrainerTest, StopCheckpointsAndResumeContinues) {
+  const fs::path out = TempDir("tevir_trainer_resume");
+  std::atomic<bool> stop{false};
+  std::atomic<int64_t> countdown{500};  // steps over both environments before the stop
+  {
+    Trainer t(SmallConfig(), out.string(), nullptr);
+    const RunSummary s = t.Run(
+        [&](int) {
+          return std::make_unique<testing::PointMass>(20, testing::PointMass::Faults{}, &countdown,
+                                                      &stop);
+        },
+        false, &stop);
+    EXPECT_FALSE(s.finished);
+    EXPECT_GE(s.env_steps, 300);  // 500 steps minus the step-0 evaluation's 80
+    EXPECT_LT(s.env_steps, 1200);
+    EXPECT_TRUE(fs::exists(out / "checkpoint" / "state.json"));
+    EXPECT_TRUE(fs::exists(out / "checkpoint" / "replay.bin"));
+  }
+  // A fresh run refuses the folder; resume takes it.
+  {
+    Trainer t(SmallConfig(), out.string(), nullptr);
+    EXPECT_THROW(
+        t.Run([](int) { return std::make_unique<testing::PointMass>(20); }, false, nullptr),
+        InvalidArgument);
+  }
+  Trainer t(SmallConfig(), out.string(), nullptr);
+  const RunSummary s =
+      t.Run([](int) { return std::make_unique<testing::PointMass>(20); }, true, nullptr);
+  EXPECT_TRUE(s.finished);
+  EXPECT_EQ(s.env_steps, 1200);
+  EXPECT_EQ(s.updates, 1000);  // utd 1 after 200 random steps
+  const std::vector<EvalRow> rows = ReadMetrics((out / "metrics.jsonl").string());
+  ASSERT_EQ(rows.size(), 4u);  // at 0, 400, 800, 1200
+  for (size_t i = 1; i < rows.size(); ++i) EXPECT_GT(rows[i].env_steps, rows[i - 1].env_steps);
+  EXPECT_EQ(rows.back().env_steps, 1200);
+  // Another configuration's checkpoint is refused.
+  RlConfig other = SmallConfig();
+  other.seed = 9;
+  Trainer t2(other, out.string(), nullptr);
+  EXPECT_THROW(t2.Run([](int) { return std::make_unique<testing::PointMass>(20); }, true, nullptr),
+               InvalidArgument);
+  fs::remove_all(out);
+}
+
+// Rewards that never came are not learned from: each dropped step and each lost episode is
+// counted, the lost episode ends there, and the run still reaches its budget.
+TEST(TrainerTest, DroppedAndLostTransitionsAreCountedNotLearned) {
+  const fs::path out = TempDir("tevir_trainer_drops");
+  RlConfig c = SmallConfig();
+  c.envs = 1;
+  c.eval_episodes = 1;
+  c.eval_every = 100000;
+  testing::PointMass::Faults faults;
+  faults.drop_steps = {23, 50, 51, 300};  // steps 1-20 are the step-0 evaluation
+  faults.lose_steps = {105};  // the 5th step of an episode (20 steps each, plus eval steps)
+  Trainer t(c, out.string(), nullptr);
+  const RunSummary s =
+      t.Run([&](int) { return std::make_unique<testing::PointMass>(20, faults); }, false, nullptr);
+  ASSERT_TRUE(s.finished);
+  // The lost episode's unused steps are made up by one more whole episode.
+  EXPECT_GE(s.env_steps, 1200);
+  EXPECT_LT(s.env_steps, 1220);
+  EXPECT_EQ(s.dropped_by_status.at("BUSY"), 4);
+  EXPECT_EQ(s.dropped_by_status.at("LOST"), 1);
+  EXPECT_EQ(s.lost_episodes, 1);
+  EXPECT_EQ(s.evals.back().dropped, 5);
+  fs::remove_all(out);
+}
+
+// Bad settings are refused with the key's name.
+TEST(TrainerTest, ConfigIsValidated) {
+  RlConfig c = SmallConfig();
+  c.utd = 0;
+  try {
+    c.Validate();
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("run.utd"), std::string::npos);
+  }
+  c = SmallConfig();
+  c.eval_first_seed = 10;
+  EXPECT_THROW(c.Validate(), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace tevir::rl
