@@ -5,15 +5,26 @@
 // sparse reward (and success) being within 0.1 of it. It can drop rewards and lose episodes
 // on chosen steps, as a failing server would.
 
+#include <unistd.h>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <random>
 #include <set>
+#include <string>
 
 #include "clients/rl/environment.h"
 
 namespace tevir::rl::testing {
+
+/// An empty-to-be folder of the test's own under the temporary directory (removed first).
+inline std::filesystem::path TempDir(const std::string& name) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  return dir;
+}
 
 class PointMass final : public Environment {
  public:

@@ -13,11 +13,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+using testing::TempDir;
 
 // A small SAC config for the point mass: small networks, a short budget.
 RlConfig PointMassConfig() {
