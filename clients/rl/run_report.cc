@@ -42,13 +42,15 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
      << ", reward scale " << c.reward_scale << (c.normalize_reward ? " / running std" : "")
      << ".\n\n"
      << "![curves](curves.png)\n\n"
-     << "| env steps | success | TeViR return | shaped return | mode return | final M | wall s "
-        "|\n|---|---|---|---|---|---|---|\n";
+     << "| env steps | success | TeViR return | shaped return | mode return | final M | M = H at "
+        "step | mean r_dist | mean r_prog | wall s |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const EvalRow& r : rows) {
     char line[256];
-    std::snprintf(line, sizeof(line), "| %lld | %.2f | %.1f | %.1f | %.1f | %.2f | %.0f |\n",
+    std::snprintf(line, sizeof(line),
+                  "| %lld | %.2f | %.1f | %.1f | %.1f | %.2f | %.1f | %.3f | %.3f | %.0f |\n",
                   static_cast<long long>(r.env_steps), r.success_rate, r.tevir_return,
-                  r.shaped_return, r.mode_return, r.final_m, r.wall_s);
+                  r.shaped_return, r.mode_return, r.final_m, r.full_unlock_step, r.dist_mean,
+                  r.prog_mean, r.wall_s);
     md << line;
   }
   char line[512];

@@ -59,6 +59,9 @@ json RowJson(const EvalRow& r) {
               {"shaped_return", r.shaped_return},
               {"mode_return", r.mode_return},
               {"final_m", r.final_m},
+              {"full_unlock_step", r.full_unlock_step},
+              {"dist_mean", r.dist_mean},
+              {"prog_mean", r.prog_mean},
               {"wall_s", r.wall_s},
               {"env_steps_per_s", r.env_steps_per_s},
               {"updates_per_s", r.updates_per_s},
@@ -85,6 +88,9 @@ EvalRow RowFromJson(const json& j) {
   r.shaped_return = j.value("shaped_return", 0.0);
   r.mode_return = j.value("mode_return", 0.0);
   r.final_m = j.value("final_m", 0.0);
+  r.full_unlock_step = j.value("full_unlock_step", 0.0);
+  r.dist_mean = j.value("dist_mean", 0.0);
+  r.prog_mean = j.value("prog_mean", 0.0);
   r.wall_s = j.value("wall_s", 0.0);
   r.env_steps_per_s = j.value("env_steps_per_s", 0.0);
   r.updates_per_s = j.value("updates_per_s", 0.0);
@@ -121,6 +127,9 @@ struct EvalEpisode {
   bool success = false;
   double tevir = 0.0, shaped = 0.0, mode = 0.0;
   double final_m = 0.0;
+  double full_unlock_step = 0.0;
+  double dist = 0.0, prog = 0.0;  // summed over the rewarded steps
+  int rewarded = 0;
 };
 
 }  // namespace
@@ -366,6 +375,7 @@ struct Trainer::Impl {
     StepOutcome first = env->Reset(job.seed);
     uint32_t m = 1;
     std::vector<double> s = Feature(first.state, m);
+    int steps = 0;
     for (;;) {
       std::vector<double> a(action_dim);
       if (pi == nullptr) {
@@ -374,6 +384,7 @@ struct Trainer::Impl {
         a = pi->Act(s, true, rng);
       }
       const StepOutcome out = env->Step(a);
+      ++steps;
       e.success = e.success || out.success;
       if (out.rewarded) {
         m = out.parts.m;
@@ -381,6 +392,12 @@ struct Trainer::Impl {
         e.shaped += out.parts.shaped;
         e.mode += ComposeReward(config.mode, out.parts);
         e.final_m = out.parts.m;
+        e.dist += out.parts.dist;
+        e.prog += out.parts.prog;
+        ++e.rewarded;
+        if (e.full_unlock_step == 0.0 && static_cast<int>(out.parts.m) >= config.horizon) {
+          e.full_unlock_step = steps;
+        }
       }
       if (out.lost) {
         lost = true;
@@ -389,6 +406,7 @@ struct Trainer::Impl {
       if (out.last) break;
       s = Feature(out.state, m);
     }
+    if (e.full_unlock_step == 0.0) e.full_unlock_step = steps + 1;
     std::lock_guard<std::mutex> lock(mutex);
     --eval_in_flight;
     if (lost) {
@@ -429,6 +447,9 @@ struct Trainer::Impl {
       r.shaped_return += e.shaped;
       r.mode_return += e.mode;
       r.final_m += e.final_m;
+      r.full_unlock_step += e.full_unlock_step;
+      r.dist_mean += e.rewarded > 0 ? e.dist / e.rewarded : 0.0;
+      r.prog_mean += e.rewarded > 0 ? e.prog / e.rewarded : 0.0;
     }
     const double n = std::max(1, r.episodes);
     r.success_rate /= n;
@@ -436,6 +457,9 @@ struct Trainer::Impl {
     r.shaped_return /= n;
     r.mode_return /= n;
     r.final_m /= n;
+    r.full_unlock_step /= n;
+    r.dist_mean /= n;
+    r.prog_mean /= n;
     r.wall_s = wall_s();
     const double ts = train_s();
     r.env_steps_per_s = ts > 0 ? env_steps / ts : 0.0;

@@ -19,11 +19,15 @@ struct EvalRow {
   int64_t env_steps = 0;  ///< training env steps when it ran
   int64_t updates = 0;
   int episodes = 0;
-  double success_rate = 0.0;     ///< Meta-World's rule: success at any step of the episode
-  double tevir_return = 0.0;     ///< mean over episodes of the server's total, steps 1..T
-  double shaped_return = 0.0;    ///< mean of the sim's shaped reward, steps 1..T
-  double mode_return = 0.0;      ///< mean of the reward the run learns from (its mode)
-  double final_m = 0.0;          ///< mean M of the episodes' last Reward
+  double success_rate = 0.0;   ///< Meta-World's rule: success at any step of the episode
+  double tevir_return = 0.0;   ///< mean over episodes of the server's total, steps 1..T
+  double shaped_return = 0.0;  ///< mean of the sim's shaped reward, steps 1..T
+  double mode_return = 0.0;    ///< mean of the reward the run learns from (its mode)
+  double final_m = 0.0;        ///< mean M of the episodes' last Reward
+  /// Mean step at which M reached the plan's last frame (the episode's length + 1 if never).
+  double full_unlock_step = 0.0;
+  /// Mean per-step r_dist and r_prog of the evaluation episodes (which term pays).
+  double dist_mean = 0.0, prog_mean = 0.0;
   double wall_s = 0.0;           ///< seconds of this run so far (over resumes)
   double env_steps_per_s = 0.0;  ///< training env steps per second of training time
   double updates_per_s = 0.0;
