@@ -25,7 +25,7 @@ cv::Scalar ColourFor(const std::string& name, std::map<std::string, int>* index)
 
 std::string Format(double v) {
   char buf[32];
-  if (std::fabs(v) >= 1000) {
+  if (std::fabs(v) >= 10000) {
     std::snprintf(buf, sizeof(buf), "%.0fk", v / 1000.0);
   } else if (std::fabs(v) >= 10 || v == std::floor(v)) {
     std::snprintf(buf, sizeof(buf), "%.0f", v);

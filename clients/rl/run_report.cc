@@ -19,8 +19,9 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
     tevir.y.push_back(r.tevir_return);
     shaped.y.push_back(r.shaped_return);
   }
-  const std::string name = c.task + " · " + RewardModeName(c.mode) + " · seed " +
-                           std::to_string(c.seed) + (c.progress_feature ? " · +M" : "");
+  // ASCII only: OpenCV's Hershey fonts draw nothing else.
+  const std::string name = c.task + ", " + RewardModeName(c.mode) + ", seed " +
+                           std::to_string(c.seed) + (c.progress_feature ? ", +M" : "");
   PlotPanel p1{name + ": success", "env steps", "success rate", {success}, 0.0, 1.0};
   PlotPanel p2{"evaluation returns", "env steps", "return", {tevir, shaped}, {}, {}};
   WritePanels(out_dir + "/curves.png", {p1, p2}, 2);

@@ -68,7 +68,7 @@ std::string StudyCell::Variant() const {
   std::string v = mode + (progress_feature ? "+M" : "") + (normalize_reward ? "/norm" : "");
   if (beta >= 0) {
     char b[32];
-    std::snprintf(b, sizeof(b), "/β=%g", beta);
+    std::snprintf(b, sizeof(b), "/beta=%g", beta);
     v += b;
   }
   return v;

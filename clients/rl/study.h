@@ -18,7 +18,7 @@ struct StudyCell {
   uint64_t seed = 1;
   int64_t env_steps = 100000;
   /// The name of the cell's variant in tables: the mode, plus "+M" (progress feature),
-  /// "/norm" (normalised reward) or "/β=B" (a β of its own).
+  /// "/norm" (normalised reward) or "/beta=B" (a β of its own).
   std::string Variant() const;
   /// Its folder under the study's: cells/TASK/VARIANT/seed-S.
   std::string Dir() const;
