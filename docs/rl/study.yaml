@@ -1,4 +1,4 @@
-# The RL study of docs/rl.md: `build/bin/tevir-rl study --plan docs/rl/study.yaml --out docs/rl/study`
+# The RL study of docs/rl.md: `build/bin/tevir-rl study --plan docs/rl/study.yaml --out docs/rl`
 # Cells run in this order (the first seed of every task and mode first, so that a study cut
 # short still compares the modes); running the command again goes on where it stopped.
 steps: 50000
