@@ -38,6 +38,7 @@ tevir_warnings(tevir-bag)
 # the tool links the server's models for its robustness mode.
 add_library(tevir_eval STATIC
   eval/episode.cc
+  eval/inside_episode.cc
   eval/metrics.cc
   eval/peers.cc
   eval/report.cc

@@ -23,5 +23,7 @@ target_link_libraries(tevir-server PRIVATE tevir_server_models CLI11::CLI11)
 tevir_warnings(tevir-server)
 
 add_executable(tevir-train train_main.cc)
-target_link_libraries(tevir-train PRIVATE tevir_train tevir_sim CLI11::CLI11)
+target_link_libraries(tevir-train PRIVATE tevir_train CLI11::CLI11)
+# tevir-train collects datasets by running tevir-sim (docs/dataset.md).
+add_dependencies(tevir-train tevir-sim)
 tevir_warnings(tevir-train)

@@ -19,17 +19,18 @@
 #include <nlohmann/json.hpp>
 
 #include "reward_server/core/check.h"
+#include "reward_server/core/string_list.h"
 #include "reward_server/model/train/calibration.h"
 #include "reward_server/model/train/evaluation.h"
 #include "reward_server/model/train/pipeline.h"
-#include "sim_bridge/tasks/task.h"
 
 namespace {
 
-// "all" (or nothing) keeps the recipe's tasks: every task.
+// "all" (or nothing) keeps the recipe's tasks: every task. Names are checked where they are
+// used: by tevir-sim when it collects, against the dataset or the bundle otherwise.
 std::vector<std::string> ParseTasks(const std::string& spec) {
   if (spec.empty() || spec == "all") return {};
-  return tevir::sim::ParseTaskList(spec);
+  return tevir::SplitList(spec);
 }
 
 }  // namespace

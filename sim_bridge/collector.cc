@@ -79,6 +79,17 @@ std::vector<CollectSummary> CollectDataset(
     summary.mean_success_step = summary.successes > 0 ? success_steps / summary.successes : 0.0;
     summaries.push_back(summary);
   }
+  // The dataset's index: its tasks in the order collected (a bundle trained on it numbers its
+  // text classes in this order), so that readers need not know the sim's task list.
+  const nlohmann::json index = {{"tasks", options.tasks},
+                                {"episodes", options.episodes},
+                                {"first_seed", options.first_seed},
+                                {"image_size", options.image_size},
+                                {"after_success", options.after_success},
+                                {"views", views}};
+  std::ofstream out(fs::path(options.out_dir) / "dataset.json");
+  out << index.dump(1) << "\n";
+  TEVIR_THROW_UNLESS(out.good(), "cannot write ", options.out_dir, "/dataset.json");
   return summaries;
 }
 

@@ -30,6 +30,7 @@ endfunction()
 
 tevir_test(core_test
   SOURCES
+    reward_server/core/episode_metrics_test.cc
     reward_server/core/episode_reward_test.cc
     reward_server/core/key_frames_test.cc
     reward_server/core/multi_view_test.cc
@@ -148,7 +149,9 @@ if(NOT TEVIR_SANITIZE)
     SOURCES reward_server/model/train/pipeline_test.cc
     LIBS tevir_train tevir_service
     LABELS egl)
-  target_compile_definitions(train_test PRIVATE TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  target_compile_definitions(train_test PRIVATE TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    TEVIR_SIM_BIN="$<TARGET_FILE:tevir-sim>")
+  add_dependencies(train_test tevir-sim)
 endif()
 
 tevir_test(server_restart_test

@@ -148,6 +148,10 @@ EpisodeRecord RunEpisode(clients::SimClient& sim, clients::RewardClient& rewards
     InFlight f;
     f.step.step = obs.step;
     f.step.success = obs.has_sparse && obs.sparse_reward > 0.5;
+    if (obs.state.size() >= 3) {
+      f.step.hand = {obs.state[0], obs.state[1], obs.state[2]};
+      f.step.has_hand = true;
+    }
     record.success = record.success || f.step.success;
     f.reward = rewards.Expect(source, episode, obs.step, request.timeout);
     in_flight.push_back(std::move(f));

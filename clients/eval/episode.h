@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -41,7 +42,9 @@ struct StepRecord {
   double expl = 0.0;
   uint32_t m = 0;
   uint32_t h_star = 0;
-  bool success = false;  ///< the sim's success test at this step
+  bool success = false;          ///< the sim's success test at this step
+  std::array<double, 3> hand{};  ///< the hand's position (Observation.state[0..2]), m
+  bool has_hand = false;         ///< false when the observation carried no state
 };
 
 /// One finished episode.

@@ -14,6 +14,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -26,6 +27,7 @@
 #include <CLI/CLI.hpp>
 
 #include "clients/eval/episode.h"
+#include "clients/eval/inside_episode.h"
 #include "clients/eval/metrics.h"
 #include "clients/eval/peers.h"
 #include "clients/eval/report.h"
@@ -148,16 +150,17 @@ int Run(const Options& o, const std::string& command_line) {
   std::printf("tevir-eval: server %s, model %s\n", status->server_id.c_str(),
               status->model_id.c_str());
 
-  // Robustness mode rescores offline with the server's own encoder and per-task parameters.
-  std::unique_ptr<ImageEncoder> encoder;
+  // The server's own encoder, in process: for the latents of the metrics inside an episode,
+  // and for robustness mode, which rescores offline with it and the per-task parameters.
+  std::unique_ptr<ImageEncoder> encoder = MakeServerModels(config).encoder;
   std::vector<Perturbation> settings;
-  if (o.robustness) {
-    encoder = MakeServerModels(config).encoder;
-    settings = PaperPerturbations();
-  }
+  if (o.robustness) settings = PaperPerturbations();
+  HandProbeSet probe;
+  uint64_t fit_episodes = 0;
 
   ReportInput report;
   report.settings = settings;
+  report.view_names = config.views;
   report.run = {{"command", command_line},
                 {"model", status->model_id},
                 {"server", status->server_id},
@@ -202,7 +205,7 @@ int Run(const Options& o, const std::string& command_line) {
         req.max_steps = o.max_steps;
         req.timeout = timeout;
         const bool figure = b == Behaviour::kExpert && !have_figure;
-        req.keep_frames = o.robustness || figure;
+        req.keep_frames = o.robustness || b == Behaviour::kExpert;
         StepCallback live;
         if (o.live) {
           live = [](const EpisodeRecord& r, const StepRecord& s) {
@@ -225,6 +228,12 @@ int Run(const Options& o, const std::string& command_line) {
           record.error = e.what();
         }
         EpisodeSummary summary = Summarise(record);
+        if (b == Behaviour::kExpert) {
+          // Odd episodes are held out from the hand probe's fit.
+          const bool held_out = k % 2 == 1;
+          MeasureLatents(*encoder, record, held_out, held_out ? 0 : fit_episodes++, &summary,
+                         &probe);
+        }
         if (o.robustness && record.error.empty()) {
           const PlanImages plan = eval::PlanFrames(record.plan);
           if (plan.empty()) {
@@ -262,6 +271,21 @@ int Run(const Options& o, const std::string& command_line) {
       }
     }
   }
+  try {
+    const HandProbeSet::Result r = probe.Evaluate();
+    const auto number = [](double v) {
+      return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+    };
+    report.hand_probe = {{"r2_real", number(r.r2_real)},
+                         {"r2_plan", number(r.r2_plan)},
+                         {"ridge", r.ridge},
+                         {"fit_rows", r.fit_rows},
+                         {"heldout_rows", r.heldout_rows},
+                         {"plan_rows", r.plan_rows}};
+  } catch (const InvalidArgument& e) {
+    // Too few successful expert episodes (fewer than two to fit): say so in the run.
+    report.run["hand_probe_skipped"] = e.what();
+  }
   if (o.robustness && rescored > 0) {
     report.run["clean_rescore_mean_abs_gap"] = clean_gap / static_cast<double>(rescored);
   }
@@ -280,6 +304,13 @@ int Run(const Options& o, const std::string& command_line) {
       fmt(ov["returns"]["noisy"]).c_str(), fmt(ov["returns"]["random"]).c_str(),
       fmt(ov["returns"]["mismatched"]).c_str(), ov["tasks_expert_above_random"].get<int>(),
       tasks.size());
+  std::printf(
+      "tevir-eval: inside an episode: unlock time error %s, median u/e %s, final M random %s "
+      "noisy %s, hand probe R² real %s plan %s\n",
+      fmt(ov["unlock_time_error"]).c_str(), fmt(ov["unlock_ratio_median"]).c_str(),
+      fmt(ov["random_final_m"]).c_str(), fmt(ov["noisy_final_m"]).c_str(),
+      fmt(ov.value("hand_probe_r2_real", nlohmann::json())).c_str(),
+      fmt(ov.value("hand_probe_r2_plan", nlohmann::json())).c_str());
   std::printf(
       "tevir-eval: wrote %s/metrics.json, report.md, report.html and plots (%s)\n", o.out.c_str(),
       Duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())

@@ -14,6 +14,7 @@
 
 #include "clients/eval/metrics.h"
 #include "reward_server/core/check.h"
+#include "reward_server/core/episode_metrics.h"
 #include "reward_server/service/observation_decoder.h"
 
 namespace tevir::eval {
@@ -46,6 +47,68 @@ double ReturnOf(const EpisodeSummary& e, int setting) {
 double VocOf(const EpisodeSummary& e, int setting) {
   return setting < 0 ? ValueOrderCorrelation(e.rewards)
                      : e.setting_voc.at(static_cast<size_t>(setting));
+}
+
+// Adds the metrics of the reward inside the episodes of `group` to `out` (server rewards).
+void InsideEpisodeMetrics(const std::vector<const EpisodeSummary*>& group, json* out) {
+  std::vector<double> errors, ratios;
+  std::vector<double> unlock_fraction, expert_fraction;
+  std::vector<int> fraction_counts;
+  std::map<std::string, std::vector<double>> final_m;
+  std::vector<double> first_sum, neighbour_sum;
+  int ranged = 0;
+  for (const EpisodeSummary* e : group) {
+    if (!e->error.empty() || e->m.empty()) continue;
+    final_m[BehaviourName(e->behaviour)].push_back(e->m.back());
+    if (e->behaviour != Behaviour::kExpert) continue;
+    if (e->success_step >= 1 && e->horizon >= 2) {
+      const UnlockTiming u = MeasureUnlockTiming(e->m, e->horizon, e->success_step);
+      errors.push_back(u.error);
+      ratios.insert(ratios.end(), u.ratios.begin(), u.ratios.end());
+      const auto h_count = static_cast<size_t>(e->horizon);
+      if (unlock_fraction.size() < h_count) {
+        unlock_fraction.resize(h_count, 0.0);
+        expert_fraction.resize(h_count, 0.0);
+        fraction_counts.resize(h_count, 0);
+      }
+      for (size_t h = 0; h < h_count; ++h) {
+        unlock_fraction[h] += u.unlock_steps[h] / static_cast<double>(u.success_step);
+        expert_fraction[h] += u.expert_steps[h] / static_cast<double>(u.success_step);
+        ++fraction_counts[h];
+      }
+    }
+    if (!e->range_first_to_success.empty()) {
+      first_sum.resize(e->range_first_to_success.size(), 0.0);
+      neighbour_sum.resize(e->range_neighbours.size(), 0.0);
+      for (size_t v = 0; v < first_sum.size(); ++v) {
+        first_sum[v] += e->range_first_to_success[v];
+        neighbour_sum[v] += e->range_neighbours[v];
+      }
+      ++ranged;
+    }
+  }
+  json& o = *out;
+  o["unlock_time_error"] = Number(FiniteMean(errors));
+  o["unlock_ratio_median"] = Number(Median(ratios));
+  o["unlock_episodes"] = errors.size();
+  for (size_t h = 0; h < unlock_fraction.size(); ++h) {
+    unlock_fraction[h] /= fraction_counts[h];
+    expert_fraction[h] /= fraction_counts[h];
+  }
+  o["unlock_fraction"] = unlock_fraction;
+  o["expert_fraction"] = expert_fraction;
+  o["final_m"] = json::object();
+  for (Behaviour b : AllBehaviours()) {
+    o["final_m"][BehaviourName(b)] = Number(FiniteMean(final_m[BehaviourName(b)]));
+  }
+  o["range"] = json::object();
+  for (size_t v = 0; v < first_sum.size(); ++v) {
+    first_sum[v] /= ranged;
+    neighbour_sum[v] /= ranged;
+  }
+  o["range"]["first_to_success"] = first_sum;
+  o["range"]["neighbours"] = neighbour_sum;
+  o["range"]["episodes"] = ranged;
 }
 
 // The metrics of one group of episodes (one task, or all).
@@ -83,6 +146,7 @@ json GroupMetrics(const std::vector<const EpisodeSummary*>& group, int setting) 
     out["episodes"][name] = returns[name].size();
   }
   out["errors"] = errors;
+  if (setting < 0) InsideEpisodeMetrics(group, &out);
   return out;
 }
 
@@ -230,6 +294,73 @@ void WritePlanPlot(const std::string& path, const TaskFigure& f) {
   Save(path, img);
 }
 
+// One small panel per task: the mean step at which each key frame unlocked (red) against the
+// step where the expert reaches it (black), both as fractions of the first success T.
+void WriteUnlockPlot(const std::string& path, const json& tasks) {
+  std::vector<std::string> names;
+  for (const auto& [task, m] : tasks.items()) {
+    if (m.contains("unlock_fraction") && !m["unlock_fraction"].empty()) names.push_back(task);
+  }
+  if (names.empty()) return;
+  const int cols = 4, pw = 200, ph = 150, margin = 36, title = 30;
+  const int rows = (static_cast<int>(names.size()) + cols - 1) / cols;
+  cv::Mat img(title + rows * (ph + 2 * margin), cols * (pw + 2 * margin), CV_8UC3,
+              cv::Scalar(255, 255, 255));
+  cv::putText(img,
+              "key frame unlock step / T (red) against the expert's key frame step / T (black)",
+              {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  for (size_t i = 0; i < names.size(); ++i) {
+    const json& m = tasks[names[i]];
+    const std::vector<double> u = m["unlock_fraction"], e = m["expert_fraction"];
+    const int x0 = static_cast<int>(i % cols) * (pw + 2 * margin) + margin;
+    const int y0 = title + static_cast<int>(i / cols) * (ph + 2 * margin) + margin / 2;
+    double y_max = 1.0;
+    for (double v : u) y_max = std::max(y_max, v);
+    const auto px = [&](size_t h) {
+      return x0 + static_cast<int>(h * pw / std::max<size_t>(1, u.size() - 1));
+    };
+    const auto py = [&](double v) { return y0 + ph - static_cast<int>(v / y_max * ph); };
+    cv::rectangle(img, {x0, y0}, {x0 + pw, y0 + ph}, cv::Scalar(0, 0, 0), 1);
+    cv::putText(img, names[i] + "  err " + Fixed(m["unlock_time_error"], 2), {x0, y0 - 4},
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    for (size_t h = 1; h < u.size(); ++h) {
+      cv::line(img, {px(h - 1), py(e[h - 1])}, {px(h), py(e[h])}, cv::Scalar(0, 0, 0), 2,
+               cv::LINE_AA);
+      cv::line(img, {px(h - 1), py(u[h - 1])}, {px(h), py(u[h])}, cv::Scalar(40, 40, 220), 2,
+               cv::LINE_AA);
+    }
+    cv::putText(img, "h", {x0 + pw / 2, y0 + ph + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, Fixed(y_max, 1), {x0 - 30, y0 + 8}, cv::FONT_HERSHEY_SIMPLEX, 0.35,
+                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, "0", {x0 - 12, y0 + ph}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0),
+                1, cv::LINE_AA);
+  }
+  Save(path, img);
+}
+
+// The range columns: σ first→success / σ neighbours per view.
+std::string RangeCells(const json& m, size_t views) {
+  std::string row;
+  for (size_t v = 0; v < views; ++v) {
+    const json& r = m["range"];
+    if (r["first_to_success"].size() <= v) {
+      row += " – |";
+      continue;
+    }
+    row += " " + Fixed(r["first_to_success"][v]) + " / " + Fixed(r["neighbours"][v]) + " |";
+  }
+  return row;
+}
+
+std::string FinalMCells(const json& m) {
+  std::string row;
+  for (Behaviour b : {Behaviour::kExpert, Behaviour::kNoisy, Behaviour::kRandom}) {
+    row += " " + Fixed(m["final_m"][BehaviourName(b)], 1) + " |";
+  }
+  return row;
+}
+
 std::string ReturnsRow(const json& m) {
   std::string row;
   for (Behaviour b : AllBehaviours()) row += " " + Fixed(m["returns"][BehaviourName(b)], 2) + " |";
@@ -276,7 +407,12 @@ EpisodeSummary Summarise(const EpisodeRecord& record) {
   s.success = record.success;
   s.ret = record.ret;
   s.error = record.error;
-  for (const StepRecord& step : record.steps) s.rewards.push_back(step.total);
+  s.horizon = static_cast<int>(record.plan.horizon);
+  for (const StepRecord& step : record.steps) {
+    s.rewards.push_back(step.total);
+    s.m.push_back(step.m);
+    if (s.success_step < 0 && step.success) s.success_step = static_cast<int>(step.step);
+  }
   return s;
 }
 
@@ -342,12 +478,21 @@ nlohmann::json Metrics(const std::vector<EpisodeSummary>& episodes, int setting)
   }
   out["overall"]["tasks_expert_above_random"] = expert_above_random;
   out["overall"]["tasks"] = out["tasks"].size();
+  if (setting < 0) {
+    out["overall"]["random_final_m"] = out["overall"]["final_m"]["random"];
+    out["overall"]["noisy_final_m"] = out["overall"]["final_m"]["noisy"];
+  }
   return out;
 }
 
 nlohmann::json WriteReport(const std::string& dir, const ReportInput& input) {
   fs::create_directories(dir);
   json metrics = Metrics(input.episodes);
+  if (input.hand_probe.is_object()) {
+    metrics["overall"]["hand_probe_r2_real"] = input.hand_probe["r2_real"];
+    metrics["overall"]["hand_probe_r2_plan"] = input.hand_probe["r2_plan"];
+    metrics["overall"]["hand_probe"] = input.hand_probe;
+  }
   json file = metrics;
   file["run"] = input.run;
   if (!input.settings.empty()) {
@@ -375,6 +520,7 @@ nlohmann::json WriteReport(const std::string& dir, const ReportInput& input) {
     WriteRewardPlot(dir + "/rewards-" + task + ".png", task, input.episodes);
   }
   for (const TaskFigure& f : input.figures) WritePlanPlot(dir + "/plan-" + f.task + ".png", f);
+  WriteUnlockPlot(dir + "/unlock.png", metrics["tasks"]);
 
   // Markdown.
   std::string md = "# TeViR reward quality\n\n";
@@ -409,6 +555,42 @@ nlohmann::json WriteReport(const std::string& dir, const ReportInput& input) {
       "ones (– when all succeeded or all failed). VOC: Spearman correlation of per-step reward "
       "with time, mean over expert episodes. The mismatched column is the expert run while the "
       "server is given another task's instruction; it should fall below the expert column.\n\n";
+  // Inside an episode.
+  const size_t n_views = input.view_names.size();
+  md += "## Inside an episode\n\n";
+  md += "Unlock time error " + Fixed(o["unlock_time_error"]) + ", median u_h / e_h " +
+        Fixed(o["unlock_ratio_median"]) + " (h >= 2), final M of random episodes " +
+        Fixed(o["random_final_m"], 2) + " and of noisy ones " + Fixed(o["noisy_final_m"], 2);
+  if (o.contains("hand_probe_r2_real")) {
+    md += "; hand probe R² " + Fixed(o["hand_probe_r2_real"]) + " on held-out real frames, " +
+          Fixed(o["hand_probe_r2_plan"]) + " on generated plan frames";
+  }
+  md += ".\n\n| task | unlock error | u/e median | final M expert | noisy | random |";
+  for (size_t v = 0; v < n_views; ++v) md += " σ " + input.view_names[v] + " |";
+  md += "\n|---|---|---|---|---|---|";
+  for (size_t v = 0; v < n_views; ++v) md += "---|";
+  md += "\n";
+  for (const std::string& task : tasks) {
+    const json& m = metrics["tasks"][task];
+    md += "| " + task + " | " + Fixed(m["unlock_time_error"]) + " | " +
+          Fixed(m["unlock_ratio_median"], 2) + " |" + FinalMCells(m) + RangeCells(m, n_views) +
+          "\n";
+  }
+  md += "| **overall** | **" + Fixed(o["unlock_time_error"]) + "** | **" +
+        Fixed(o["unlock_ratio_median"], 2) + "** |" + FinalMCells(o) + RangeCells(o, n_views) +
+        "\n\n";
+  md +=
+      "Unlock error: the mean over key frames h = 1..H−1 of |u_h − e_h| / T, where u_h is the "
+      "step at which frame h unlocked (M_t >= h + 1) and e_h = round(h·T/(H−1)) the step where "
+      "the expert reaches it, T its first success; u/e: the median of u_h / e_h for h >= 2 "
+      "(1 is on time, below 1 ahead of the expert). Final M: the pointer at the last step. "
+      "σ per view: the cosine from the first to the success frame / between neighbouring "
+      "frames, mean over successful expert episodes (a reward that tracks progress needs the "
+      "first well below the second). Hand probe: a ridge map from latents to the hand's "
+      "position fitted on real expert frames of even episodes, scored on the odd ones and on "
+      "the generated plan frames against the expert's hand at the matching key frame "
+      "step.\n\n";
+  if (fs::exists(dir + "/unlock.png")) md += "![unlock timing](unlock.png)\n\n";
   if (!input.settings.empty()) {
     md += "## Robustness: perturbed plans\n\n";
     md +=
@@ -454,6 +636,24 @@ nlohmann::json WriteReport(const std::string& dir, const ReportInput& input) {
     html += "<td>" + Fixed(m["auroc"]) + "</td><td>" + Fixed(m["voc"]) + "</td></tr>\n";
   }
   html += "</table>\n";
+  html +=
+      "<h2>Inside an episode</h2>\n<table><tr><th>task</th><th>unlock error</th><th>u/e "
+      "median</th><th>final M expert</th><th>noisy</th><th>random</th></tr>\n";
+  for (const std::string& task : tasks) {
+    const json& m = metrics["tasks"][task];
+    html += "<tr><td>" + task + "</td><td>" + Fixed(m["unlock_time_error"]) + "</td><td>" +
+            Fixed(m["unlock_ratio_median"], 2) + "</td>";
+    for (Behaviour b : {Behaviour::kExpert, Behaviour::kNoisy, Behaviour::kRandom})
+      html += "<td>" + Fixed(m["final_m"][BehaviourName(b)], 1) + "</td>";
+    html += "</tr>\n";
+  }
+  html += "</table>\n";
+  if (o.contains("hand_probe_r2_real")) {
+    html += "<p>Hand probe R²: " + Fixed(o["hand_probe_r2_real"]) + " on held-out real frames, " +
+            Fixed(o["hand_probe_r2_plan"]) + " on generated plan frames.</p>\n";
+  }
+  if (fs::exists(dir + "/unlock.png"))
+    html += "<p><img src=\"unlock.png\" alt=\"unlock timing\"></p>\n";
   for (const std::string& task : tasks) {
     html +=
         "<h2>" + task + "</h2>\n<p><img src=\"rewards-" + task + ".png\" alt=\"rewards\"></p>\n";

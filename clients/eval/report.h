@@ -25,6 +25,15 @@ struct EpisodeSummary {
   /// (index-aligned with the settings), from the episode rescored offline.
   std::vector<double> setting_returns;
   std::vector<double> setting_voc;
+  /// Inside the episode (docs/reward-quality.md): M_t per step from the server, the plan's
+  /// horizon H (0 when no plan arrived) and the first successful step (−1: none).
+  std::vector<uint32_t> m;
+  int horizon = 0;
+  int success_step = -1;
+  /// Successful expert episodes, with an encoder: σ per view from the first to the success
+  /// frame and between neighbouring frames (MeasureViewRange); empty otherwise.
+  std::vector<double> range_first_to_success;
+  std::vector<double> range_neighbours;
 };
 
 /// The picture of a task: the plan's key frames and the real frames at the steps where the
@@ -49,7 +58,11 @@ PlanImages PlanFrames(const msg::Plan& plan);
 /// overall it pools every task's episodes. VOC: the mean over expert episodes of the Spearman
 /// correlation of per-step reward with time. `setting` -1 takes the server's rewards, i >= 0
 /// the rescored ones of robustness setting i. Extra keys: success rates, episode counts,
-/// errors and the mean of the per-task AUROCs.
+/// errors and the mean of the per-task AUROCs. Inside the episode (server rewards only): per
+/// task and overall `unlock_time_error` (mean over successful expert episodes of
+/// MeasureUnlockTiming's error), `unlock_ratio_median` (median of the u_h / e_h, h >= 2),
+/// `final_m` per behaviour (the mean M of each episode's last reward) and `range` per view;
+/// overall also `random_final_m` and `noisy_final_m`.
 nlohmann::json Metrics(const std::vector<EpisodeSummary>& episodes, int setting = -1);
 
 /// Everything the report needs.
@@ -58,6 +71,10 @@ struct ReportInput {
   std::vector<EpisodeSummary> episodes;
   std::vector<TaskFigure> figures;
   std::vector<Perturbation> settings;  ///< empty without robustness mode
+  /// The hand probe (HandProbeSet::Evaluate), written into metrics' overall as
+  /// hand_probe_r2_real and hand_probe_r2_plan; null when it was not run.
+  nlohmann::json hand_probe;
+  std::vector<std::string> view_names;  ///< the server's views, for the range columns
 };
 
 /// Writes DIR/metrics.json, DIR/report.md, DIR/report.html and the PNGs

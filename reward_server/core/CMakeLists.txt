@@ -1,5 +1,6 @@
 # The TeViR reward itself: standard library and Eigen only.
 add_library(tevir_core STATIC
+  episode_metrics.cc
   episode_reward.cc
   key_frames.cc
   multi_view.cc

@@ -18,8 +18,8 @@ add_library(tevir_torch_model STATIC bundle.cc rnd.cc text_encoder.cc video_diff
 target_link_libraries(tevir_torch_model PUBLIC tevir_model PRIVATE ${TORCH_LIBRARIES})
 tevir_warnings(tevir_torch_model)
 
-# The training pipeline and evaluation (torch-free sources over the models above; the sim
-# collects datasets).
+# The training pipeline and evaluation (torch-free sources over the models above). It reads
+# the datasets that tevir-sim collect writes, running tevir-sim as a child when it needs one.
 add_library(tevir_train STATIC
   train/calibration.cc
   train/evaluation.cc
@@ -27,5 +27,5 @@ add_library(tevir_train STATIC
   train/loss_plot.cc
   train/model_card.cc
   train/pipeline.cc)
-target_link_libraries(tevir_train PUBLIC tevir_torch_model PRIVATE tevir_sim)
+target_link_libraries(tevir_train PUBLIC tevir_torch_model)
 tevir_warnings(tevir_train)

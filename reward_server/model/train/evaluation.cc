@@ -8,8 +8,13 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <map>
 
 #include "reward_server/core/check.h"
+#include "reward_server/core/episode_metrics.h"
+#include "reward_server/core/episode_reward.h"
+#include "reward_server/core/key_frames.h"
 #include "reward_server/core/similarity.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/paraphrases.h"
@@ -85,6 +90,28 @@ struct Sums {
   int count = 0;
 };
 
+// What the offline reward does inside one task's expert episodes.
+struct Inside {
+  std::vector<double> errors, ratios;
+  std::vector<double> first_to_success, neighbours;  // per view, summed
+  int ranged = 0;
+};
+
+double MeanOf(const std::vector<double>& v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  double s = 0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+std::vector<const RgbImage*> Pointers(const std::vector<RgbImage>& images) {
+  std::vector<const RgbImage*> out;
+  for (const RgbImage& im : images) out.push_back(&im);
+  return out;
+}
+
 double MeanFrom1(const std::vector<double>& per_frame) {
   double s = 0;
   for (size_t h = 1; h < per_frame.size(); ++h) s += per_frame[h];
@@ -121,6 +148,9 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   double plan_ms_sum = 0;
   int plans = 0;
   std::map<std::string, Sums> sums;
+  std::map<std::string, Inside> inside;
+  HandProbeSet probe;
+  uint64_t fit_episodes = 0;
   std::map<std::string, int> index_in_task;
   for (const ExpertEpisode& e : episodes) {
     const int i = index_in_task[e.task]++;
@@ -161,6 +191,48 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
       s.mean_psnr += FramePsnr(bundle->DecodeViews(mean[h]), key[h]);
     }
     ++s.count;
+    // Inside the episode (docs/reward-quality.md): the pointer of the reward on the expert's
+    // own frames with the bundle's θ and view weights, the similarity range per view, and the
+    // hand probe's samples (every second real frame; the plan's latents against the expert's
+    // hand at each key frame step).
+    if (e.success_step >= 1) {
+      const auto frames = LoadEpisodeFrames(e, bundle->views(), e.steps - 1);
+      std::vector<MultiViewLatent> z;
+      for (const auto& frame : frames) z.push_back(bundle->EncodeViews(Pointers(frame)));
+      Inside& in = inside[e.task];
+      const ViewRange range = MeasureViewRange(z, e.success_step);
+      in.first_to_success.resize(range.first_to_success.size(), 0.0);
+      in.neighbours.resize(range.neighbours.size(), 0.0);
+      for (size_t v = 0; v < range.neighbours.size(); ++v) {
+        in.first_to_success[v] += range.first_to_success[v];
+        in.neighbours[v] += range.neighbours[v];
+      }
+      ++in.ranged;
+      const nlohmann::json& task_card = bundle->manifest()["tasks"][e.task];
+      ViewSet views{bundle->views(), {}};
+      for (const std::string& v : bundle->views()) {
+        views.weights.push_back(task_card.contains("weights") ? task_card["weights"].value(v, 1.0)
+                                                              : 1.0);
+      }
+      RewardParams params;
+      params.theta = task_card.value("theta", params.theta);
+      EpisodeReward reward(plan, views, params);
+      std::vector<uint32_t> m;
+      for (const MultiViewLatent& zt : z) m.push_back(static_cast<uint32_t>(reward.Step(zt).m));
+      const UnlockTiming u = MeasureUnlockTiming(m, horizon, e.success_step);
+      in.errors.push_back(u.error);
+      in.ratios.insert(in.ratios.end(), u.ratios.begin(), u.ratios.end());
+      const auto hand = LoadHandTrajectory(e);
+      const bool held_out = i % 2 == 1;
+      const uint64_t group = held_out ? 0 : fit_episodes++;
+      for (int t = 0; t <= e.success_step; t += 2) {
+        probe.AddReal(z[static_cast<size_t>(t)], hand[static_cast<size_t>(t)], held_out, group);
+      }
+      const std::vector<int> key_steps = KeyFrameIndices(e.success_step, horizon);
+      for (int h = 1; h < horizon; ++h) {
+        probe.AddPlan(plan[static_cast<size_t>(h)], hand[static_cast<size_t>(key_steps[h])]);
+      }
+    }
     if (i == 0) {
       WriteContactSheet((fs::path(options.out_dir) / ("contact-" + e.task + ".png")).string(),
                         e.task + " seed " + std::to_string(e.seed) + ": \"" + text + "\"", key,
@@ -186,6 +258,16 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
                               {"per_frame_repeat_first_cosine", s.first},
                               {"per_frame_mean_expert_cosine", s.mean},
                               {"episodes", s.count}};
+    if (inside.count(task) > 0) {
+      Inside& in = inside[task];
+      for (double& v : in.first_to_success) v /= in.ranged;
+      for (double& v : in.neighbours) v /= in.ranged;
+      metrics["tasks"][task]["unlock_time_error"] = Number(MeanOf(in.errors));
+      metrics["tasks"][task]["unlock_ratio_median"] = Number(Median(in.ratios));
+      metrics["tasks"][task]["range"] = {{"first_to_success", in.first_to_success},
+                                         {"neighbours", in.neighbours},
+                                         {"episodes", in.ranged}};
+    }
     const bool beats = values[0] > values[1] && values[0] > values[2];
     beating += beats;
     for (int k = 0; k < 6; ++k) overall[k] += values[k] / static_cast<double>(tasks.size());
@@ -199,6 +281,34 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
       {"tasks_beating_both", beating},    {"plan_ms", plan_ms_sum / std::max(1, plans)}};
   log << "[eval] the model beats both baselines on " << beating << " of " << tasks.size()
       << " tasks\n";
+  // Inside the episodes, pooled over tasks. Final M of random and noisy behaviour needs their
+  // episodes, which only tevir-eval runs (an expert dataset holds none).
+  std::vector<double> errors, ratios;
+  for (const auto& [task, in] : inside) {
+    errors.insert(errors.end(), in.errors.begin(), in.errors.end());
+    ratios.insert(ratios.end(), in.ratios.begin(), in.ratios.end());
+  }
+  nlohmann::json& ov = metrics["overall"];
+  ov["unlock_time_error"] = Number(MeanOf(errors));
+  ov["unlock_ratio_median"] = Number(Median(ratios));
+  ov["random_final_m"] = nullptr;
+  ov["noisy_final_m"] = nullptr;
+  try {
+    const HandProbeSet::Result r = probe.Evaluate();
+    ov["hand_probe_r2_real"] = Number(r.r2_real);
+    ov["hand_probe_r2_plan"] = Number(r.r2_plan);
+    ov["hand_probe"] = {{"ridge", r.ridge},
+                        {"fit_rows", r.fit_rows},
+                        {"heldout_rows", r.heldout_rows},
+                        {"plan_rows", r.plan_rows}};
+  } catch (const InvalidArgument& ex) {
+    ov["hand_probe_r2_real"] = nullptr;
+    ov["hand_probe_r2_plan"] = nullptr;
+    ov["hand_probe"] = {{"skipped", ex.what()}};
+  }
+  log << "[eval] inside an episode: unlock time error " << ov["unlock_time_error"]
+      << ", median u/e " << ov["unlock_ratio_median"] << ", hand probe R² real "
+      << ov["hand_probe_r2_real"] << ", plan " << ov["hand_probe_r2_plan"] << "\n";
   std::ofstream out(fs::path(options.out_dir) / "metrics.json");
   out << metrics.dump(1) << "\n";
   TEVIR_THROW_UNLESS(out.good(), "cannot write ", options.out_dir, "/metrics.json");

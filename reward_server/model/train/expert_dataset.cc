@@ -1,6 +1,13 @@
 #include "reward_server/model/train/expert_dataset.h"
 
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -8,7 +15,6 @@
 
 #include "reward_server/core/check.h"
 #include "reward_server/core/key_frames.h"
-#include "sim_bridge/collector.h"
 
 namespace tevir {
 namespace fs = std::filesystem;
@@ -62,22 +68,78 @@ std::vector<ExpertEpisode> ListExpertDataset(const std::string& dir,
   return out;
 }
 
+std::vector<std::string> DatasetTasks(const std::string& dir) {
+  TEVIR_THROW_UNLESS(fs::is_directory(dir), "dataset '", dir, "' is not a folder");
+  std::vector<std::string> tasks;
+  const fs::path index = fs::path(dir) / "dataset.json";
+  if (fs::exists(index)) {
+    try {
+      std::ifstream in(index);
+      tasks = nlohmann::json::parse(in).at("tasks").get<std::vector<std::string>>();
+    } catch (const nlohmann::json::exception& e) {
+      TEVIR_THROW_UNLESS(false, "dataset: ", index.string(), " is malformed: ", e.what());
+    }
+  } else {
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.is_directory()) tasks.push_back(entry.path().filename().string());
+    }
+    std::sort(tasks.begin(), tasks.end());
+  }
+  TEVIR_THROW_UNLESS(!tasks.empty(), "dataset '", dir, "' holds no task");
+  return tasks;
+}
+
+std::string SimProgram() {
+  std::string program;
+  if (const char* env = std::getenv("TEVIR_SIM_BIN"); env != nullptr && *env != '\0') {
+    program = env;
+  } else {
+    std::error_code ec;
+    const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+    TEVIR_THROW_UNLESS(!ec, "cannot find the running program's folder: ", ec.message());
+    program = (self.parent_path() / "tevir-sim").string();
+  }
+  TEVIR_THROW_UNLESS(::access(program.c_str(), X_OK) == 0, "the dataset collector '", program,
+                     "' is not an executable file (build tevir-sim, or set TEVIR_SIM_BIN)");
+  return program;
+}
+
+void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_t first_seed,
+                    int image_size, const std::string& out_dir) {
+  std::string task_list;
+  for (const std::string& t : tasks) task_list += (task_list.empty() ? "" : ",") + t;
+  std::vector<std::string> args = {SimProgram(),   "collect",
+                                   "--out",        out_dir,
+                                   "--tasks",      tasks.empty() ? "all" : task_list,
+                                   "--episodes",   std::to_string(episodes),
+                                   "--first-seed", std::to_string(first_seed),
+                                   "--size",       std::to_string(image_size)};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = ::posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ);
+  TEVIR_THROW_UNLESS(rc == 0, "cannot start ", args[0], ": error ", rc);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    TEVIR_THROW_UNLESS(errno == EINTR, "waiting for ", args[0], " failed: errno ", errno);
+  }
+  TEVIR_THROW_UNLESS(WIFEXITED(status) && WEXITSTATUS(status) == 0, args[0], " collect failed (",
+                     WIFEXITED(status) ? "exit status " : "signal ",
+                     WIFEXITED(status) ? WEXITSTATUS(status) : WTERMSIG(status),
+                     "); its message is above");
+}
+
 std::string ExpertDataOrCollect(const std::string& data_dir, const std::string& out_dir,
                                 const std::vector<std::string>& tasks, int episodes,
                                 uint64_t first_seed, int image_size, const std::string& who,
                                 std::ostream& log) {
   if (!data_dir.empty()) return data_dir;
   const std::string data = (fs::path(out_dir) / "episodes").string();
-  sim::CollectOptions c;
-  c.tasks = tasks;
-  c.episodes = episodes;
-  c.first_seed = first_seed;
-  c.image_size = image_size;
-  c.out_dir = data;
   log << "[" << who << "] collecting " << episodes << " expert episodes per task (seeds "
-      << first_seed << "..) into " << data << "\n"
+      << first_seed << "..) into " << data << " with " << SimProgram() << "\n"
       << std::flush;
-  sim::CollectDataset(c);
+  CollectWithSim(tasks, episodes, first_seed, image_size, data);
   return data;
 }
 
@@ -91,6 +153,42 @@ std::vector<std::vector<RgbImage>> LoadKeyFrames(const ExpertEpisode& episode,
       frame.push_back(ReadImageFile(FramePath(episode, view, t)));
     out.push_back(std::move(frame));
   }
+  return out;
+}
+
+std::vector<std::vector<RgbImage>> LoadEpisodeFrames(const ExpertEpisode& episode,
+                                                     const std::vector<std::string>& views,
+                                                     int last) {
+  TEVIR_THROW_UNLESS(last >= 0 && last < episode.steps, "frame ", last, " of ", episode.dir,
+                     " is out of range (", episode.steps, " frames)");
+  std::vector<std::vector<RgbImage>> out;
+  for (int t = 0; t <= last; ++t) {
+    std::vector<RgbImage> frame;
+    for (const std::string& view : views)
+      frame.push_back(ReadImageFile(FramePath(episode, view, t)));
+    out.push_back(std::move(frame));
+  }
+  return out;
+}
+
+std::vector<std::array<double, 3>> LoadHandTrajectory(const ExpertEpisode& episode) {
+  const fs::path path = fs::path(episode.dir) / "episode.json";
+  std::vector<std::array<double, 3>> out;
+  try {
+    std::ifstream in(path);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    for (const nlohmann::json& frame : j.at("trajectory")) {
+      const std::vector<double> state = frame.at("state").get<std::vector<double>>();
+      TEVIR_THROW_UNLESS(state.size() >= 3, path.string(), ": a state of ", state.size(),
+                         " values has no hand position");
+      out.push_back({state[0], state[1], state[2]});
+    }
+  } catch (const nlohmann::json::exception& ex) {
+    TEVIR_THROW_UNLESS(false, "dataset: ", path.string(),
+                       " has no readable trajectory: ", ex.what());
+  }
+  TEVIR_THROW_UNLESS(static_cast<int>(out.size()) == episode.steps, path.string(), ": ", out.size(),
+                     " trajectory entries for ", episode.steps, " frames");
   return out;
 }
 

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <ostream>
 #include <string>
@@ -26,9 +27,26 @@ struct ExpertEpisode {
 std::vector<ExpertEpisode> ListExpertDataset(const std::string& dir,
                                              const std::vector<std::string>& tasks);
 
+/// The tasks of the dataset at `dir`, in the order of its dataset.json (the order they were
+/// collected in); for a dataset without one, its task folders in name order. Throws
+/// InvalidArgument if `dir` is not a folder or holds no task.
+std::vector<std::string> DatasetTasks(const std::string& dir);
+
+/// The tevir-sim program that collects datasets: $TEVIR_SIM_BIN if set, else `tevir-sim` in
+/// the running program's folder. Throws InvalidArgument if it is not an executable file.
+std::string SimProgram();
+
+/// Runs `tevir-sim collect` (SimProgram()) as a child process: `episodes` expert episodes per
+/// task of `tasks` (empty: every task the sim knows), seeds first_seed .., views of
+/// image_size pixels, into `out_dir` (docs/dataset.md). The training code reads the files it
+/// writes and does not link the sim. Throws InvalidArgument with the exit status if it fails
+/// (its own message, on stderr, names the cause, e.g. an unknown task).
+void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_t first_seed,
+                    int image_size, const std::string& out_dir);
+
 /// `data_dir` if it is given; otherwise collects `episodes` expert episodes per task (seeds
-/// first_seed ..) with the sim into out_dir/episodes and returns that folder. `who` prefixes
-/// the progress line (e.g. "eval").
+/// first_seed ..) with CollectWithSim into out_dir/episodes and returns that folder. `who`
+/// prefixes the progress line (e.g. "eval").
 std::string ExpertDataOrCollect(const std::string& data_dir, const std::string& out_dir,
                                 const std::vector<std::string>& tasks, int episodes,
                                 uint64_t first_seed, int image_size, const std::string& who,
@@ -39,6 +57,15 @@ std::string ExpertDataOrCollect(const std::string& data_dir, const std::string& 
 std::vector<std::vector<RgbImage>> LoadKeyFrames(const ExpertEpisode& episode,
                                                  const std::vector<std::string>& views,
                                                  int horizon);
+
+/// Frames 0..`last` of the episode, result[t][v]. Throws InvalidArgument if a frame is missing.
+std::vector<std::vector<RgbImage>> LoadEpisodeFrames(const ExpertEpisode& episode,
+                                                     const std::vector<std::string>& views,
+                                                     int last);
+
+/// The hand's position (state[0..2], docs/sim.md) at every frame, from the episode.json
+/// trajectory. Throws InvalidArgument if the trajectory is missing, short or malformed.
+std::vector<std::array<double, 3>> LoadHandTrajectory(const ExpertEpisode& episode);
 
 /// Every `stride`-th frame of every view (for the image autoencoder).
 std::vector<RgbImage> LoadFrames(const ExpertEpisode& episode,

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 #include <thread>
@@ -16,8 +17,6 @@
 #include "reward_server/model/train/expert_dataset.h"
 #include "reward_server/model/train/loss_plot.h"
 #include "reward_server/model/train/model_card.h"
-#include "sim_bridge/collector.h"
-#include "sim_bridge/tasks/task.h"
 
 namespace tevir {
 namespace fs = std::filesystem;
@@ -108,26 +107,76 @@ struct Pipeline {
     return config.data_dir.empty() ? (work / "dataset").string() : config.data_dir;
   }
 
-  // Stage 1: the expert dataset (collected unless given).
+  // The loop both learned stages share: steps `train_step(step)` from state->step to `total`,
+  // logs the mean loss of the last log_every steps with the rate and ETA, and checkpoints every
+  // checkpoint_every steps and at the end: `save` writes the model and optimiser files it is
+  // given (temporaries, renamed into place), then state.json, last, says they are complete.
+  // Returns false when the run's step budget stopped the stage (after a checkpoint).
+  bool TrainStage(const std::string& stage, const std::string& loss_name, int total,
+                  StageState* state, const std::function<double(int)>& train_step,
+                  const std::function<void(const fs::path&, const fs::path&)>& save) {
+    const fs::path dir = work / stage;
+    const auto checkpoint = [&] {
+      save(dir / "model.pt.tmp", dir / "optimizer.pt.tmp");
+      fs::rename(dir / "model.pt.tmp", dir / "model.pt");
+      fs::rename(dir / "optimizer.pt.tmp", dir / "optimizer.pt");
+      WriteJson(dir / "state.json", state->ToJson());
+    };
+    auto mark = Clock::now();
+    const auto run_start = Clock::now();
+    const int run_first = state->step;
+    while (state->step < total) {
+      if (!Budget()) {
+        state->wall_s += Seconds(mark);
+        checkpoint();
+        return false;
+      }
+      state->losses.push_back(train_step(state->step));
+      ++state->step;
+      ++steps_this_run;
+      if (state->step % config.log_every == 0 || state->step == total) {
+        const double rate = (state->step - run_first) / std::max(1e-9, Seconds(run_start));
+        const size_t n =
+            std::min<size_t>(state->losses.size(), static_cast<size_t>(config.log_every));
+        double recent = 0;
+        for (size_t i = state->losses.size() - n; i < state->losses.size(); ++i)
+          recent += state->losses[i];
+        log << "[" << stage << "] step " << state->step << "/" << total << " " << loss_name << " "
+            << recent / static_cast<double>(n) << " (" << rate << " steps/s, eta "
+            << Eta((total - state->step) / std::max(rate, 1e-9)) << ")\n"
+            << std::flush;
+      }
+      if (state->step % config.checkpoint_every == 0) {
+        state->wall_s += Seconds(mark);
+        mark = Clock::now();
+        checkpoint();
+      }
+    }
+    state->wall_s += Seconds(mark);
+    checkpoint();
+    return true;
+  }
+
+  // Stage 1: the expert dataset, collected by tevir-sim unless given (docs/dataset.md).
   void Dataset() {
     if (!config.data_dir.empty() || Done("dataset")) return;
-    log << "[dataset] collecting " << config.episodes << " expert episodes of " << tasks.size()
-        << " tasks into " << DataDir() << "\n";
+    log << "[dataset] collecting " << config.episodes << " expert episodes of "
+        << (config.tasks.empty() ? std::string("every task")
+                                 : std::to_string(config.tasks.size()) + " tasks")
+        << " into " << DataDir() << " with " << SimProgram() << "\n"
+        << std::flush;
     const auto start = Clock::now();
-    sim::CollectOptions c;
-    c.tasks = tasks;
-    c.episodes = config.episodes;
-    c.first_seed = config.first_seed;
-    c.image_size = config.vq.image_size;
-    c.out_dir = DataDir();
-    const auto summary = sim::CollectDataset(c, [&](const std::string& task, int done, int total) {
-      if (done == total)
-        log << "[dataset] " << task << " " << done << "/" << total << "\n" << std::flush;
-    });
+    CollectWithSim(config.tasks, config.episodes, config.first_seed, config.vq.image_size,
+                   DataDir());
     nlohmann::json j = {{"wall_s", Seconds(start)}};
-    for (const auto& s : summary) {
-      j["tasks"][s.task] = {
-          {"episodes", s.episodes}, {"successes", s.successes}, {"frames", s.frames}};
+    const std::vector<std::string> collected = DatasetTasks(DataDir());
+    for (const std::string& task : collected)
+      j["tasks"][task] = {{"episodes", 0}, {"successes", 0}, {"frames", 0}};
+    for (const ExpertEpisode& e : ListExpertDataset(DataDir(), collected)) {
+      nlohmann::json& t = j["tasks"][e.task];
+      t["episodes"] = t["episodes"].get<int>() + 1;
+      t["successes"] = t["successes"].get<int>() + (e.success_step >= 0 ? 1 : 0);
+      t["frames"] = t["frames"].get<int>() + e.steps;
     }
     MarkDone("dataset", j);
   }
@@ -162,45 +211,20 @@ struct Pipeline {
       model = std::make_shared<VqAutoencoder>(config.vq, config.seed);
       log << "[encoder] " << model->parameter_count() << " parameters\n";
     }
-    const auto checkpoint = [&] {
-      // Each file through a temporary and a rename; state.json, last, says they are complete.
-      model->Save((dir / "model.pt.tmp").string());
-      model->SaveOptimizer((dir / "optimizer.pt.tmp").string());
-      fs::rename(dir / "model.pt.tmp", dir / "model.pt");
-      fs::rename(dir / "optimizer.pt.tmp", dir / "optimizer.pt");
-      WriteJson(dir / "state.json", state.ToJson());
-    };
-    auto mark = Clock::now();
-    const auto run_start = Clock::now();
-    const int run_first = state.step;
-    while (state.step < config.vq_steps) {
-      if (!Budget()) {
-        state.wall_s += Seconds(mark);
-        checkpoint();
-        return nullptr;
-      }
-      auto rng = StepRng(config.seed, 2, static_cast<uint64_t>(state.step));
-      std::uniform_int_distribution<size_t> pick(0, train.size() - 1);
-      std::vector<const RgbImage*> batch;
-      for (int b = 0; b < config.vq_batch; ++b) batch.push_back(&train[pick(rng)]);
-      state.losses.push_back(model->TrainStep(batch).reconstruction);
-      ++state.step;
-      ++steps_this_run;
-      if (state.step % config.log_every == 0 || state.step == config.vq_steps) {
-        const double rate = (state.step - run_first) / std::max(1e-9, Seconds(run_start));
-        log << "[encoder] step " << state.step << "/" << config.vq_steps << " reconstruction "
-            << state.losses.back() << " (" << rate << " steps/s, eta "
-            << Eta((config.vq_steps - state.step) / std::max(rate, 1e-9)) << ")\n"
-            << std::flush;
-      }
-      if (state.step % config.checkpoint_every == 0) {
-        state.wall_s += Seconds(mark);
-        mark = Clock::now();
-        checkpoint();
-      }
-    }
-    state.wall_s += Seconds(mark);
-    checkpoint();
+    const bool finished = TrainStage(
+        "encoder", "reconstruction", config.vq_steps, &state,
+        [&](int step) {
+          auto rng = StepRng(config.seed, 2, static_cast<uint64_t>(step));
+          std::uniform_int_distribution<size_t> pick(0, train.size() - 1);
+          std::vector<const RgbImage*> batch;
+          for (int b = 0; b < config.vq_batch; ++b) batch.push_back(&train[pick(rng)]);
+          return model->TrainStep(batch).reconstruction;
+        },
+        [&](const fs::path& model_file, const fs::path& optimizer_file) {
+          model->Save(model_file.string());
+          model->SaveOptimizer(optimizer_file.string());
+        });
+    if (!finished) return nullptr;
     // Reconstruction PSNR of the held-out frames.
     double psnr_sum = 0;
     for (size_t i = 0; i < heldout.size(); i += 48) {
@@ -345,61 +369,31 @@ struct Pipeline {
       log << "[diffusion] " << model->parameter_count() << " parameters, " << clips.frames.size()
           << " training videos\n";
     }
-    const auto checkpoint = [&] {
-      // Each file through a temporary and a rename; state.json, last, says they are complete.
-      model->Save((dir / "model.pt.tmp").string());
-      model->SaveOptimizer((dir / "optimizer.pt.tmp").string());
-      fs::rename(dir / "model.pt.tmp", dir / "model.pt");
-      fs::rename(dir / "optimizer.pt.tmp", dir / "optimizer.pt");
-      WriteJson(dir / "state.json", state.ToJson());
-    };
     const size_t frame = static_cast<size_t>(u.frame_size());
-    auto mark = Clock::now();
-    const auto run_start = Clock::now();
-    const int run_first = state.step;
-    while (state.step < config.diffusion_steps) {
-      if (!Budget()) {
-        state.wall_s += Seconds(mark);
-        checkpoint();
-        return nullptr;
-      }
-      auto rng = StepRng(config.seed, 4, static_cast<uint64_t>(state.step));
-      std::uniform_int_distribution<size_t> pick(0, clips.frames.size() - 1);
-      VideoBatch batch;
-      batch.batch = config.diffusion_batch;
-      for (int b = 0; b < batch.batch; ++b) {
-        const size_t e = pick(rng);
-        const std::vector<float>& clip = clips.frames[e];
-        batch.first.insert(batch.first.end(), clip.begin(), clip.begin() + frame);
-        batch.target.insert(batch.target.end(), clip.begin() + frame, clip.end());
-        const auto& options = embeddings.at(episodes[e].task);
-        const auto& chosen =
-            options[std::uniform_int_distribution<size_t>(0, options.size() - 1)(rng)];
-        batch.text.insert(batch.text.end(), chosen.begin(), chosen.end());
-      }
-      state.losses.push_back(model->TrainStep(batch, rng()));
-      ++state.step;
-      ++steps_this_run;
-      if (state.step % config.log_every == 0 || state.step == config.diffusion_steps) {
-        const double rate = (state.step - run_first) / std::max(1e-9, Seconds(run_start));
-        double recent = 0;
-        const size_t n =
-            std::min<size_t>(state.losses.size(), static_cast<size_t>(config.log_every));
-        for (size_t i = state.losses.size() - n; i < state.losses.size(); ++i)
-          recent += state.losses[i];
-        log << "[diffusion] step " << state.step << "/" << config.diffusion_steps << " loss "
-            << recent / n << " (" << rate << " steps/s, eta "
-            << Eta((config.diffusion_steps - state.step) / std::max(rate, 1e-9)) << ")\n"
-            << std::flush;
-      }
-      if (state.step % config.checkpoint_every == 0) {
-        state.wall_s += Seconds(mark);
-        mark = Clock::now();
-        checkpoint();
-      }
-    }
-    state.wall_s += Seconds(mark);
-    checkpoint();
+    const bool finished = TrainStage(
+        "diffusion", "loss", config.diffusion_steps, &state,
+        [&](int step) {
+          auto rng = StepRng(config.seed, 4, static_cast<uint64_t>(step));
+          std::uniform_int_distribution<size_t> pick(0, clips.frames.size() - 1);
+          VideoBatch batch;
+          batch.batch = config.diffusion_batch;
+          for (int b = 0; b < batch.batch; ++b) {
+            const size_t e = pick(rng);
+            const std::vector<float>& clip = clips.frames[e];
+            batch.first.insert(batch.first.end(), clip.begin(), clip.begin() + frame);
+            batch.target.insert(batch.target.end(), clip.begin() + frame, clip.end());
+            const auto& options = embeddings.at(episodes[e].task);
+            const auto& chosen =
+                options[std::uniform_int_distribution<size_t>(0, options.size() - 1)(rng)];
+            batch.text.insert(batch.text.end(), chosen.begin(), chosen.end());
+          }
+          return model->TrainStep(batch, rng());
+        },
+        [&](const fs::path& model_file, const fs::path& optimizer_file) {
+          model->Save(model_file.string());
+          model->SaveOptimizer(optimizer_file.string());
+        });
+    if (!finished) return nullptr;
     WriteLossPlot((dir / "loss.png").string(), "video diffusion: v-prediction MSE", state.losses);
     double tail = 0;
     const size_t n = std::min<size_t>(state.losses.size(), 100);
@@ -416,6 +410,8 @@ struct Pipeline {
   bool Run() {
     const auto pipeline_start = Clock::now();
     Dataset();
+    // The recipe's tasks, or every task of the dataset in its own order.
+    tasks = config.tasks.empty() ? DatasetTasks(DataDir()) : config.tasks;
     const auto episodes = ListExpertDataset(DataDir(), tasks);
     log << "[data] " << episodes.size() << " episodes from " << DataDir() << "\n";
     const auto para = LoadParaphrases(config.paraphrases);
@@ -661,7 +657,7 @@ void TrainConfig::Validate() const {
   TEVIR_THROW_UNLESS(checkpoint_every >= 1 && log_every >= 1,
                      "checkpoint_every and log_every must be >= 1");
   for (const std::string& task : tasks) {
-    TEVIR_THROW_UNLESS(sim::MakeTask(task) != nullptr, "unknown task '", task, "'");
+    TEVIR_THROW_UNLESS(!task.empty(), "a task name is empty");
   }
   vq.Validate();
   text.Validate();
@@ -677,8 +673,7 @@ void TrainConfig::Validate() const {
 
 bool RunPipeline(const TrainConfig& config, std::ostream& log) {
   config.Validate();
-  Pipeline p{config, log, config.tasks.empty() ? sim::AllTaskNames() : config.tasks,
-             fs::path(config.work_dir)};
+  Pipeline p{config, log, {}, fs::path(config.work_dir)};
   fs::create_directories(p.work);
   // A work folder belongs to one recipe: resuming with another would mix two models.
   const fs::path recipe = p.work / "recipe.json";

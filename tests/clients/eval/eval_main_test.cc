@@ -46,6 +46,13 @@ TEST(TevirEvalTest, TinyBundleOneTaskTwoSeedsWritesEveryMetric) {
       EXPECT_TRUE((*group)["returns"][b].is_number()) << b << " " << group->dump();
     }
   }
+  // Inside the episode: the pointer's final M of every behaviour, and the unlock timing's keys
+  // (null when the 30-step expert did not succeed).
+  for (const char* b : {"expert", "noisy", "random"}) {
+    EXPECT_GE(m["overall"]["final_m"][b].get<double>(), 1.0) << b;
+  }
+  EXPECT_TRUE(m["overall"]["random_final_m"].is_number());
+  EXPECT_TRUE(m["overall"].contains("unlock_time_error"));
   EXPECT_EQ(m["episodes"].size(), 8u);
   EXPECT_EQ(m["overall"]["errors"].get<int>(), 0);
   EXPECT_EQ(m["robustness"].size(), 10u);

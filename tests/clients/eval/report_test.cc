@@ -62,6 +62,39 @@ TEST(MetricsTest, EpisodesWithErrorsAreLeftOutAndCounted) {
   EXPECT_TRUE(m["tasks"]["a"]["returns"]["random"].is_null());
 }
 
+// The metrics inside an episode: unlock timing from the expert's M_t and first success, the
+// final M per behaviour, the range per view (hand-computed: H = 4, T = 6, so e = 0, 2, 4, 6
+// and u = 0, 1, 4, 7).
+TEST(MetricsTest, InsideAnEpisode) {
+  std::vector<EpisodeSummary> episodes = Episodes();
+  for (EpisodeSummary& e : episodes) e.m = {1, 2, 2};
+  EpisodeSummary& expert = episodes[0];
+  expert.m = {1, 2, 2, 2, 3, 3, 3, 4, 4};
+  expert.horizon = 4;
+  expert.success_step = 6;
+  expert.range_first_to_success = {0.5, 0.6};
+  expert.range_neighbours = {0.9, 0.95};
+  episodes[3].m = {1, 2, 3, 3};  // a's random episode ends at M = 3
+  const nlohmann::json m = Metrics(episodes);
+  const nlohmann::json& a = m["tasks"]["a"];
+  EXPECT_DOUBLE_EQ(a["unlock_time_error"].get<double>(), 1.0 / 9.0);
+  EXPECT_DOUBLE_EQ(a["unlock_ratio_median"].get<double>(), (1.0 + 7.0 / 6.0) / 2);
+  EXPECT_EQ(a["unlock_episodes"].get<int>(), 1);
+  EXPECT_DOUBLE_EQ(a["unlock_fraction"][3].get<double>(), 7.0 / 6.0);
+  EXPECT_DOUBLE_EQ(a["expert_fraction"][3].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(a["final_m"]["expert"].get<double>(), 4.0);
+  EXPECT_DOUBLE_EQ(a["final_m"]["random"].get<double>(), 3.0);
+  EXPECT_DOUBLE_EQ(a["final_m"]["noisy"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(a["range"]["first_to_success"][1].get<double>(), 0.6);
+  EXPECT_DOUBLE_EQ(a["range"]["neighbours"][0].get<double>(), 0.9);
+  // b's expert has no success step: no unlock timing there.
+  EXPECT_TRUE(m["tasks"]["b"]["unlock_time_error"].is_null());
+  // Overall: random episodes end at M = 3 (a) and 2 (b).
+  EXPECT_DOUBLE_EQ(m["overall"]["random_final_m"].get<double>(), 2.5);
+  EXPECT_DOUBLE_EQ(m["overall"]["noisy_final_m"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(m["overall"]["unlock_time_error"].get<double>(), 1.0 / 9.0);
+}
+
 TEST(WriteReportTest, WritesMetricsMarkdownHtmlAndPlots) {
   const fs::path dir = fs::temp_directory_path() / ("tevir_report_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -81,7 +114,14 @@ TEST(WriteReportTest, WritesMetricsMarkdownHtmlAndPlots) {
   figure.real_steps.assign(8, -1);
   figure.real_steps[0] = 0;
   input.figures = {figure};
+  input.episodes[0].m = {1, 2, 3, 4};
+  input.episodes[0].horizon = 4;
+  input.episodes[0].success_step = 3;
+  input.hand_probe = {{"r2_real", 0.9}, {"r2_plan", 0.4}};
+  input.view_names = {"left", "top", "close"};
   const nlohmann::json m = WriteReport(dir.string(), input);
+  EXPECT_DOUBLE_EQ(m["overall"]["hand_probe_r2_plan"].get<double>(), 0.4);
+  EXPECT_TRUE(fs::exists(dir / "unlock.png"));
   for (const char* f : {"metrics.json", "report.md", "report.html", "rewards-a.png",
                         "rewards-b.png", "plan-a.png"}) {
     EXPECT_TRUE(fs::exists(dir / f)) << f;
@@ -96,6 +136,8 @@ TEST(WriteReportTest, WritesMetricsMarkdownHtmlAndPlots) {
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("| noise 20 dB |"), std::string::npos);
   EXPECT_NE(text.find("tevir-eval --test"), std::string::npos);
+  EXPECT_NE(text.find("## Inside an episode"), std::string::npos);
+  EXPECT_NE(text.find("hand probe R² 0.900"), std::string::npos);
   fs::remove_all(dir);
 }
 

@@ -11,6 +11,7 @@
 #include "reward_server/core/check.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/train/calibration.h"
+#include "reward_server/model/train/expert_dataset.h"
 #include "reward_server/service/server_config.h"
 
 namespace tevir {
@@ -32,6 +33,7 @@ double Mean(const std::vector<double>& v, size_t from, size_t to) {
 class PipelineTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+    ::setenv("TEVIR_SIM_BIN", TEVIR_SIM_BIN, 1);  // the collector the pipeline runs
     root_ = fs::temp_directory_path() / ("tevir_pipeline_" + std::to_string(::getpid()));
     fs::remove_all(root_);
     TrainConfig c = Tiny("first");
@@ -81,12 +83,40 @@ TEST_F(PipelineTest, TinyRunProducesBundle) {
     }
     ASSERT_EQ(m["per_frame_cosine"].size(), 8u);
     EXPECT_NEAR(m["per_frame_cosine"][0].get<double>(), 1.0, 1e-5);  // frame 0 is the observation
+    // Inside the episode: the offline pointer's timing and the similarity range per view.
+    EXPECT_GE(m["unlock_time_error"].get<double>(), 0.0) << task;
+    ASSERT_EQ(m["range"]["first_to_success"].size(), 3u) << task;
+    for (size_t v = 0; v < 3; ++v) {
+      EXPECT_LE(m["range"]["first_to_success"][v].get<double>(), 1.0 + 1e-6);
+      EXPECT_LE(m["range"]["neighbours"][v].get<double>(), 1.0 + 1e-6);
+    }
   }
   EXPECT_TRUE(metrics["overall"].contains("tasks_beating_both"));
+  for (const char* key : {"unlock_time_error", "unlock_ratio_median", "random_final_m",
+                          "noisy_final_m", "hand_probe_r2_real", "hand_probe_r2_plan"}) {
+    EXPECT_TRUE(metrics["overall"].contains(key)) << key;
+  }
+  EXPECT_TRUE(metrics["overall"]["unlock_time_error"].is_number());
   std::ifstream card(out / "README.md");
   const std::string text((std::istreambuf_iterator<char>(card)), {});
   EXPECT_NE(text.find("held-out PSNR"), std::string::npos);
   EXPECT_NE(text.find("| drawer-open |"), std::string::npos);
+}
+
+// The dataset the pipeline had tevir-sim collect lists its tasks in the order asked for, and
+// a collection the sim refuses (an unknown task) is an error that says so.
+TEST_F(PipelineTest, DatasetComesFromTheSimProgram) {
+  ASSERT_TRUE(finished_) << log_;
+  const fs::path data = root_ / "first" / "work" / "dataset";
+  EXPECT_EQ(DatasetTasks(data.string()), (std::vector<std::string>{"drawer-open", "button-press"}));
+  EXPECT_EQ(ReadJson(data / "dataset.json")["episodes"], 2);  // per task
+  try {
+    CollectWithSim({"no-such-task"}, 1, 0, 64, (root_ / "refused").string());
+    ADD_FAILURE() << "an unknown task was collected";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("collect failed (exit status"), std::string::npos)
+        << e.what();
+  }
 }
 
 // Training lowers the losses of the autoencoder and of the video model.
