@@ -95,6 +95,8 @@ struct Inside {
   std::vector<double> errors, ratios;
   std::vector<double> first_to_success, neighbours;  // per view, summed
   int ranged = 0;
+  // Each episode's latents up to its success, for the range of centred latents.
+  std::vector<std::vector<MultiViewLatent>> episodes;
 };
 
 double MeanOf(const std::vector<double>& v) {
@@ -208,6 +210,7 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
         in.neighbours[v] += range.neighbours[v];
       }
       ++in.ranged;
+      in.episodes.emplace_back(z.begin(), z.begin() + e.success_step + 1);
       const nlohmann::json& task_card = bundle->manifest()["tasks"][e.task];
       ViewSet views{bundle->views(), {}};
       for (const std::string& v : bundle->views()) {
@@ -281,6 +284,45 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
       {"tasks_beating_both", beating},    {"plan_ms", plan_ms_sum / std::max(1, plans)}};
   log << "[eval] the model beats both baselines on " << beating << " of " << tasks.size()
       << " tasks\n";
+  // The range again with every latent centred on the mean latent of its view over all these
+  // frames (one candidate of model v2, docs/reward-quality.md): a shared component that every
+  // frame carries makes all cosines high; taking it out shows how far the frames really move.
+  {
+    std::vector<Eigen::VectorXd> centre;
+    size_t frames = 0;
+    for (const auto& [task, in] : inside) {
+      for (const auto& episode : in.episodes) {
+        for (const MultiViewLatent& zt : episode) {
+          centre.resize(zt.size());
+          for (size_t v = 0; v < zt.size(); ++v) {
+            if (centre[v].size() == 0) centre[v] = Eigen::VectorXd::Zero(zt[v].size());
+            centre[v] += zt[v].cast<double>();
+          }
+          ++frames;
+        }
+      }
+    }
+    for (Eigen::VectorXd& c : centre) c /= static_cast<double>(std::max<size_t>(frames, 1));
+    for (auto& [task, in] : inside) {
+      std::vector<double> first(centre.size(), 0.0), neighbours(centre.size(), 0.0);
+      for (const auto& episode : in.episodes) {
+        std::vector<MultiViewLatent> centred;
+        for (const MultiViewLatent& zt : episode) {
+          MultiViewLatent c(zt.size());
+          for (size_t v = 0; v < zt.size(); ++v) c[v] = zt[v] - centre[v].cast<float>();
+          centred.push_back(std::move(c));
+        }
+        const ViewRange r = MeasureViewRange(centred, static_cast<int>(centred.size()) - 1);
+        for (size_t v = 0; v < centre.size(); ++v) {
+          first[v] += r.first_to_success[v] / static_cast<double>(in.episodes.size());
+          neighbours[v] += r.neighbours[v] / static_cast<double>(in.episodes.size());
+        }
+      }
+      metrics["tasks"][task]["range_centred"] = {{"first_to_success", first},
+                                                 {"neighbours", neighbours}};
+      in.episodes.clear();
+    }
+  }
   // Inside the episodes, pooled over tasks. Final M of random and noisy behaviour needs their
   // episodes, which only tevir-eval runs (an expert dataset holds none).
   std::vector<double> errors, ratios;
