@@ -353,13 +353,16 @@ std::string RangeCells(const json& m, size_t views) {
   return row;
 }
 
-std::string FinalMCells(const json& m) {
+// Table cells of m[key][behaviour] for the expert, noisy and random behaviours.
+std::string SimBehaviourCells(const json& m, const char* key, int digits) {
   std::string row;
   for (Behaviour b : {Behaviour::kExpert, Behaviour::kNoisy, Behaviour::kRandom}) {
-    row += " " + Fixed(m["final_m"][BehaviourName(b)], 1) + " |";
+    row += " " + Fixed(m[key][BehaviourName(b)], digits) + " |";
   }
   return row;
 }
+
+std::string FinalMCells(const json& m) { return SimBehaviourCells(m, "final_m", 1); }
 
 std::string ReturnsRow(const json& m) {
   std::string row;
@@ -367,13 +370,7 @@ std::string ReturnsRow(const json& m) {
   return row;
 }
 
-std::string SuccessRow(const json& m) {
-  std::string row;
-  for (Behaviour b : {Behaviour::kExpert, Behaviour::kNoisy, Behaviour::kRandom}) {
-    row += " " + Fixed(m["success_rate"][BehaviourName(b)], 2) + " |";
-  }
-  return row;
-}
+std::string SuccessRow(const json& m) { return SimBehaviourCells(m, "success_rate", 2); }
 
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream out(path);
