@@ -26,8 +26,10 @@
 
 namespace {
 
-// "all" (or nothing) keeps the recipe's tasks: every task. Names are checked where they are
-// used: by tevir-sim when it collects, against the dataset or the bundle otherwise.
+// "all" (or nothing) keeps the recipe's tasks: for `run` the eleven single-scene tasks (the
+// default bundle's recipe; tevir-sim's "single"), for eval and calibrate the bundle's own.
+// Other lists ("shared", "single", names) go on to where names are checked: tevir-sim when
+// it collects, the dataset or the bundle otherwise.
 std::vector<std::string> ParseTasks(const std::string& spec) {
   if (spec.empty() || spec == "all") return {};
   return tevir::SplitList(spec);

@@ -108,7 +108,7 @@ void SimEnv::Reset(uint64_t seed) {
   first_success_step_ = -1;
 
   std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32),
-                    NameHash(task_->name())};
+                    NameHash(task_->ResetKey())};
   std::mt19937_64 rng(seq);
   mj_resetData(m, d);
   task_->Randomize(m, d, rng);

@@ -81,7 +81,7 @@ double Norm(const Vec3& a, int dims) {
   return std::sqrt(s);
 }
 
-const std::vector<std::string>& AllTaskNames() {
+const std::vector<std::string>& SingleSceneTaskNames() {
   static const std::vector<std::string> kNames = {
       "button-press-topdown", "button-press", "coffee-button",     "door-close",   "door-open",
       "drawer-close",         "drawer-open",  "handle-press-side", "handle-press", "window-close",
@@ -89,15 +89,28 @@ const std::vector<std::string>& AllTaskNames() {
   return kNames;
 }
 
+const std::vector<std::string>& AllTaskNames() {
+  static const std::vector<std::string> kNames = [] {
+    std::vector<std::string> names = SingleSceneTaskNames();
+    const std::vector<std::string>& shared = SharedSceneTaskNames();
+    names.insert(names.end(), shared.begin(), shared.end());
+    return names;
+  }();
+  return kNames;
+}
+
 std::vector<std::string> ParseTaskList(const std::string& spec) {
   const std::vector<std::string>& known = AllTaskNames();
   if (spec == "all") return known;
+  if (spec == "single") return SingleSceneTaskNames();
+  if (spec == "shared") return SharedSceneTaskNames();
   std::vector<std::string> out;
   for (const std::string& name : SplitList(spec)) {
     if (std::find(known.begin(), known.end(), name) == known.end()) {
       std::string names;
       for (const std::string& k : known) names += (names.empty() ? "" : ", ") + k;
-      TEVIR_THROW_UNLESS(false, "unknown task '", name, "' (known: all, or ", names, ")");
+      TEVIR_THROW_UNLESS(false, "unknown task '", name, "' (known: all, single, shared, or ", names,
+                         ")");
     }
     out.push_back(name);
   }
@@ -123,7 +136,7 @@ std::unique_ptr<Task> MakeTask(const std::string& name) {
   for (const auto& [task_name, factory] : kFactories) {
     if (name == task_name) return factory();
   }
-  return nullptr;
+  return MakeSharedSceneTask(name);
 }
 
 }  // namespace tevir::sim

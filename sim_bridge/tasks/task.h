@@ -18,7 +18,7 @@ using Action = std::array<double, 4>;
 /// (unlike std::uniform_real_distribution, whose algorithm is implementation-defined).
 double Uniform(std::mt19937_64& rng, double lo, double hi);
 
-/// One of the eleven tasks: its objects (MJCF), the randomised reset of those objects, the
+/// One task: its objects (MJCF), the randomised reset of those objects, the
 /// point the success test and the state read (`ObjectPos`), the goal, the success test and the
 /// scripted expert. A Task holds names and, after Bind, the model's ids; it never owns the model.
 class Task {
@@ -34,6 +34,9 @@ class Task {
   virtual std::string ObjectsXml() const = 0;
   /// The complete scene (shared world, hand, cameras, this task's objects).
   std::string SceneXml() const;
+  /// The name that, with the seed, seeds the reset's draws: the task's own, or its shared
+  /// scene's, so that every task of a shared scene resets alike.
+  virtual std::string ResetKey() const { return name(); }
 
   /// Resolves the names this task uses into ids of `m`; throws InternalError if one is absent.
   virtual void Bind(const mjModel* m);
@@ -54,7 +57,6 @@ class Task {
   /// The scripted expert's action (dx, dy, dz, grip), each in [-1, 1].
   virtual Action Expert(const mjModel* m, const mjData* d) const = 0;
 
- protected:
   struct Config {
     std::string name;
     std::string text;
@@ -66,6 +68,9 @@ class Task {
     Vec3 pos_high;
     double joint_init = 0.0;  ///< the task joint at reset
   };
+  const Config& config() const { return config_; }
+
+ protected:
   explicit Task(Config config);
 
   /// World position of the root body / of a site / of the hand body origin.
@@ -74,8 +79,6 @@ class Task {
   Vec3 HandPos(const mjData* d) const;
   /// Id of a named object in `m` (throws InternalError if missing).
   static int Id(const mjModel* m, mjtObj type, const std::string& name);
-
-  const Config& config() const { return config_; }
 
   int root_body_ = -1;
   int joint_ = -1;
@@ -95,13 +98,25 @@ Vec3 operator-(const Vec3& a, const Vec3& b);
 /// Euclidean norm of a, over its first `dims` components (2 for an xy distance).
 double Norm(const Vec3& a, int dims = 3);
 
-/// The eleven task names in the paper's order.
+/// The eleven single-scene tasks, in the paper's order.
+const std::vector<std::string>& SingleSceneTaskNames();
+/// The tasks of the shared scenes (shared_scenes.cc), scene by scene: "desk-a-drawer-open" is
+/// drawer-open in scene desk-a, which also holds a window and a button.
+const std::vector<std::string>& SharedSceneTaskNames();
+/// Every task: the eleven single-scene ones, then the shared-scene ones.
 const std::vector<std::string>& AllTaskNames();
+/// The shared scene a task belongs to ("desk-a"), or "" for a single-scene task.
+std::string SharedSceneOf(const std::string& task);
+/// The tasks of a shared scene, in its order (empty for an unknown scene).
+std::vector<std::string> SceneTasks(const std::string& scene);
+/// The single-scene task whose skill and instruction a task has: "drawer-open" for
+/// "desk-a-drawer-open", the task itself for a single-scene task.
+std::string TaskSkill(const std::string& task);
 /// A new task by name, or nullptr if the name is unknown.
 std::unique_ptr<Task> MakeTask(const std::string& name);
-/// The tasks of a command-line list: "all" (every task, in the paper's order) or names
-/// separated by commas. Throws InvalidArgument naming an unknown task and listing the known
-/// ones, or when the list is empty.
+/// The tasks of a command-line list: "all" (every task, single-scene ones first), "single"
+/// (the eleven), "shared" (the shared-scene ones) or names separated by commas. Throws
+/// InvalidArgument naming an unknown task and listing the known ones, or when the list is empty.
 std::vector<std::string> ParseTaskList(const std::string& spec);
 
 // One factory per task (defined in the family files).
@@ -116,5 +131,7 @@ std::unique_ptr<Task> MakeHandlePressSide();
 std::unique_ptr<Task> MakeHandlePress();
 std::unique_ptr<Task> MakeWindowClose();
 std::unique_ptr<Task> MakeWindowOpen();
+/// A shared-scene task by name, or nullptr (shared_scenes.cc).
+std::unique_ptr<Task> MakeSharedSceneTask(const std::string& name);
 
 }  // namespace tevir::sim

@@ -12,6 +12,7 @@
 #include "reward_server/core/check.h"
 #include "sim_bridge/mujoco_error.h"
 #include "sim_bridge/sim_env.h"
+#include "sim_bridge/tasks/task.h"
 
 namespace tevir::sim {
 namespace {
@@ -144,6 +145,27 @@ TEST(RendererTest, RendersEveryTaskScene) {
     EXPECT_NE(views[0].pixels, views[2].pixels) << task;
   }
   EXPECT_EQ(MujocoWarningCount(), 0) << LastMujocoWarning();
+}
+
+// The tasks of a shared scene show the same first frame for the same seed: only the
+// instruction tells them apart.
+TEST(RendererTest, SharedSceneTasksShowTheSameFirstFrame) {
+  for (const char* scene : {"desk-a", "desk-b"}) {
+    std::vector<std::vector<uint8_t>> first;
+    for (const std::string& task : SceneTasks(scene)) {
+      SCOPED_TRACE(task);
+      SimEnv env(task);
+      env.Reset(1000);
+      Renderer renderer(env.model(), 64, 64, {"left", "top", "close"});
+      const std::vector<RgbImage> views = renderer.Render(env.model(), env.data());
+      ASSERT_EQ(views.size(), 3u);
+      if (first.empty()) {
+        for (const RgbImage& v : views) first.push_back(v.pixels);
+        continue;
+      }
+      for (size_t i = 0; i < views.size(); ++i) EXPECT_EQ(views[i].pixels, first[i]) << i;
+    }
+  }
 }
 
 }  // namespace

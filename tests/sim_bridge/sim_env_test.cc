@@ -11,6 +11,7 @@
 
 #include "reward_server/core/check.h"
 #include "sim_bridge/mujoco_error.h"
+#include "sim_bridge/tasks/task.h"
 
 namespace tevir::sim {
 namespace {
@@ -46,13 +47,14 @@ bool RandomEpisode(SimEnv& env, uint64_t seed) {
   return env.ever_success();
 }
 
-// The eleven tasks come in the paper's order, each with its instruction.
+// The eleven single-scene tasks come in the paper's order, each with its instruction.
 TEST(SimEnvTest, TaskNamesAndInstructions) {
   const std::vector<std::string> expected = {
       "button-press-topdown", "button-press", "coffee-button",     "door-close",   "door-open",
       "drawer-close",         "drawer-open",  "handle-press-side", "handle-press", "window-close",
       "window-open"};
-  ASSERT_EQ(TaskNames(), expected);
+  ASSERT_EQ(SingleSceneTaskNames(), expected);
+  ASSERT_EQ(ParseTaskList("single"), expected);
   const std::vector<std::string> texts = {"Press a button from the top.",
                                           "Press a button.",
                                           "Push a button on the coffee machine.",
@@ -68,6 +70,61 @@ TEST(SimEnvTest, TaskNamesAndInstructions) {
     SimEnv env(expected[i]);
     EXPECT_EQ(env.task_name(), expected[i]);
     EXPECT_EQ(env.text(), texts[i]);
+  }
+}
+
+// The shared scenes: every task name lists after the eleven, names its scene and its skill, and
+// speaks its skill's instruction; "all" holds both kinds.
+TEST(SimEnvTest, SharedSceneTasksNameSceneAndSkill) {
+  const std::vector<std::string> shared = {
+      "desk-a-drawer-open", "desk-a-window-close", "desk-a-button-press-topdown",
+      "desk-b-drawer-close", "desk-b-window-open", "desk-b-button-press"};
+  ASSERT_EQ(SharedSceneTaskNames(), shared);
+  ASSERT_EQ(ParseTaskList("shared"), shared);
+  std::vector<std::string> all = SingleSceneTaskNames();
+  all.insert(all.end(), shared.begin(), shared.end());
+  EXPECT_EQ(TaskNames(), all);
+  EXPECT_EQ(ParseTaskList("all"), all);
+  EXPECT_EQ(SceneTasks("desk-a"), (std::vector<std::string>(shared.begin(), shared.begin() + 3)));
+  EXPECT_EQ(SceneTasks("desk-b"), (std::vector<std::string>(shared.begin() + 3, shared.end())));
+  EXPECT_TRUE(SceneTasks("desk-z").empty());
+  for (const std::string& name : shared) {
+    SCOPED_TRACE(name);
+    const std::string skill = TaskSkill(name);
+    EXPECT_EQ(name, SharedSceneOf(name) + "-" + skill);
+    EXPECT_EQ(SimEnv(name).text(), SimEnv(skill).text());
+  }
+  EXPECT_EQ(TaskSkill("drawer-open"), "drawer-open");
+  EXPECT_EQ(SharedSceneOf("drawer-open"), "");
+}
+
+// In a shared scene the first frame does not name the task: for one seed, every task of the
+// scene resets the same bodies to the same places and the same joint values, with the hand in
+// the same spot; only the state's object point (the task's own object) differs.
+TEST(SimEnvTest, SharedSceneTasksStartFromTheSameState) {
+  for (const char* scene : {"desk-a", "desk-b"}) {
+    const std::vector<std::string> tasks = SceneTasks(scene);
+    ASSERT_EQ(tasks.size(), 3u);
+    for (uint64_t seed : {3u, 1001u}) {
+      SimEnv first(tasks[0]);
+      first.Reset(seed);
+      const mjModel* m0 = first.model();
+      const std::vector<double> body_pos(m0->body_pos, m0->body_pos + 3 * m0->nbody);
+      for (size_t i = 1; i < tasks.size(); ++i) {
+        SCOPED_TRACE(tasks[i]);
+        SimEnv env(tasks[i]);
+        env.Reset(seed);
+        const mjModel* m = env.model();
+        ASSERT_EQ(m->nbody, m0->nbody);
+        EXPECT_EQ(std::vector<double>(m->body_pos, m->body_pos + 3 * m->nbody), body_pos);
+        EXPECT_EQ(QposOf(env), QposOf(first));
+        const std::vector<double> a = first.State();
+        const std::vector<double> b = env.State();
+        for (int k = 0; k < 4; ++k) EXPECT_EQ(a[k], b[k]) << "hand/gripper " << k;
+        EXPECT_NE(std::vector<double>(a.begin() + 4, a.begin() + 7),
+                  std::vector<double>(b.begin() + 4, b.begin() + 7));
+      }
+    }
   }
 }
 

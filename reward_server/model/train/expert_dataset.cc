@@ -110,7 +110,7 @@ void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_
   for (const std::string& t : tasks) task_list += (task_list.empty() ? "" : ",") + t;
   std::vector<std::string> args = {SimProgram(),   "collect",
                                    "--out",        out_dir,
-                                   "--tasks",      tasks.empty() ? "all" : task_list,
+                                   "--tasks",      tasks.empty() ? "single" : task_list,
                                    "--episodes",   std::to_string(episodes),
                                    "--first-seed", std::to_string(first_seed),
                                    "--size",       std::to_string(image_size)};
