@@ -67,6 +67,19 @@ struct Options {
 
 std::string TaskText(const std::string& task) { return sim::MakeTask(task)->text(); }
 
+// The tasks whose instructions the mismatched behaviour gives the server for `task`: in a shared
+// scene every other task of the scene (the same first frame, another instruction), elsewhere
+// the one partner of MismatchedTask.
+std::vector<std::string> MismatchedTasks(const std::string& task) {
+  const std::string scene = sim::SharedSceneOf(task);
+  if (scene.empty()) return {MismatchedTask(task)};
+  std::vector<std::string> others;
+  for (const std::string& t : sim::SceneTasks(scene)) {
+    if (t != task) others.push_back(t);
+  }
+  return others;
+}
+
 std::string Duration(double s) {
   char buf[32];
   if (s < 90) {
@@ -172,7 +185,14 @@ int Run(const Options& o, const std::string& command_line) {
                 {"text", o.text},
                 {"robustness", o.robustness}};
   const ObservationLimits limits{config.image_width, config.image_height, config.max_image_bytes};
-  const size_t total = tasks.size() * static_cast<size_t>(o.episodes) * behaviours.size();
+  size_t runs_per_seed = 0;
+  for (const std::string& task : tasks) {
+    for (Behaviour b : behaviours) {
+      runs_per_seed += b == Behaviour::kMismatched ? MismatchedTasks(task).size() : 1;
+    }
+    if (!sim::SharedSceneOf(task).empty()) report.scene_tasks.push_back(task);
+  }
+  const size_t total = runs_per_seed * static_cast<size_t>(o.episodes);
   size_t done = 0;
   double clean_gap = 0.0;  // |server return − rescored clean return|, summed
   size_t rescored = 0;
@@ -180,7 +200,9 @@ int Run(const Options& o, const std::string& command_line) {
     std::vector<RgbImage> irrelevant;
     if (o.robustness) {
       // Task-irrelevant frames: the first views of the mismatched task's scene.
-      clients::SimResetSpec spec{MismatchedTask(task), o.first_seed, o.max_steps, "", {}};
+      // (A shared scene's siblings share its first frame: take the skill's partner instead.)
+      clients::SimResetSpec spec{MismatchedTask(sim::TaskSkill(task)), o.first_seed, o.max_steps,
+                                 "", {}};
       irrelevant = DecodeObservation(sim.Reset(spec, timeout), config.views, limits);
     }
     const ViewSet views{config.views, config.WeightsFor(task)};
@@ -188,7 +210,15 @@ int Run(const Options& o, const std::string& command_line) {
     bool have_figure = false;
     for (int k = 0; k < o.episodes; ++k) {
       const uint64_t seed = o.first_seed + static_cast<uint64_t>(k);
+      std::vector<std::pair<Behaviour, std::string>> runs;  // behaviour, instruction
       for (Behaviour b : behaviours) {
+        if (b != Behaviour::kMismatched) {
+          runs.emplace_back(b, o.text.empty() ? TaskText(task) : o.text);
+          continue;
+        }
+        for (const std::string& other : MismatchedTasks(task)) runs.emplace_back(b, TaskText(other));
+      }
+      for (const auto& [b, text] : runs) {
         if (stop) {
           std::printf("tevir-eval: stopped; no report written\n");
           return 130;
@@ -199,8 +229,7 @@ int Run(const Options& o, const std::string& command_line) {
         req.limits = limits;
         req.seed = seed;
         req.behaviour = b;
-        req.text = b == Behaviour::kMismatched ? TaskText(MismatchedTask(task))
-                                               : (o.text.empty() ? TaskText(task) : o.text);
+        req.text = text;
         req.noise_sigma = o.noise;
         req.max_steps = o.max_steps;
         req.timeout = timeout;
@@ -311,6 +340,12 @@ int Run(const Options& o, const std::string& command_line) {
       fmt(ov["random_final_m"]).c_str(), fmt(ov["noisy_final_m"]).c_str(),
       fmt(ov.value("hand_probe_r2_real", nlohmann::json())).c_str(),
       fmt(ov.value("hand_probe_r2_plan", nlohmann::json())).c_str());
+  if (!report.scene_tasks.empty()) {
+    std::printf(
+        "tevir-eval: shared scenes: largest mismatched/matched return ratio %s, instruction "
+        "accuracy %s\n",
+        fmt(ov["instruction_return_ratio"]).c_str(), fmt(ov["instruction_accuracy"]).c_str());
+  }
   std::printf(
       "tevir-eval: wrote %s/metrics.json, report.md, report.html and plots (%s)\n", o.out.c_str(),
       Duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())

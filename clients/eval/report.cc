@@ -482,9 +482,79 @@ nlohmann::json Metrics(const std::vector<EpisodeSummary>& episodes, int setting)
   return out;
 }
 
+nlohmann::json InstructionMetrics(const std::vector<EpisodeSummary>& episodes,
+                                  const std::vector<std::string>& scene_tasks) {
+  json out;
+  out["tasks"] = json::object();
+  double worst_ratio = -1.0;
+  bool ratio_missing = scene_tasks.empty();
+  int correct = 0;
+  int judged = 0;
+  for (const std::string& task : scene_tasks) {
+    // Per seed: the matched return and the mismatched ones, by text.
+    std::map<uint64_t, double> matched;
+    std::map<uint64_t, std::vector<double>> others;
+    std::map<std::string, std::vector<double>> by_text;
+    std::vector<double> matched_all;
+    for (const EpisodeSummary& e : episodes) {
+      if (e.task != task || !e.error.empty()) continue;
+      if (e.behaviour == Behaviour::kExpert) {
+        matched[e.seed] = e.ret;
+        matched_all.push_back(e.ret);
+      } else if (e.behaviour == Behaviour::kMismatched) {
+        others[e.seed].push_back(e.ret);
+        by_text[e.text].push_back(e.ret);
+      }
+    }
+    json t;
+    const double m = FiniteMean(matched_all);
+    t["matched_return"] = Number(m);
+    t["mismatched_returns"] = json::object();
+    double ratio = -1.0;
+    for (const auto& [text, returns] : by_text) {
+      const double mean = FiniteMean(returns);
+      t["mismatched_returns"][text] = Number(mean);
+      if (std::isfinite(mean) && std::isfinite(m) && m != 0.0) ratio = std::max(ratio, mean / m);
+    }
+    t["return_ratio"] = ratio >= 0.0 ? json(ratio) : json(nullptr);
+    if (ratio < 0.0) {
+      ratio_missing = true;
+    } else {
+      worst_ratio = std::max(worst_ratio, ratio);
+    }
+    int task_correct = 0;
+    int task_judged = 0;
+    for (const auto& [seed, ret] : matched) {
+      auto it = others.find(seed);
+      if (it == others.end() || it->second.empty()) continue;
+      ++task_judged;
+      if (std::all_of(it->second.begin(), it->second.end(), [&](double r) { return ret > r; })) {
+        ++task_correct;
+      }
+    }
+    t["accuracy"] = task_judged > 0 ? json(static_cast<double>(task_correct) / task_judged)
+                                    : json(nullptr);
+    t["seeds"] = task_judged;
+    correct += task_correct;
+    judged += task_judged;
+    out["tasks"][task] = t;
+  }
+  out["instruction_return_ratio"] = ratio_missing ? json(nullptr) : json(worst_ratio);
+  out["instruction_accuracy"] =
+      judged > 0 ? json(static_cast<double>(correct) / judged) : json(nullptr);
+  return out;
+}
+
 nlohmann::json WriteReport(const std::string& dir, const ReportInput& input) {
   fs::create_directories(dir);
   json metrics = Metrics(input.episodes);
+  json instruction;
+  if (!input.scene_tasks.empty()) {
+    instruction = InstructionMetrics(input.episodes, input.scene_tasks);
+    metrics["overall"]["instruction_return_ratio"] = instruction["instruction_return_ratio"];
+    metrics["overall"]["instruction_accuracy"] = instruction["instruction_accuracy"];
+    metrics["instruction"] = instruction["tasks"];
+  }
   if (input.hand_probe.is_object()) {
     metrics["overall"]["hand_probe_r2_real"] = input.hand_probe["r2_real"];
     metrics["overall"]["hand_probe_r2_plan"] = input.hand_probe["r2_plan"];
@@ -588,6 +658,27 @@ nlohmann::json WriteReport(const std::string& dir, const ReportInput& input) {
       "the generated plan frames against the expert's hand at the matching key frame "
       "step.\n\n";
   if (fs::exists(dir + "/unlock.png")) md += "![unlock timing](unlock.png)\n\n";
+  if (instruction.is_object()) {
+    md += "## Instructions in the shared scenes\n\n";
+    md += "Largest mismatched/matched return ratio " + Fixed(o["instruction_return_ratio"]) +
+          ", instruction accuracy " + Fixed(o["instruction_accuracy"]) + ".\n\n";
+    md += "| task | matched return | other instructions: return | ratio | accuracy |\n";
+    md += "|---|---|---|---|---|\n";
+    for (const auto& [task, t] : instruction["tasks"].items()) {
+      std::string cells;
+      for (const auto& [text, r] : t["mismatched_returns"].items()) {
+        cells += (cells.empty() ? "" : "; ") + text + " " + Fixed(r, 1);
+      }
+      md += "| " + task + " | " + Fixed(t["matched_return"], 1) + " | " + cells + " | " +
+            Fixed(t["return_ratio"]) + " | " + Fixed(t["accuracy"], 2) + " |\n";
+    }
+    md +=
+        "\nIn a shared scene every task starts from the same first frame, so only the "
+        "instruction can tell them apart. The expert's trajectory is scored under its own "
+        "instruction (matched) and under each other instruction of its scene; ratio: the "
+        "largest mismatched mean over the matched mean (≤ 0.8 is the target); accuracy: the "
+        "share of seeds where the matched instruction scores the episode highest.\n\n";
+  }
   if (!input.settings.empty()) {
     md += "## Robustness: perturbed plans\n\n";
     md +=
@@ -651,6 +742,18 @@ nlohmann::json WriteReport(const std::string& dir, const ReportInput& input) {
   }
   if (fs::exists(dir + "/unlock.png"))
     html += "<p><img src=\"unlock.png\" alt=\"unlock timing\"></p>\n";
+  if (instruction.is_object()) {
+    html += "<h2>Instructions in the shared scenes</h2>\n<p>Largest mismatched/matched return "
+            "ratio " +
+            Fixed(o["instruction_return_ratio"]) + ", instruction accuracy " +
+            Fixed(o["instruction_accuracy"]) +
+            ".</p>\n<table><tr><th>task</th><th>matched</th><th>ratio</th><th>accuracy</th></tr>\n";
+    for (const auto& [task, t] : instruction["tasks"].items()) {
+      html += "<tr><td>" + task + "</td><td>" + Fixed(t["matched_return"], 1) + "</td><td>" +
+              Fixed(t["return_ratio"]) + "</td><td>" + Fixed(t["accuracy"], 2) + "</td></tr>\n";
+    }
+    html += "</table>\n";
+  }
   for (const std::string& task : tasks) {
     html +=
         "<h2>" + task + "</h2>\n<p><img src=\"rewards-" + task + ".png\" alt=\"rewards\"></p>\n";

@@ -65,6 +65,18 @@ PlanImages PlanFrames(const msg::Plan& plan);
 /// overall also `random_final_m` and `noisy_final_m`.
 nlohmann::json Metrics(const std::vector<EpisodeSummary>& episodes, int setting = -1);
 
+/// The instruction metrics of the shared scenes (docs/reward-quality.md, "Instructions"): for
+/// each task of `scene_tasks`, its expert episodes are the matched instruction and its
+/// mismatched episodes (one per other instruction of the scene, told apart by their text) the
+/// same expert trajectory scored under another instruction. Per task: `matched_return` (mean),
+/// `mismatched_returns` {text: mean}, `return_ratio` (the largest mismatched mean over the
+/// matched mean) and `accuracy` (over the task's seeds: the share where the matched return
+/// beats every mismatched one of the same seed). Overall: `instruction_return_ratio` (the
+/// largest ratio over the tasks) and `instruction_accuracy` (pooled over every task's seeds);
+/// null where a task has no matched or mismatched episode. Episodes with errors are left out.
+nlohmann::json InstructionMetrics(const std::vector<EpisodeSummary>& episodes,
+                                  const std::vector<std::string>& scene_tasks);
+
 /// Everything the report needs.
 struct ReportInput {
   nlohmann::json run;  ///< the command's settings, written into the report
@@ -75,6 +87,9 @@ struct ReportInput {
   /// hand_probe_r2_real and hand_probe_r2_plan; null when it was not run.
   nlohmann::json hand_probe;
   std::vector<std::string> view_names;  ///< the server's views, for the range columns
+  /// The shared-scene tasks of the run: InstructionMetrics over them goes into metrics'
+  /// overall (instruction_return_ratio, instruction_accuracy) and "instruction".
+  std::vector<std::string> scene_tasks;
 };
 
 /// Writes DIR/metrics.json, DIR/report.md, DIR/report.html and the PNGs

@@ -95,6 +95,80 @@ TEST(MetricsTest, InsideAnEpisode) {
   EXPECT_DOUBLE_EQ(m["overall"]["unlock_time_error"].get<double>(), 1.0 / 9.0);
 }
 
+// Two shared-scene tasks over two seeds, each expert trajectory also scored under the two
+// other instructions of its scene (hand-computed ratios and accuracy).
+std::vector<EpisodeSummary> SceneEpisodes() {
+  std::vector<EpisodeSummary> out;
+  const auto add = [&out](const std::string& task, Behaviour b, uint64_t seed,
+                          const std::string& text, double ret) {
+    EpisodeSummary e = Episode(task, b, ret, b == Behaviour::kExpert);
+    e.seed = seed;
+    e.text = text;
+    out.push_back(e);
+  };
+  // s-open: matched 10 and 20 (mean 15); "shut" 6, 8 (mean 7); "press" 12, 4 (mean 8).
+  add("s-open", Behaviour::kExpert, 1, "open", 10);
+  add("s-open", Behaviour::kMismatched, 1, "shut", 6);
+  add("s-open", Behaviour::kMismatched, 1, "press", 12);  // seed 1: a wrong instruction wins
+  add("s-open", Behaviour::kExpert, 2, "open", 20);
+  add("s-open", Behaviour::kMismatched, 2, "shut", 8);
+  add("s-open", Behaviour::kMismatched, 2, "press", 4);
+  // s-press: matched 10 (one seed); "open" 9 (ratio 0.9); a second seed errored.
+  add("s-press", Behaviour::kExpert, 1, "press", 10);
+  add("s-press", Behaviour::kMismatched, 1, "open", 9);
+  add("s-press", Behaviour::kExpert, 2, "press", 30);
+  out.back().error = "timeout";
+  add("s-press", Behaviour::kMismatched, 2, "open", 1);
+  // A task outside the shared scenes is ignored.
+  add("single", Behaviour::kExpert, 1, "x", 1);
+  add("single", Behaviour::kMismatched, 1, "y", 100);
+  return out;
+}
+
+TEST(MetricsTest, InstructionMetricsOfSharedScenes) {
+  const nlohmann::json m = InstructionMetrics(SceneEpisodes(), {"s-open", "s-press"});
+  const nlohmann::json& open = m["tasks"]["s-open"];
+  EXPECT_DOUBLE_EQ(open["matched_return"].get<double>(), 15.0);
+  EXPECT_DOUBLE_EQ(open["mismatched_returns"]["shut"].get<double>(), 7.0);
+  EXPECT_DOUBLE_EQ(open["mismatched_returns"]["press"].get<double>(), 8.0);
+  EXPECT_DOUBLE_EQ(open["return_ratio"].get<double>(), 8.0 / 15.0);
+  EXPECT_DOUBLE_EQ(open["accuracy"].get<double>(), 0.5);
+  const nlohmann::json& press = m["tasks"]["s-press"];
+  EXPECT_DOUBLE_EQ(press["return_ratio"].get<double>(), 0.5);  // (9 + 1) / 2 over 10
+  EXPECT_DOUBLE_EQ(press["accuracy"].get<double>(), 1.0);      // seed 2's expert errored
+  EXPECT_EQ(press["seeds"].get<int>(), 1);
+  EXPECT_FALSE(m["tasks"].contains("single"));
+  EXPECT_DOUBLE_EQ(m["instruction_return_ratio"].get<double>(), 8.0 / 15.0);
+  EXPECT_DOUBLE_EQ(m["instruction_accuracy"].get<double>(), 2.0 / 3.0);
+  // A task without mismatched episodes leaves the overall ratio unknown.
+  const nlohmann::json none = InstructionMetrics(SceneEpisodes(), {"s-open", "single-less"});
+  EXPECT_TRUE(none["instruction_return_ratio"].is_null());
+  EXPECT_TRUE(InstructionMetrics({}, {})["instruction_accuracy"].is_null());
+}
+
+TEST(WriteReportTest, SharedSceneInstructionsGoIntoMetricsAndReport) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tevir_report_scene_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  ReportInput input;
+  input.run = {{"command", "tevir-eval --tasks shared"}, {"model", "m"}, {"episodes", 2}};
+  input.episodes = SceneEpisodes();
+  input.scene_tasks = {"s-open", "s-press"};
+  input.view_names = {"left", "top", "close"};
+  const nlohmann::json m = WriteReport(dir.string(), input);
+  EXPECT_DOUBLE_EQ(m["overall"]["instruction_return_ratio"].get<double>(), 8.0 / 15.0);
+  EXPECT_DOUBLE_EQ(m["overall"]["instruction_accuracy"].get<double>(), 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(m["instruction"]["s-press"]["return_ratio"].get<double>(), 0.5);
+  std::ifstream md(dir / "report.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("## Instructions in the shared scenes"), std::string::npos);
+  EXPECT_NE(text.find("| s-open | 15.0 |"), std::string::npos);
+  std::ifstream html(dir / "report.html");
+  const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
+  EXPECT_NE(page.find("Instructions in the shared scenes"), std::string::npos);
+  fs::remove_all(dir);
+}
+
 TEST(WriteReportTest, WritesMetricsMarkdownHtmlAndPlots) {
   const fs::path dir = fs::temp_directory_path() / ("tevir_report_" + std::to_string(::getpid()));
   fs::remove_all(dir);
