@@ -43,4 +43,15 @@ std::map<std::string, TaskParaphrases> LoadParaphrases(const std::string& path, 
   return out;
 }
 
+std::string ParaphraseKey(const std::map<std::string, TaskParaphrases>& para,
+                          const std::string& task, const std::string& instruction) {
+  if (para.count(task)) return task;
+  for (const auto& [key, p] : para) {
+    if (!p.train.empty() && p.train.front() == instruction) return key;
+  }
+  TEVIR_THROW_UNLESS(false, "no paraphrases for task '", task, "' nor for its instruction \"",
+                     instruction, "\"");
+  return "";
+}
+
 }  // namespace tevir

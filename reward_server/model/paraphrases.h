@@ -18,4 +18,12 @@ struct TaskParaphrases {
 /// that appears twice.
 std::map<std::string, TaskParaphrases> LoadParaphrases(const std::string& path, int min_train = 10);
 
+/// The entry of `para` a task learns its instructions from: its own, or else the one whose
+/// first training sentence (the paper's instruction) is `instruction`, the instruction the
+/// task's episodes were collected with. A shared-scene task ("desk-a-drawer-open") speaks its
+/// single-scene task's instruction ("Open a drawer.") and so shares that task's paraphrases and
+/// text class. Throws InvalidArgument naming the task when there is neither.
+std::string ParaphraseKey(const std::map<std::string, TaskParaphrases>& para,
+                          const std::string& task, const std::string& instruction);
+
 }  // namespace tevir

@@ -157,10 +157,11 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   for (const ExpertEpisode& e : episodes) {
     const int i = index_in_task[e.task]++;
     if (i >= options.episodes) continue;
-    const auto& heldout = para.at(e.task).heldout;
+    const TaskParaphrases& p = para.at(ParaphraseKey(para, e.task, e.text));
+    const auto& heldout = p.heldout;
     const std::string text = options.heldout_text && !heldout.empty()
                                  ? heldout[static_cast<size_t>(i) % heldout.size()]
-                                 : para.at(e.task).train.front();
+                                 : p.train.front();
     const auto key = LoadKeyFrames(e, bundle->views(), horizon);
     std::vector<MultiViewLatent> real;
     for (const auto& frame : key) {

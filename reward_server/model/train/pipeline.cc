@@ -92,6 +92,11 @@ struct Pipeline {
   const TrainConfig& config;
   std::ostream& log;
   std::vector<std::string> tasks;
+  /// The paraphrase entry of each task (ParaphraseKey) and the text classes: the distinct
+  /// entries in task order. For single-scene tasks both are the tasks themselves; a
+  /// shared-scene task shares its skill's class.
+  std::map<std::string, std::string> skill;
+  std::vector<std::string> classes;
   fs::path work;
   int steps_this_run = 0;
 
@@ -253,15 +258,15 @@ struct Pipeline {
     fs::create_directories(dir);
     std::vector<std::string> corpus, texts;
     std::vector<int> labels;
-    for (size_t k = 0; k < tasks.size(); ++k) {
-      for (const std::string& s : para.at(tasks[k]).train) {
+    for (size_t k = 0; k < classes.size(); ++k) {
+      for (const std::string& s : para.at(classes[k]).train) {
         corpus.push_back(s);
         texts.push_back(s);
         labels.push_back(static_cast<int>(k));
       }
     }
     TextEncoderConfig tc = config.text;
-    tc.classes = static_cast<int>(tasks.size());
+    tc.classes = static_cast<int>(classes.size());
     WordTokenizer tokenizer = WordTokenizer::Build(corpus);
     if (Done("text")) {
       // The vocabulary the encoder was trained with, not one rebuilt from today's file.
@@ -277,8 +282,8 @@ struct Pipeline {
       losses.push_back(model->TrainStep(texts, labels, StepSeed(config.seed, 3, step)));
     }
     int correct = 0, total = 0, train_correct = 0;
-    for (size_t k = 0; k < tasks.size(); ++k) {
-      for (const std::string& s : para.at(tasks[k]).heldout) {
+    for (size_t k = 0; k < classes.size(); ++k) {
+      for (const std::string& s : para.at(classes[k]).heldout) {
         correct += model->Classify(s) == static_cast<int>(k);
         ++total;
       }
@@ -355,7 +360,9 @@ struct Pipeline {
     u.text_dim = text.dim();
     std::map<std::string, std::vector<std::vector<float>>> embeddings;
     for (const std::string& task : tasks) {
-      for (const std::string& s : para.at(task).train) embeddings[task].push_back(text.Embed(s));
+      for (const std::string& s : para.at(skill.at(task)).train) {
+        embeddings[task].push_back(text.Embed(s));
+      }
     }
     StageState state;
     std::shared_ptr<VideoDiffusion> model;
@@ -416,7 +423,16 @@ struct Pipeline {
     log << "[data] " << episodes.size() << " episodes from " << DataDir() << "\n";
     const auto para = LoadParaphrases(config.paraphrases);
     for (const std::string& task : tasks) {
-      TEVIR_THROW_UNLESS(para.count(task), config.paraphrases, " has no paraphrases for ", task);
+      const auto e = std::find_if(episodes.begin(), episodes.end(),
+                                  [&](const ExpertEpisode& x) { return x.task == task; });
+      try {
+        skill[task] = ParaphraseKey(para, task, e == episodes.end() ? "" : e->text);
+      } catch (const InvalidArgument& error) {
+        TEVIR_THROW_UNLESS(false, config.paraphrases, ": ", error.what());
+      }
+      if (std::find(classes.begin(), classes.end(), skill[task]) == classes.end()) {
+        classes.push_back(skill[task]);
+      }
     }
     auto vq = Encoder(episodes);
     if (!vq) return false;
@@ -476,7 +492,7 @@ struct Pipeline {
         const double c = consecutive[task] / counts[task];
         nlohmann::json weights;
         for (const std::string& v : config.views) weights[v] = 1.0;
-        manifest["tasks"][task] = {{"text", para.at(task).train.front()},
+        manifest["tasks"][task] = {{"text", para.at(skill.at(task)).train.front()},
                                    {"training_episodes", counts[task]},
                                    {"consecutive_key_frame_cosine", c},
                                    {"theta", c},
@@ -498,7 +514,7 @@ struct Pipeline {
                               {"encoder", ReadJson(work / "encoder" / "done.json")},
                               {"text", ReadJson(work / "text" / "done.json")},
                               {"diffusion", ReadJson(work / "diffusion" / "done.json")}};
-      const ModelBundle bundle(manifest, config.views, vq, clips.mean, clips.std, text, tasks,
+      const ModelBundle bundle(manifest, config.views, vq, clips.mean, clips.std, text, classes,
                                video, mean_expert);
       bundle.Save(staged.string());
       MarkDone("bundle", {{"dir", staged.string()}});
@@ -673,7 +689,7 @@ void TrainConfig::Validate() const {
 
 bool RunPipeline(const TrainConfig& config, std::ostream& log) {
   config.Validate();
-  Pipeline p{config, log, {}, fs::path(config.work_dir)};
+  Pipeline p{config, log, {}, {}, {}, fs::path(config.work_dir)};
   fs::create_directories(p.work);
   // A work folder belongs to one recipe: resuming with another would mix two models.
   const fs::path recipe = p.work / "recipe.json";

@@ -55,6 +55,24 @@ TEST(ParaphrasesTest, ShippedFileIsComplete) {
 }
 
 // Malformed files are refused with the file and task named.
+// A task finds its own entry, or the one whose first sentence is its instruction.
+TEST(ParaphrasesTest, KeyOfASharedSceneTaskIsItsSkill) {
+  std::map<std::string, TaskParaphrases> para;
+  para["drawer-open"].train = {"Open a drawer.", "Pull the drawer out."};
+  para["window-close"].train = {"Close a window.", "Shut the window."};
+  EXPECT_EQ(ParaphraseKey(para, "drawer-open", "anything"), "drawer-open");
+  EXPECT_EQ(ParaphraseKey(para, "desk-a-drawer-open", "Open a drawer."), "drawer-open");
+  EXPECT_EQ(ParaphraseKey(para, "desk-a-window-close", "Close a window."), "window-close");
+  // Only the first sentence names the skill; an unknown instruction is an error naming the task.
+  EXPECT_THROW(ParaphraseKey(para, "desk-a-x", "Shut the window."), InvalidArgument);
+  try {
+    ParaphraseKey(para, "desk-z-press", "Press it.");
+    ADD_FAILURE();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("desk-z-press"), std::string::npos);
+  }
+}
+
 TEST(ParaphrasesTest, RefusesBadFiles) {
   const auto dir = std::filesystem::temp_directory_path();
   const std::string path = (dir / ("tevir_para_" + std::to_string(::getpid()) + ".json")).string();

@@ -161,6 +161,25 @@ TEST_F(PipelineTest, InterruptedRunResumesToTheSameModel) {
             b->GeneratePlan(first, "Open a drawer.", o)[5][2]);
 }
 
+// A shared-scene task trains beside its single-scene skill: it speaks the skill's instruction,
+// so it shares the skill's paraphrases and text class, and it keeps its own per-task entry.
+TEST_F(PipelineTest, SharedSceneTaskSharesItsSkillsTextClass) {
+  TrainConfig c = Tiny("shared");
+  c.tasks = {"drawer-open", "desk-a-drawer-open"};
+  c.data_dir.clear();  // its own small dataset, collected by tevir-sim
+  c.episodes = 1;
+  std::ostringstream log;
+  ASSERT_TRUE(RunPipeline(c, log)) << log.str();
+  const auto bundle = ModelBundle::Load(c.out_dir);
+  EXPECT_EQ(bundle->text_classes(), (std::vector<std::string>{"drawer-open"}));
+  const nlohmann::json& tasks = bundle->manifest()["tasks"];
+  EXPECT_EQ(tasks["desk-a-drawer-open"]["text"], "Open a drawer.");
+  EXPECT_EQ(tasks["drawer-open"]["text"], "Open a drawer.");
+  EXPECT_NE(bundle->mean_expert("desk-a-drawer-open"), nullptr);
+  const nlohmann::json metrics = ReadJson(fs::path(c.out_dir) / "card" / "metrics.json");
+  EXPECT_TRUE(metrics["tasks"].contains("desk-a-drawer-open"));
+}
+
 // Calibration suggests a θ per task from expert episodes, within the cosine range, and writes
 // a tasks block the server's config reader accepts.
 TEST_F(PipelineTest, CalibrationWritesServerTasks) {
