@@ -158,19 +158,8 @@ int Train(const rl::RlConfig& config, const PeerOptions& po, const std::string& 
 
   rl::Trainer trainer(config, out, Log);
   const rl::RunSummary s = trainer.Run(
-      [&](int i) -> std::unique_ptr<rl::Environment> {
-        struct Borrowed final : rl::Environment {
-          explicit Borrowed(rl::DdsEnvironment* e) : env(e) {}
-          int state_dim() const override { return env->state_dim(); }
-          int action_dim() const override { return env->action_dim(); }
-          rl::StepOutcome Reset(uint64_t seed) override { return env->Reset(seed); }
-          rl::StepOutcome Step(const std::vector<double>& a) override { return env->Step(a); }
-          double sim_seconds() const override { return env->sim_seconds(); }
-          double reward_seconds() const override { return env->reward_seconds(); }
-          rl::DdsEnvironment* env;
-        };
-        return std::make_unique<Borrowed>(raw[i]);
-      },
+      // The trainer asks once per environment: hand over the ones the peers were awaited with.
+      [&](int i) -> std::unique_ptr<rl::Environment> { return std::move(made.at(static_cast<size_t>(i))); },
       resume, stop);
   nlohmann::json summary = {{"task", config.task},
                             {"mode", rl::RewardModeName(config.mode)},
@@ -220,20 +209,21 @@ int Bench(rl::RlConfig config, const PeerOptions& po, const std::string& envs_li
     if (Train(c, po, dir, false, stop) != 0) return 1;
     const std::vector<rl::EvalRow> rows = rl::ReadMetrics(dir + "/metrics.jsonl");
     const rl::EvalRow& r = rows.back();
-    const double env_total = r.sim_s + r.reward_s + r.act_s + r.throttle_s;
+    const rl::TimeSplit& t = r.time_s;
+    const double env_total = t.env_threads();
     const double train_s = r.env_steps / std::max(r.env_steps_per_s, 1e-9);
     auto pct = [&](double v, double of) { return of > 0 ? 100.0 * v / of : 0.0; };
     std::printf("%5d %10.1f %10.1f %7.1f %7.1f %7.1f %7.1f %8.1f\n", n, r.env_steps_per_s,
-                r.updates / train_s, pct(r.sim_s, env_total), pct(r.reward_s, env_total),
-                pct(r.act_s, env_total), pct(r.throttle_s, env_total), pct(r.learn_s, train_s));
+                r.updates / train_s, pct(t.sim, env_total), pct(t.reward, env_total),
+                pct(t.act, env_total), pct(t.throttle, env_total), pct(t.learn, train_s));
     results.push_back(
         {{"envs", n},
          {"env_steps_per_s", r.env_steps_per_s},
          {"updates_per_s", r.updates / train_s},
          {"train_s", train_s},
          {"env_thread_s",
-          {{"sim", r.sim_s}, {"reward", r.reward_s}, {"act", r.act_s}, {"throttle", r.throttle_s}}},
-         {"learner_s", r.learn_s}});
+          {{"sim", t.sim}, {"reward", t.reward}, {"act", t.act}, {"throttle", t.throttle}}},
+         {"learner_s", t.learn}});
   }
   std::ofstream(out + "/bench.json") << results.dump(1) << "\n";
   std::printf(

@@ -61,8 +61,8 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
                 "Time (s, summed over environment threads): sim %.0f, waiting for rewards %.0f, "
                 "acting %.0f, waiting for the learner %.0f; learner updates %.0f.\n",
                 last.env_steps_per_s, last.updates_per_s, static_cast<long long>(last.dropped),
-                static_cast<long long>(last.lost_episodes), last.sim_s, last.reward_s, last.act_s,
-                last.throttle_s, last.learn_s);
+                static_cast<long long>(last.lost_episodes), last.time_s.sim, last.time_s.reward,
+                last.time_s.act, last.time_s.throttle, last.time_s.learn);
   md << line;
 }
 

@@ -50,66 +50,6 @@ void SetRngState(std::mt19937_64* rng, const std::string& state) {
   TEVIR_THROW_UNLESS(!in.fail(), "the checkpoint's RNG state is corrupt");
 }
 
-json RowJson(const EvalRow& r) {
-  return json{{"env_steps", r.env_steps},
-              {"updates", r.updates},
-              {"episodes", r.episodes},
-              {"success_rate", r.success_rate},
-              {"tevir_return", r.tevir_return},
-              {"shaped_return", r.shaped_return},
-              {"mode_return", r.mode_return},
-              {"final_m", r.final_m},
-              {"full_unlock_step", r.full_unlock_step},
-              {"dist_mean", r.dist_mean},
-              {"prog_mean", r.prog_mean},
-              {"wall_s", r.wall_s},
-              {"env_steps_per_s", r.env_steps_per_s},
-              {"updates_per_s", r.updates_per_s},
-              {"alpha", r.alpha},
-              {"critic_loss", r.critic_loss},
-              {"entropy", r.entropy},
-              {"dropped", r.dropped},
-              {"lost_episodes", r.lost_episodes},
-              {"time_s",
-               {{"sim", r.sim_s},
-                {"reward", r.reward_s},
-                {"act", r.act_s},
-                {"throttle", r.throttle_s},
-                {"learn", r.learn_s}}}};
-}
-
-EvalRow RowFromJson(const json& j) {
-  EvalRow r;
-  r.env_steps = j.at("env_steps").get<int64_t>();
-  r.updates = j.value("updates", int64_t{0});
-  r.episodes = j.value("episodes", 0);
-  r.success_rate = j.at("success_rate").get<double>();
-  r.tevir_return = j.value("tevir_return", 0.0);
-  r.shaped_return = j.value("shaped_return", 0.0);
-  r.mode_return = j.value("mode_return", 0.0);
-  r.final_m = j.value("final_m", 0.0);
-  r.full_unlock_step = j.value("full_unlock_step", 0.0);
-  r.dist_mean = j.value("dist_mean", 0.0);
-  r.prog_mean = j.value("prog_mean", 0.0);
-  r.wall_s = j.value("wall_s", 0.0);
-  r.env_steps_per_s = j.value("env_steps_per_s", 0.0);
-  r.updates_per_s = j.value("updates_per_s", 0.0);
-  r.alpha = j.value("alpha", 0.0);
-  r.critic_loss = j.value("critic_loss", 0.0);
-  r.entropy = j.value("entropy", 0.0);
-  r.dropped = j.value("dropped", int64_t{0});
-  r.lost_episodes = j.value("lost_episodes", int64_t{0});
-  if (j.contains("time_s")) {
-    const json& t = j["time_s"];
-    r.sim_s = t.value("sim", 0.0);
-    r.reward_s = t.value("reward", 0.0);
-    r.act_s = t.value("act", 0.0);
-    r.throttle_s = t.value("throttle", 0.0);
-    r.learn_s = t.value("learn", 0.0);
-  }
-  return r;
-}
-
 // What a run's checkpoint must agree with to be resumed.
 json Identity(const RlConfig& c, int state_dim, int action_dim) {
   return json{{"task", c.task},
@@ -141,7 +81,7 @@ std::vector<EvalRow> ReadMetrics(const std::string& path) {
   while (std::getline(in, line)) {
     if (line.empty()) continue;
     try {
-      rows.push_back(RowFromJson(json::parse(line)));
+      rows.push_back(json::parse(line).get<EvalRow>());
     } catch (const std::exception& e) {
       TEVIR_THROW_UNLESS(false, "'", path, "' line ", rows.size() + 1,
                          " is not a metrics row: ", e.what());
@@ -195,8 +135,7 @@ struct Trainer::Impl {
   int64_t busy_retries = 0;
   // Welford statistics of the composed rewards added (for normalize_reward).
   double reward_count = 0.0, reward_mean = 0.0, reward_m2 = 0.0;
-  // Time split (seconds, over resumes).
-  double sim_s = 0.0, reward_s = 0.0, act_s = 0.0, throttle_s = 0.0, learn_s = 0.0;
+  TimeSplit time;  // over resumes
   double wall_before = 0.0;  // wall seconds of earlier sessions of this run
   double train_s_before = 0.0;
   UpdateStats last_stats;
@@ -312,7 +251,7 @@ struct Trainer::Impl {
                  TargetUpdates() - updates <=
                      static_cast<int64_t>(config.utd * config.learner_slack_steps);
         });
-        throttle_s += Since(t0);
+        time.throttle += Since(t0);
         random = env_steps < config.random_steps || policy == nullptr;
         pi = policy;
       }
@@ -330,7 +269,7 @@ struct Trainer::Impl {
       std::vector<double> s2 = Feature(out.state, m);
       {
         std::lock_guard<std::mutex> lock(mutex);
-        act_s += act;
+        time.act += act;
         ++env_steps;
         busy_retries += out.busy_retries;
         if (out.rewarded) {
@@ -353,8 +292,8 @@ struct Trainer::Impl {
       s = std::move(s2);
     }
     std::lock_guard<std::mutex> lock(mutex);
-    sim_s += env->sim_seconds() - env_sim0;
-    reward_s += env->reward_seconds() - env_rew0;
+    time.sim += env->sim_seconds() - env_sim0;
+    time.reward += env->reward_seconds() - env_rew0;
     // An episode cut short (or ended by the bridge before max_episode_steps) gives back the
     // steps it had claimed.
     env_steps_claimed -= std::max(0, config.max_episode_steps - steps);
@@ -463,17 +402,13 @@ struct Trainer::Impl {
     r.wall_s = wall_s();
     const double ts = train_s();
     r.env_steps_per_s = ts > 0 ? env_steps / ts : 0.0;
-    r.updates_per_s = learn_s > 0 ? updates / learn_s : 0.0;
+    r.updates_per_s = time.learn > 0 ? updates / time.learn : 0.0;
     r.alpha = last_stats.alpha;
     r.critic_loss = last_stats.critic_loss;
     r.entropy = last_stats.entropy;
     r.dropped = dropped_total;
     r.lost_episodes = lost_episodes;
-    r.sim_s = sim_s;
-    r.reward_s = reward_s;
-    r.act_s = act_s;
-    r.throttle_s = throttle_s;
-    r.learn_s = learn_s;
+    r.time_s = time;
     rows.push_back(r);
     const bool finished = env_steps_claimed >= config.env_steps;
     const bool checkpoint = finished || env_steps >= next_checkpoint_at;
@@ -481,7 +416,7 @@ struct Trainer::Impl {
     lock.unlock();
     {
       std::ofstream out(metrics_path(), std::ios::app);
-      out << RowJson(r).dump() << "\n";
+      out << json(r).dump() << "\n";
     }
     lock.lock();
     ++metrics_rows;
@@ -522,7 +457,7 @@ struct Trainer::Impl {
                   {"lost_episodes", lost_episodes},
                   {"busy_retries", busy_retries},
                   {"reward_stats", {reward_count, reward_mean, reward_m2}},
-                  {"time_s", {sim_s, reward_s, act_s, throttle_s, learn_s}},
+                  {"time_s", {time.sim, time.reward, time.act, time.throttle, time.learn}},
                   {"wall_s", wall_s()},
                   {"train_s", train_s()},
                   {"sample_rng", RngState(sample_rng)},
@@ -589,11 +524,11 @@ struct Trainer::Impl {
     reward_mean = stats.at(1);
     reward_m2 = stats.at(2);
     const auto t = state["time_s"].get<std::vector<double>>();
-    sim_s = t.at(0);
-    reward_s = t.at(1);
-    act_s = t.at(2);
-    throttle_s = t.at(3);
-    learn_s = t.at(4);
+    time.sim = t.at(0);
+    time.reward = t.at(1);
+    time.act = t.at(2);
+    time.throttle = t.at(3);
+    time.learn = t.at(4);
     wall_before = state["wall_s"].get<double>();
     train_s_before = state["train_s"].get<double>();
     SetRngState(&sample_rng, state["sample_rng"].get<std::string>());
@@ -609,7 +544,7 @@ struct Trainer::Impl {
     rows = all;
     {
       std::ofstream out(metrics_path(), std::ios::trunc);
-      for (const EvalRow& r : rows) out << RowJson(r).dump() << "\n";
+      for (const EvalRow& r : rows) out << json(r).dump() << "\n";
     }
     last_stats.alpha = agent->alpha();
     return true;
@@ -700,7 +635,7 @@ struct Trainer::Impl {
           snapshot = std::make_shared<PolicySnapshot>(agent->Snapshot());
         }
         lock.lock();
-        learn_s += dt;
+        time.learn += dt;
         ++updates;
         last_stats = stats;
         if (snapshot) policy = std::move(snapshot);

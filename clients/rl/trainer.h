@@ -8,10 +8,20 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "clients/rl/environment.h"
 #include "clients/rl/rl_config.h"
 
 namespace tevir::rl {
+
+/// Where a run's time went so far, in seconds: summed over the environment threads (the sim,
+/// waiting for rewards, acting, waiting for the learner) and on the learner thread (updates).
+struct TimeSplit {
+  double sim = 0.0, reward = 0.0, act = 0.0, throttle = 0.0, learn = 0.0;
+  double env_threads() const { return sim + reward + act + throttle; }
+};
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TimeSplit, sim, reward, act, throttle, learn)
 
 /// One deterministic evaluation (the actor's mean action) on the held-out seeds, as a row of
 /// metrics.jsonl.
@@ -36,10 +46,14 @@ struct EvalRow {
   double entropy = 0.0;
   int64_t dropped = 0;        ///< transitions dropped so far (no OK Reward)
   int64_t lost_episodes = 0;  ///< training episodes ended early because the server was gone
-  /// Where time went so far, seconds summed over the environment threads (sim, waiting for
-  /// rewards, acting, waiting for the learner) and on the learner thread (updates).
-  double sim_s = 0.0, reward_s = 0.0, act_s = 0.0, throttle_s = 0.0, learn_s = 0.0;
+  TimeSplit time_s;
 };
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(EvalRow, env_steps, updates, episodes,
+                                                success_rate, tevir_return, shaped_return,
+                                                mode_return, final_m, full_unlock_step, dist_mean,
+                                                prog_mean, wall_s, env_steps_per_s, updates_per_s,
+                                                alpha, critic_loss, entropy, dropped,
+                                                lost_episodes, time_s)
 
 /// What a finished (or stopped) run reports.
 struct RunSummary {
