@@ -1,7 +1,7 @@
 #include "clients/eval/inside_episode.h"
 
 #include "clients/eval/robustness.h"
-#include "reward_server/core/key_frames.h"
+#include "reward_server/core/episode_metrics.h"
 
 namespace tevir::eval {
 
@@ -20,22 +20,17 @@ void MeasureLatents(const ImageEncoder& encoder, const EpisodeRecord& record, bo
   }
   const std::vector<std::vector<RgbImage>> frames(record.frames.begin(),
                                                   record.frames.begin() + success_step + 1);
-  const std::vector<MultiViewLatent> latents = EncodeFrames(encoder, frames);
-  const ViewRange range = MeasureViewRange(latents, success_step);
+  std::vector<std::array<double, 3>> hand;
+  for (int t = 0; t <= success_step; ++t) hand.push_back(record.steps[static_cast<size_t>(t)].hand);
+  // The plan as the server published it: decoded frames, encoded again (frame 0 included,
+  // though only h >= 1 are samples).
+  const PlanImages plan = PlanFrames(record.plan);
+  const std::vector<MultiViewLatent> plan_latents =
+      plan.empty() ? std::vector<MultiViewLatent>{} : EncodeFrames(encoder, plan);
+  const ViewRange range = AddExpertEpisode(EncodeFrames(encoder, frames), hand, success_step,
+                                           plan_latents, held_out, group, probe);
   summary->range_first_to_success = range.first_to_success;
   summary->range_neighbours = range.neighbours;
-  for (int t = 0; t <= success_step; t += 2) {
-    probe->AddReal(latents[static_cast<size_t>(t)], record.steps[static_cast<size_t>(t)].hand,
-                   held_out, group);
-  }
-  const PlanImages plan = PlanFrames(record.plan);
-  if (plan.empty()) return;
-  const std::vector<int> key = KeyFrameIndices(success_step, static_cast<int>(plan.size()));
-  const std::vector<std::vector<RgbImage>> generated(plan.begin() + 1, plan.end());
-  const std::vector<MultiViewLatent> plan_latents = EncodeFrames(encoder, generated);
-  for (size_t h = 1; h < plan.size(); ++h) {
-    probe->AddPlan(plan_latents[h - 1], record.steps[static_cast<size_t>(key[h])].hand);
-  }
 }
 
 }  // namespace tevir::eval

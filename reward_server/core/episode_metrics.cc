@@ -186,4 +186,22 @@ HandProbeSet::Result HandProbeSet::Evaluate() const {
   return out;
 }
 
+ViewRange AddExpertEpisode(const std::vector<MultiViewLatent>& latents,
+                           const std::vector<std::array<double, 3>>& hand, int success_step,
+                           const std::vector<MultiViewLatent>& plan, bool held_out, uint64_t group,
+                           HandProbeSet* probe) {
+  ViewRange range = MeasureViewRange(latents, success_step);
+  TEVIR_THROW_UNLESS(hand.size() > static_cast<size_t>(success_step), "hand positions for ",
+                     hand.size(), " steps, the episode succeeded at step ", success_step);
+  for (int t = 0; t <= success_step; t += 2) {
+    probe->AddReal(latents[static_cast<size_t>(t)], hand[static_cast<size_t>(t)], held_out, group);
+  }
+  if (plan.empty()) return range;
+  const std::vector<int> key = KeyFrameIndices(success_step, static_cast<int>(plan.size()));
+  for (size_t h = 1; h < plan.size(); ++h) {
+    probe->AddPlan(plan[h], hand[static_cast<size_t>(key[h])]);
+  }
+  return range;
+}
+
 }  // namespace tevir

@@ -122,4 +122,16 @@ class HandProbeSet {
   std::vector<Row> rows_;
 };
 
+/// What one successful expert episode adds to the metrics inside an episode: its range
+/// (MeasureViewRange up to `success_step` T) and the hand probe's samples, every second real
+/// frame (t = 0, 2, .. <= T; fitting or held out, in `group`) and each generated plan frame
+/// h = 1..H−1 against the expert's hand at its key frame step (KeyFrameIndices(T, H)).
+/// `latents` and `hand` cover steps 0..T at least; `plan` holds the H plan latents (frame 0,
+/// the observation, is not a sample) or is empty. Throws InvalidArgument as MeasureViewRange
+/// does, or when `hand` is shorter than T + 1.
+ViewRange AddExpertEpisode(const std::vector<MultiViewLatent>& latents,
+                           const std::vector<std::array<double, 3>>& hand, int success_step,
+                           const std::vector<MultiViewLatent>& plan, bool held_out, uint64_t group,
+                           HandProbeSet* probe);
+
 }  // namespace tevir

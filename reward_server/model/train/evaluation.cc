@@ -14,7 +14,6 @@
 #include "reward_server/core/check.h"
 #include "reward_server/core/episode_metrics.h"
 #include "reward_server/core/episode_reward.h"
-#include "reward_server/core/key_frames.h"
 #include "reward_server/core/similarity.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/paraphrases.h"
@@ -203,7 +202,9 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
       std::vector<MultiViewLatent> z;
       for (const auto& frame : frames) z.push_back(bundle->EncodeViews(Pointers(frame)));
       Inside& in = inside[e.task];
-      const ViewRange range = MeasureViewRange(z, e.success_step);
+      const bool held_out = i % 2 == 1;
+      const ViewRange range = AddExpertEpisode(z, LoadHandTrajectory(e), e.success_step, plan,
+                                               held_out, held_out ? 0 : fit_episodes++, &probe);
       in.first_to_success.resize(range.first_to_success.size(), 0.0);
       in.neighbours.resize(range.neighbours.size(), 0.0);
       for (size_t v = 0; v < range.neighbours.size(); ++v) {
@@ -226,16 +227,6 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
       const UnlockTiming u = MeasureUnlockTiming(m, horizon, e.success_step);
       in.errors.push_back(u.error);
       in.ratios.insert(in.ratios.end(), u.ratios.begin(), u.ratios.end());
-      const auto hand = LoadHandTrajectory(e);
-      const bool held_out = i % 2 == 1;
-      const uint64_t group = held_out ? 0 : fit_episodes++;
-      for (int t = 0; t <= e.success_step; t += 2) {
-        probe.AddReal(z[static_cast<size_t>(t)], hand[static_cast<size_t>(t)], held_out, group);
-      }
-      const std::vector<int> key_steps = KeyFrameIndices(e.success_step, horizon);
-      for (int h = 1; h < horizon; ++h) {
-        probe.AddPlan(plan[static_cast<size_t>(h)], hand[static_cast<size_t>(key_steps[h])]);
-      }
     }
     if (i == 0) {
       WriteContactSheet((fs::path(options.out_dir) / ("contact-" + e.task + ".png")).string(),

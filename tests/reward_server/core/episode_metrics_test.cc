@@ -157,5 +157,33 @@ TEST(EpisodeMetricsTest, HandProbeSetSeparatesInformativeFromBlindFrames) {
   EXPECT_THROW(set.AddPlan({Eigen::VectorXf::Zero(3)}, {0, 0, 0}), InvalidArgument);
 }
 
+// One expert episode adds its range and the probe's samples: every second real frame up to
+// the success (T = 6: t = 0, 2, 4, 6) and the plan's frames 1..H−1 (H = 4), each against the
+// hand at its key frame step; a plan-less episode adds real frames only.
+TEST(EpisodeMetricsTest, AddExpertEpisodeSamplesRealAndPlanFrames) {
+  std::vector<MultiViewLatent> latents;
+  std::vector<std::array<double, 3>> hand;
+  for (int t = 0; t < 8; ++t) {
+    Eigen::VectorXf v(2);
+    v << 1.0f, static_cast<float>(t);
+    latents.push_back({v});
+    hand.push_back({static_cast<double>(t), 0, 0});
+  }
+  const std::vector<MultiViewLatent> plan(latents.begin(), latents.begin() + 4);
+  HandProbeSet probe;
+  const ViewRange r = AddExpertEpisode(latents, hand, 6, plan, false, 0, &probe);
+  EXPECT_EQ(r.first_to_success.size(), 1u);
+  EXPECT_DOUBLE_EQ(r.first_to_success[0], MeasureViewRange(latents, 6).first_to_success[0]);
+  EXPECT_EQ(probe.size(), 4u + 3u);
+  HandProbeSet real_only;
+  AddExpertEpisode(latents, hand, 6, {}, true, 0, &real_only);
+  EXPECT_EQ(real_only.size(), 4u);
+  // Too few hand positions for the success step.
+  EXPECT_THROW(AddExpertEpisode(latents, std::vector<std::array<double, 3>>(hand.begin(),
+                                                                            hand.begin() + 5),
+                                6, plan, false, 0, &probe),
+               InvalidArgument);
+}
+
 }  // namespace
 }  // namespace tevir
