@@ -137,13 +137,24 @@ const std::vector<std::string>& SharedSceneTaskNames() {
   return kNames;
 }
 
-std::string SharedSceneOf(const std::string& task) {
+namespace {
+
+// The scene and the single-scene task of a shared-scene task's name; {nullptr, nullptr} for
+// any other name.
+std::pair<const SceneSpec*, const char*> Find(const std::string& task) {
   for (const SceneSpec& scene : Scenes()) {
     for (const char* t : scene.tasks) {
-      if (task == SharedName(scene, t)) return scene.name;
+      if (task == SharedName(scene, t)) return {&scene, t};
     }
   }
-  return "";
+  return {nullptr, nullptr};
+}
+
+}  // namespace
+
+std::string SharedSceneOf(const std::string& task) {
+  const auto [scene, skill] = Find(task);
+  return scene ? scene->name : "";
 }
 
 std::vector<std::string> SceneTasks(const std::string& scene_name) {
@@ -157,23 +168,13 @@ std::vector<std::string> SceneTasks(const std::string& scene_name) {
 }
 
 std::string TaskSkill(const std::string& task) {
-  for (const SceneSpec& scene : Scenes()) {
-    for (const char* t : scene.tasks) {
-      if (task == SharedName(scene, t)) return t;
-    }
-  }
-  return task;
+  const auto [scene, skill] = Find(task);
+  return scene ? skill : task;
 }
 
 std::unique_ptr<Task> MakeSharedSceneTask(const std::string& name) {
-  for (const SceneSpec& scene : Scenes()) {
-    for (const char* t : scene.tasks) {
-      if (name == SharedName(scene, t)) {
-        return std::make_unique<SharedSceneTask>(scene, MakeTask(t));
-      }
-    }
-  }
-  return nullptr;
+  const auto [scene, skill] = Find(name);
+  return scene ? std::make_unique<SharedSceneTask>(*scene, MakeTask(skill)) : nullptr;
 }
 
 }  // namespace tevir::sim
