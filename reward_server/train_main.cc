@@ -26,10 +26,10 @@
 
 namespace {
 
-// "all" (or nothing) keeps the recipe's tasks: for `run` the eleven single-scene tasks (the
-// default bundle's recipe; tevir-sim's "single"), for eval and calibrate the bundle's own.
-// Other lists ("shared", "single", names) go on to where names are checked: tevir-sim when
-// it collects, the dataset or the bundle otherwise.
+// For eval and calibrate, "all" (or nothing) means the bundle's own tasks. Other lists
+// ("shared", "single", names) go on to where names are checked: tevir-sim when it collects,
+// the dataset or the bundle otherwise. `run` passes its list on as given (a group such as
+// "all" or "single" goes to tevir-sim collect), and without --tasks keeps the recipe's.
 std::vector<std::string> ParseTasks(const std::string& spec) {
   if (spec.empty() || spec == "all") return {};
   return tevir::SplitList(spec);
@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   auto* run = app.add_subcommand("run", "train a bundle (resumable)");
   std::string work, out, data, tasks, paraphrases = "models/text/paraphrases.json";
   bool tiny = false;
+  std::string recipe = "default";
   int64_t seed = -1, vq_steps = -1, diffusion_steps = -1, episodes = -1, eval_episodes = -1,
           stop_after = -1;
   run->add_option("--work", work, "checkpoints and stage outputs")->required();
@@ -52,6 +53,8 @@ int main(int argc, char** argv) {
   run->add_option("--tasks", tasks, "all or a comma-separated list");
   run->add_option("--paraphrases", paraphrases, "instructions file");
   run->add_flag("--tiny", tiny, "the seconds-long preset for tests");
+  run->add_option("--recipe", recipe, "v1, v2 or default (the shipped bundle's)")
+      ->check(CLI::IsMember({"v1", "v2", "default"}));
   run->add_option("--seed", seed, "training seed");
   run->add_option("--episodes", episodes, "expert episodes per task to collect");
   run->add_option("--encoder-steps", vq_steps, "image autoencoder steps");
@@ -68,6 +71,11 @@ int main(int argc, char** argv) {
   eval->add_option("--out", eo.out_dir, "output folder")->required();
   eval->add_option("--first-seed", eo.first_seed, "first held-out seed");
   eval->add_option("--episodes", eo.episodes, "episodes per task");
+  eval->add_option("--calibration", eo.calibration,
+                   "a calibrate run's calibration.json: its θ replace the manifest's");
+  bool single_theta = false;
+  eval->add_flag("--single-theta", single_theta,
+                 "with --calibration: one θ per task, not the per-frame θ_h");
   eval->add_option("--tasks", eval_tasks, "all or a comma-separated list");
   eval->add_option("--data", eo.data_dir, "an existing dataset of the held-out seeds");
   eval->add_option("--paraphrases", eo.paraphrases, "instructions file");
@@ -89,17 +97,23 @@ int main(int argc, char** argv) {
   cal->add_option("--first-seed", co.first_seed, "first seed of the expert episodes");
   cal->add_option("--episodes", co.episodes, "episodes per task");
   cal->add_option("--tasks", cal_tasks, "all or a comma-separated list");
+  cal->add_option("--key-quantile", co.key_quantile,
+                  "θ_h: this quantile of the similarity to frame h by its key frame's step");
+  cal->add_option("--reach-quantile", co.reach_quantile,
+                  "θ_h is capped at this quantile of frame h's reach (0: the lowest) ...");
+  cal->add_option("--reach-margin", co.reach_margin, "... minus this margin");
   cal->add_option("--data", co.data_dir, "an existing expert dataset");
 
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run) {
-      tevir::TrainConfig c = tiny ? tevir::TrainConfig::Tiny() : tevir::TrainConfig::Default();
+      tevir::TrainConfig c =
+          tiny ? tevir::TrainConfig::Tiny() : tevir::TrainConfig::Named(recipe);
       c.work_dir = work;
       c.out_dir = out;
       c.data_dir = data;
       c.paraphrases = paraphrases;
-      if (!tasks.empty()) c.tasks = ParseTasks(tasks);
+      if (!tasks.empty()) c.tasks = tevir::SplitList(tasks);
       if (seed >= 0) c.seed = static_cast<uint64_t>(seed);
       if (episodes > 0) c.episodes = static_cast<int>(episodes);
       if (vq_steps > 0) c.vq_steps = static_cast<int>(vq_steps);
@@ -115,6 +129,7 @@ int main(int argc, char** argv) {
     }
     if (*eval) {
       eo.tasks = ParseTasks(eval_tasks);
+      eo.per_frame_theta = !single_theta;
       eo.heldout_text = !train_text;
       tevir::EvaluateBundle(eo, std::cout);
       std::cout << "metrics in " << eo.out_dir << "/metrics.json\n";

@@ -10,6 +10,10 @@ namespace tevir {
 
 void RewardParams::Validate() const {
   TEVIR_THROW_UNLESS(std::isfinite(theta), "theta must be finite, got ", theta);
+  for (size_t h = 0; h < theta_frames.size(); ++h) {
+    TEVIR_THROW_UNLESS(std::isfinite(theta_frames[h]), "theta_frames[", h,
+                       "] must be finite, got ", theta_frames[h]);
+  }
   TEVIR_THROW_UNLESS(std::isfinite(alpha) && alpha >= 0.0, "alpha must be finite and >= 0, got ",
                      alpha);
   TEVIR_THROW_UNLESS(std::isfinite(beta) && beta >= 0.0, "beta must be finite and >= 0, got ",
@@ -22,6 +26,9 @@ EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, R
   views_.Validate();
   params_.Validate();
   TEVIR_THROW_UNLESS(!plan_.empty(), "a plan needs H >= 1 frames");
+  TEVIR_THROW_UNLESS(params_.theta_frames.empty() || params_.theta_frames.size() == plan_.size(),
+                     "theta_frames has ", params_.theta_frames.size(), " values, the plan has H = ",
+                     plan_.size(), " frames");
   for (size_t h = 0; h < plan_.size(); ++h) {
     TEVIR_THROW_UNLESS(static_cast<int>(plan_[h].size()) == views_.size(), "plan frame ", h,
                        " has ", plan_[h].size(), " views, expected ", views_.size());
@@ -72,7 +79,8 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   // Progress: α h* plus the success term (indicator on the final frame, or the sparse reward).
   out.used_sparse = params_.use_sparse && sparse.has_value();
   const double success =
-      out.used_sparse ? *sparse : (out.final_similarity > params_.theta ? 1.0 : 0.0);
+      out.used_sparse ? *sparse
+                      : (out.final_similarity > params_.ThetaAt(horizon_h - 1) ? 1.0 : 0.0);
   out.prog = params_.alpha * out.h_star + success;
 
   // Exploration: β · novelty, skipped entirely when β is 0.
@@ -82,7 +90,7 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   out.total = out.dist + out.prog + out.expl;
 
   // Unlock the next plan frame once the farthest unlocked one is reached.
-  if (sim_last_unlocked >= params_.theta && m_ < horizon_h) ++m_;
+  if (sim_last_unlocked >= params_.ThetaAt(m_ - 1) && m_ < horizon_h) ++m_;
   return out;
 }
 

@@ -27,6 +27,8 @@ struct RewardComponents {
 /// Per step: h* = argmax_{h < M_t} σ(z_t, ẑ_h); r_dist = σ(z_t, ẑ_{h*});
 /// r_prog = α h* + 1[σ(z_t, ẑ_{H-1}) > θ], or α h* + r_spar under TeViR+;
 /// r_expl = β · novelty; then, if σ(z_t, ẑ_{M_t-1}) >= θ and M_t < H, M_{t+1} = M_t + 1.
+/// With per-frame thresholds (RewardParams::theta_frames) the unlock test uses θ_{M_t−1} and
+/// the success term θ_{H−1}.
 ///
 /// Not thread-safe: one episode is stepped by one thread at a time.
 class EpisodeReward {

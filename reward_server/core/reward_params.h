@@ -1,6 +1,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace tevir {
 
@@ -8,12 +9,21 @@ namespace tevir {
 struct RewardParams {
   /// Similarity threshold θ that unlocks the next plan frame and gates the success bonus.
   double theta = 0.8;
+  /// θ_h per plan frame h = 0..H−1 in place of θ (model v2, docs/reward.md): frame h + 1
+  /// unlocks once σ(z_t, ẑ_h) ≥ θ_h, and the success term uses θ_{H−1}. Empty: θ for every
+  /// frame (the paper's rule). When set it must hold H values.
+  std::vector<double> theta_frames;
   /// Progress weight α per unlocked plan frame index.
   double alpha = 0.125;
   /// Exploration weight β on the normalised RND error (0 disables the term).
   double beta = 0.0;
   /// TeViR+: use the observation's sparse reward in place of the final-frame indicator.
   bool use_sparse = false;
+
+  /// The threshold of plan frame h: theta_frames[h] when set, θ otherwise.
+  double ThetaAt(int h) const {
+    return theta_frames.empty() ? theta : theta_frames[static_cast<size_t>(h)];
+  }
 
   /// Throws InvalidArgument unless every value is finite, alpha >= 0 and beta >= 0.
   void Validate() const;

@@ -354,6 +354,10 @@ std::vector<MultiViewLatent> ModelBundle::GeneratePlan(const MultiViewLatent& fi
   return plan;
 }
 
+std::vector<std::string> ModelBundle::task_names() const {
+  return manifest_.at("mean_expert").at("tasks").get<std::vector<std::string>>();
+}
+
 const std::vector<MultiViewLatent>* ModelBundle::mean_expert(const std::string& task) const {
   auto it = mean_expert_.find(task);
   return it == mean_expert_.end() ? nullptr : &it->second;

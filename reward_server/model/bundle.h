@@ -69,8 +69,11 @@ class ModelBundle {
   SampleOptions default_sampling() const;
   /// The task's mean expert key frames over the training data (a baseline), or nullptr.
   const std::vector<MultiViewLatent>* mean_expert(const std::string& task) const;
-  /// The tasks the text encoder was trained on, in class order.
+  /// The text encoder's classes, in class order: the skills it was trained on (a shared-scene
+  /// task shares its skill's class, docs/model.md).
   const std::vector<std::string>& text_classes() const { return text_classes_; }
+  /// The tasks the bundle was trained on (the manifest's mean_expert.tasks), in training order.
+  std::vector<std::string> task_names() const;
   const LearnedTextEncoder& text_encoder() const { return *text_; }
   const VideoDiffusion& video() const { return *video_; }
   const VqAutoencoder& autoencoder() const { return *encoder_; }

@@ -301,6 +301,12 @@ int64_t VideoDiffusion::parameter_count() const {
 }
 
 double VideoDiffusion::TrainStep(const VideoBatch& batch, uint64_t seed) {
+  return TrainStep(batch, seed, diffusion_.ema_decay);
+}
+
+double VideoDiffusion::TrainStep(const VideoBatch& batch, uint64_t seed, double ema_decay) {
+  TEVIR_THROW_UNLESS(ema_decay >= 0 && ema_decay < 1, "ema_decay must be in [0, 1), got ",
+                     ema_decay);
   CheckBatch(batch, unet_);
   impl_->net->train();
   auto loss = impl_->LossOf(impl_->net, batch, unet_, diffusion_, seed);
@@ -308,7 +314,7 @@ double VideoDiffusion::TrainStep(const VideoBatch& batch, uint64_t seed) {
   loss.backward();
   torch::nn::utils::clip_grad_norm_(impl_->net->parameters(), 1.0);
   impl_->optimizer.step();
-  impl_->CopyToEma(diffusion_.ema_decay);
+  impl_->CopyToEma(ema_decay);
   return loss.item<double>();
 }
 

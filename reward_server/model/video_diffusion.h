@@ -72,6 +72,9 @@ class VideoDiffusion {
   /// One Adam step on the v-prediction MSE of `batch`, with timesteps, noise and text dropout
   /// drawn from `seed`; updates the averaged weights; returns the loss.
   double TrainStep(const VideoBatch& batch, uint64_t seed);
+  /// The same with this step's EMA decay in place of the config's (a warm-up schedule);
+  /// `ema_decay` must be in [0, 1).
+  double TrainStep(const VideoBatch& batch, uint64_t seed, double ema_decay);
   /// The loss of `batch` under the averaged weights, without training (same draws for a seed).
   double Loss(const VideoBatch& batch, uint64_t seed) const;
 

@@ -3,6 +3,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 
@@ -207,16 +208,32 @@ std::vector<RgbImage> VqAutoencoder::Decode(const std::vector<Eigen::VectorXf>& 
   return out;
 }
 
-VqLosses VqAutoencoder::TrainStep(const std::vector<const RgbImage*>& batch) {
+VqLosses VqAutoencoder::TrainStep(const std::vector<const RgbImage*>& batch,
+                                  const std::vector<const RgbImage*>& reference,
+                                  double moving_weight) {
+  TEVIR_THROW_UNLESS(std::isfinite(moving_weight) && moving_weight >= 0,
+                     "moving_weight must be finite and >= 0, got ", moving_weight);
+  TEVIR_THROW_UNLESS(moving_weight == 0 || reference.size() == batch.size(), "moving_weight ",
+                     moving_weight, " needs one reference image per batch image (", batch.size(),
+                     "), got ", reference.size());
   VqNet& net = *impl_->net;
   auto x = ToTensor(batch, config_.image_size);
   auto z_e = net.encoder->forward(x);
   RestartCodes(net, z_e.detach(), net.Nearest(z_e.detach()));
   auto [z_q, e] = net.Quantize(z_e);
-  auto reconstruction = torch::mse_loss(net.Decode(z_q), x);
+  auto decoded = net.Decode(z_q);
+  auto reconstruction = torch::mse_loss(decoded, x);
+  auto weighted = reconstruction;
+  if (moving_weight > 0) {
+    auto ref = ToTensor(reference, config_.image_size);
+    auto moving = ((x - ref).abs().amax(1, /*keepdim=*/true) > kMovingThreshold)
+                      .to(torch::kFloat32);
+    auto w = 1.0 + moving_weight * moving;  // [B, 1, S, S], broadcast over channels
+    weighted = (w * (decoded - x).pow(2)).sum() / (w.sum() * x.size(1));
+  }
   auto codebook = torch::mse_loss(e, z_e.detach());
   auto commitment = torch::mse_loss(z_e, e.detach());
-  auto total = reconstruction + codebook + config_.commitment * commitment;
+  auto total = weighted + codebook + config_.commitment * commitment;
   impl_->optimizer.zero_grad();
   total.backward();
   impl_->optimizer.step();

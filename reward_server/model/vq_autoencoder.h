@@ -55,8 +55,17 @@ class VqAutoencoder {
   std::vector<Eigen::VectorXf> Encode(const std::vector<const RgbImage*>& images) const;
   /// Images decoded from latents of latent_dim().
   std::vector<RgbImage> Decode(const std::vector<Eigen::VectorXf>& latents) const;
-  /// One Adam step on `batch`; returns its losses.
-  VqLosses TrainStep(const std::vector<const RgbImage*>& batch);
+  /// One Adam step on `batch`; returns its losses. With `moving_weight` > 0 and one `reference`
+  /// image per batch image (the first frame of the same episode and view), the reconstruction
+  /// loss weights each pixel by 1 + moving_weight where the image differs from its reference by
+  /// more than kMovingThreshold in some channel (the hand and what it moves), and by 1
+  /// elsewhere (docs/model.md, "Model v2"). The returned `reconstruction` is always the plain
+  /// pixel MSE, so runs with and without weighting compare.
+  VqLosses TrainStep(const std::vector<const RgbImage*>& batch,
+                     const std::vector<const RgbImage*>& reference = {},
+                     double moving_weight = 0.0);
+  /// A pixel "moves" when some channel differs from the reference by more than this (in [0, 1]).
+  static constexpr double kMovingThreshold = 0.08;
 
   /// Writes the weights and the config; Load checks both and throws InvalidArgument with what
   /// is wrong (missing file, not a checkpoint, other sizes).

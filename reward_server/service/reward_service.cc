@@ -154,7 +154,10 @@ void RewardService::OnTask(const msg::Task& task) {
   ep.params = config_.ParamsFor(task.task_name);
   ep.views = ViewSet{config_.views, config_.WeightsFor(task.task_name)};
   const msg::RewardOverrides& o = task.overrides;
-  if (o.has_theta) ep.params.theta = o.theta;
+  if (o.has_theta) {  // one θ from the Task replaces the config's per-frame thresholds too
+    ep.params.theta = o.theta;
+    ep.params.theta_frames.clear();
+  }
   if (o.has_alpha) ep.params.alpha = o.alpha;
   if (o.has_beta) ep.params.beta = o.beta;
   if (o.has_use_sparse) ep.params.use_sparse = o.use_sparse;

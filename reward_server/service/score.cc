@@ -63,6 +63,12 @@ json ScoreTrajectory(const json& input) {
   const json params_j = input.value("params", json::object());
   TEVIR_THROW_UNLESS(params_j.is_object(), "params must be an object");
   if (params_j.contains("theta")) params.theta = Number(params_j["theta"], "params.theta");
+  if (params_j.contains("theta_frames")) {
+    const json& f = params_j["theta_frames"];
+    TEVIR_THROW_UNLESS(f.is_array(), "params.theta_frames must be an array of H numbers");
+    for (size_t h = 0; h < f.size(); ++h)
+      params.theta_frames.push_back(Number(f[h], "params.theta_frames[" + std::to_string(h) + "]"));
+  }
   if (params_j.contains("alpha")) params.alpha = Number(params_j["alpha"], "params.alpha");
   if (params_j.contains("use_sparse")) {
     TEVIR_THROW_UNLESS(params_j["use_sparse"].is_boolean(), "params.use_sparse must be a boolean");

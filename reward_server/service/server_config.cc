@@ -21,8 +21,9 @@ TaskDefaults Paper(double theta, double left, double top, double close) {
 }
 
 void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::string& where) {
-  CheckYamlKeys(node, {"theta", "alpha", "beta", "use_sparse", "weights"}, where);
+  CheckYamlKeys(node, {"theta", "theta_frames", "alpha", "beta", "use_sparse", "weights"}, where);
   ReadYaml(node, "theta", &out->params.theta, where);
+  ReadYaml(node, "theta_frames", &out->params.theta_frames, where);
   ReadYaml(node, "alpha", &out->params.alpha, where);
   ReadYaml(node, "beta", &out->params.beta, where);
   ReadYaml(node, "use_sparse", &out->params.use_sparse, where);
@@ -112,9 +113,17 @@ void ServerConfig::Validate() const {
   TEVIR_THROW_UNLESS(std::isfinite(rnd_learning_rate) && rnd_learning_rate > 0,
                      "rnd.learning_rate must be > 0");
   defaults.params.Validate();
+  TEVIR_THROW_UNLESS(defaults.params.theta_frames.empty() ||
+                         static_cast<int>(defaults.params.theta_frames.size()) == horizon,
+                     "defaults.theta_frames has ", defaults.params.theta_frames.size(),
+                     " values, horizon is ", horizon);
   for (const auto& [name, task] : tasks) {
     try {
       task.params.Validate();
+      TEVIR_THROW_UNLESS(task.params.theta_frames.empty() ||
+                             static_cast<int>(task.params.theta_frames.size()) == horizon,
+                         "theta_frames has ", task.params.theta_frames.size(),
+                         " values, horizon is ", horizon);
       ViewSet{views, WeightsFor(name)}.Validate();
     } catch (const InvalidArgument& e) {
       TEVIR_THROW_UNLESS(false, "task '", name, "': ", e.what());

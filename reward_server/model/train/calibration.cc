@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "reward_server/core/check.h"
+#include "reward_server/core/key_frames.h"
 #include "reward_server/core/similarity.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/demonstration.h"
@@ -37,9 +38,14 @@ double Quantile(std::vector<double> v, double q) {
 nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& log) {
   TEVIR_THROW_UNLESS(!options.out_dir.empty(), "an output folder (--out) is needed");
   TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
+  TEVIR_THROW_UNLESS(std::isfinite(options.reach_margin) && options.reach_margin >= 0,
+                     "reach_margin must be finite and >= 0");
+  TEVIR_THROW_UNLESS(options.key_quantile >= 0 && options.key_quantile <= 1 &&
+                         options.reach_quantile >= 0 && options.reach_quantile <= 1,
+                     "the quantiles must be in [0, 1]");
   const auto bundle = ModelBundle::Load(options.bundle_dir);
   std::vector<std::string> tasks = options.tasks;
-  if (tasks.empty()) tasks = bundle->text_classes();
+  if (tasks.empty()) tasks = bundle->task_names();
   fs::create_directories(options.out_dir);
   const std::string data =
       ExpertDataOrCollect(options.data_dir, options.out_dir, tasks, options.episodes,
@@ -50,6 +56,9 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   out["bundle"] = options.bundle_dir;
   out["data"] = data;
   std::map<std::string, std::vector<double>> reach, start;
+  // Per task and plan frame h: the frame's reach, max_t σ(z_t, ẑ_h) over the episode, and its
+  // value at the expert's time, max_{t <= k_h} σ(z_t, ẑ_h) with k_h the key frame's step.
+  std::map<std::string, std::vector<std::vector<double>>> frame_reach, frame_at_key;
   std::map<std::string, int> used;
   for (const ExpertEpisode& e : episodes) {
     if (used[e.task]++ >= options.episodes) continue;
@@ -66,11 +75,23 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
                                  ? bundle->manifest()["tasks"][e.task]["text"].get<std::string>()
                                  : e.text;
     const auto plan = bundle->GeneratePlan(z[0], text, o);
+    const std::vector<int> keys =
+        KeyFrameIndices(static_cast<int>(z.size()) - 1, static_cast<int>(plan.size()));
+    auto& fr = frame_reach[e.task];
+    auto& fk = frame_at_key[e.task];
+    fr.resize(plan.size());
+    fk.resize(plan.size());
     double min_reach = 1.0;
     for (size_t h = 1; h < plan.size(); ++h) {
-      double best = -1.0;
-      for (const MultiViewLatent& zt : z) best = std::max(best, Similarity(zt, plan[h]));
+      double best = -1.0, at_key = -1.0;
+      for (size_t t = 0; t < z.size(); ++t) {
+        const double s = Similarity(z[t], plan[h]);
+        best = std::max(best, s);
+        if (static_cast<int>(t) <= keys[h]) at_key = std::max(at_key, s);
+      }
       min_reach = std::min(min_reach, best);
+      fr[h].push_back(best);
+      fk[h].push_back(at_key);
     }
     reach[e.task].push_back(min_reach);
     start[e.task].push_back(Similarity(z[0], plan.back()));
@@ -84,18 +105,47 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
     const double low_reach = Quantile(reach[task], 0.1);
     const bool separable = max_start < low_reach;
     const double theta = separable ? 0.5 * (max_start + low_reach) : low_reach - 0.002;
+    // Per-frame thresholds (model v2): frame h's θ_h is the median over episodes of the
+    // similarity the expert has reached by the key frame's own step, so frame h + 1 unlocks
+    // about when the expert gets there; capped below the lowest reach of that frame (by
+    // default), so that every calibration episode still passes it. θ_{H−1} (the success term) keeps the
+    // middle of the start/reach gap, now of the final frame alone; θ_0 is never tested below
+    // 1 (σ(z_0, ẑ_0) = 1) and takes θ_1.
+    const auto& fr = frame_reach[task];
+    const auto& fk = frame_at_key[task];
+    const size_t horizon = fr.size();
+    std::vector<double> frames(horizon, theta);
+    for (size_t h = 1; h + 1 < horizon; ++h) {
+      frames[h] = std::min(Quantile(fk[h], options.key_quantile),
+                           Quantile(fr[h], options.reach_quantile) - options.reach_margin);
+    }
+    if (horizon >= 2) {
+      const double last_reach = Quantile(fr[horizon - 1], 0.1);
+      frames[horizon - 1] = max_start < last_reach ? 0.5 * (max_start + last_reach)
+                                                   : last_reach - 0.002;
+      frames[0] = horizon > 2 ? frames[1] : frames[horizon - 1];
+    }
     out["tasks"][task] = {
         {"theta", theta},
+        {"theta_frames", frames},
         {"separable", separable},
         {"max_start", max_start},
         {"reach_p10", low_reach},
         {"reach_mean", std::accumulate(reach[task].begin(), reach[task].end(), 0.0) /
                            static_cast<double>(reach[task].size())},
-        {"episodes", reach[task].size()}};
+        {"episodes", reach[task].size()},
+        // Per frame h (index 0 unused), per episode: the reach and the value by the key frame.
+        {"frame_reach", fr},
+        {"frame_at_key", fk}};
     char line[160];
-    std::snprintf(line, sizeof(line), "  %s: {theta: %.4f}%s\n", task.c_str(), theta,
-                  separable ? "" : "   # start and reach overlap: theta = reach p10 - 0.002");
+    std::snprintf(line, sizeof(line), "  %s: {theta: %.4f, theta_frames: [", task.c_str(), theta);
     yaml << line;
+    for (size_t h = 0; h < frames.size(); ++h) {
+      std::snprintf(line, sizeof(line), "%s%.4f", h ? ", " : "", frames[h]);
+      yaml << line;
+    }
+    yaml << "]}" << (separable ? "" : "   # start and reach overlap: theta = reach p10 - 0.002")
+         << "\n";
     log << "[calibrate] " << task << ": start max " << max_start << ", reach p10 " << low_reach
         << " -> theta " << theta << (separable ? "" : " (overlap)") << "\n";
   }

@@ -20,6 +20,13 @@ struct CalibrationOptions {
   std::vector<std::string> tasks;  ///< empty: every task of the bundle
   int episodes = 10;
   uint64_t first_seed = 0;
+  /// Per-frame θ_h (model v2): the `key_quantile` over episodes of the similarity to ẑ_h
+  /// reached by the key frame's step, capped at the `reach_quantile` of the frame's reach minus
+  /// `reach_margin` (by default below every calibration episode's reach: an expert that stalls
+  /// on one frame loses every later one, docs/model.md).
+  double key_quantile = 0.5;
+  double reach_quantile = 0.0;
+  double reach_margin = 0.004;
 };
 
 /// Suggests θ per task for the bundle's generated plans, from expert episodes. Per episode, with

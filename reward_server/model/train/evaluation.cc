@@ -127,10 +127,24 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   const auto bundle = ModelBundle::Load(options.bundle_dir);
   const int horizon = bundle->horizon();
   std::vector<std::string> tasks = options.tasks;
-  if (tasks.empty()) tasks = bundle->text_classes();
+  if (tasks.empty()) tasks = bundle->task_names();
   for (const std::string& task : tasks) {
     TEVIR_THROW_UNLESS(bundle->mean_expert(task) != nullptr, "the bundle was not trained on '",
                        task, "'");
+  }
+  nlohmann::json calibration;
+  if (!options.calibration.empty()) {
+    std::ifstream in(options.calibration);
+    TEVIR_THROW_UNLESS(in.good(), "cannot read the calibration ", options.calibration);
+    try {
+      in >> calibration;
+    } catch (const nlohmann::json::exception& error) {
+      TEVIR_THROW_UNLESS(false, options.calibration, " is not JSON: ", error.what());
+    }
+    for (const std::string& task : tasks) {
+      TEVIR_THROW_UNLESS(calibration.contains("tasks") && calibration["tasks"].contains(task),
+                         options.calibration, " has no θ for '", task, "'");
+    }
   }
   fs::create_directories(options.out_dir);
   const std::string data =
@@ -221,6 +235,17 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
       }
       RewardParams params;
       params.theta = task_card.value("theta", params.theta);
+      if (task_card.contains("theta_frames"))
+        params.theta_frames = task_card["theta_frames"].get<std::vector<double>>();
+      if (!options.calibration.empty()) {
+        // θ from `tevir-train calibrate` in place of the manifest's (what a server config
+        // would carry).
+        const nlohmann::json& c = calibration.at("tasks").at(e.task);
+        params.theta = c.at("theta").get<double>();
+        params.theta_frames = options.per_frame_theta && c.contains("theta_frames")
+                                  ? c["theta_frames"].get<std::vector<double>>()
+                                  : std::vector<double>{};
+      }
       EpisodeReward reward(plan, views, params);
       std::vector<uint32_t> m;
       for (const MultiViewLatent& zt : z) m.push_back(static_cast<uint32_t>(reward.Step(zt).m));

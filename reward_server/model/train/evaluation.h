@@ -25,6 +25,11 @@ struct EvalOptions {
   /// Condition on the held-out paraphrases (episode i takes heldout[i mod n]); false: the
   /// paper's instruction.
   bool heldout_text = true;
+  /// A `tevir-train calibrate` calibration.json whose θ replace the manifest's in the
+  /// inside-episode metrics; empty: the manifest's.
+  std::string calibration;
+  /// With `calibration`: use its per-frame θ_h (theta_frames); false: its one θ per task.
+  bool per_frame_theta = true;
 };
 
 /// Generates the plan of every held-out episode and compares it with the real expert key

@@ -88,6 +88,11 @@ struct StageState {
   }
 };
 
+// True when `tasks` is one of tevir-sim's groups rather than task names.
+bool IsTaskGroup(const std::vector<std::string>& tasks) {
+  return tasks.size() == 1 && (tasks[0] == "all" || tasks[0] == "single" || tasks[0] == "shared");
+}
+
 struct Pipeline {
   const TrainConfig& config;
   std::ostream& log;
@@ -166,8 +171,9 @@ struct Pipeline {
   void Dataset() {
     if (!config.data_dir.empty() || Done("dataset")) return;
     log << "[dataset] collecting " << config.episodes << " expert episodes of "
-        << (config.tasks.empty() ? std::string("every task")
-                                 : std::to_string(config.tasks.size()) + " tasks")
+        << (config.tasks.empty()        ? std::string("the single-scene tasks")
+            : IsTaskGroup(config.tasks) ? "the '" + config.tasks[0] + "' tasks"
+                                        : std::to_string(config.tasks.size()) + " tasks")
         << " into " << DataDir() << " with " << SimProgram() << "\n"
         << std::flush;
     const auto start = Clock::now();
@@ -194,12 +200,19 @@ struct Pipeline {
     if (Done("encoder"))
       return std::make_shared<VqAutoencoder>(VqAutoencoder::Load((dir / "model.pt").string()));
     std::vector<RgbImage> train, heldout;
+    // train_reference[i]: the index in `train` of image i's episode's first frame of its view
+    // (LoadFrames gives frame 0's views first, then every stride-th frame's, view by view).
+    std::vector<size_t> train_reference;
     for (size_t i = 0; i < episodes.size(); ++i) {
       const bool last_of_task =
           i + 1 == episodes.size() || episodes[i + 1].task != episodes[i].task;
       const bool first_of_task = i == 0 || episodes[i - 1].task != episodes[i].task;
       auto frames = LoadFrames(episodes[i], config.views, config.vq_stride);
-      auto& into = (last_of_task && !first_of_task) ? heldout : train;
+      const bool held = last_of_task && !first_of_task;
+      auto& into = held ? heldout : train;
+      const size_t base = into.size();
+      for (size_t k = 0; k < frames.size() && !held; ++k)
+        train_reference.push_back(base + k % config.views.size());
       std::move(frames.begin(), frames.end(), std::back_inserter(into));
     }
     if (heldout.empty()) heldout = train;
@@ -222,8 +235,13 @@ struct Pipeline {
           auto rng = StepRng(config.seed, 2, static_cast<uint64_t>(step));
           std::uniform_int_distribution<size_t> pick(0, train.size() - 1);
           std::vector<const RgbImage*> batch;
-          for (int b = 0; b < config.vq_batch; ++b) batch.push_back(&train[pick(rng)]);
-          return model->TrainStep(batch).reconstruction;
+          std::vector<const RgbImage*> reference;
+          for (int b = 0; b < config.vq_batch; ++b) {
+            const size_t i = pick(rng);
+            batch.push_back(&train[i]);
+            reference.push_back(&train[train_reference[i]]);
+          }
+          return model->TrainStep(batch, reference, config.vq_moving_weight).reconstruction;
         },
         [&](const fs::path& model_file, const fs::path& optimizer_file) {
           model->Save(model_file.string());
@@ -394,7 +412,11 @@ struct Pipeline {
                 options[std::uniform_int_distribution<size_t>(0, options.size() - 1)(rng)];
             batch.text.insert(batch.text.end(), chosen.begin(), chosen.end());
           }
-          return model->TrainStep(batch, rng());
+          const double decay =
+              config.ema_warmup
+                  ? std::min(config.diffusion.ema_decay, (1.0 + step) / (10.0 + step))
+                  : config.diffusion.ema_decay;
+          return model->TrainStep(batch, rng(), decay);
         },
         [&](const fs::path& model_file, const fs::path& optimizer_file) {
           model->Save(model_file.string());
@@ -418,7 +440,8 @@ struct Pipeline {
     const auto pipeline_start = Clock::now();
     Dataset();
     // The recipe's tasks, or every task of the dataset in its own order.
-    tasks = config.tasks.empty() ? DatasetTasks(DataDir()) : config.tasks;
+    tasks = config.tasks.empty() || IsTaskGroup(config.tasks) ? DatasetTasks(DataDir())
+                                                              : config.tasks;
     const auto episodes = ListExpertDataset(DataDir(), tasks);
     log << "[data] " << episodes.size() << " episodes from " << DataDir() << "\n";
     const auto para = LoadParaphrases(config.paraphrases);
@@ -580,7 +603,7 @@ std::string FileDigest(const std::string& path) {
 
 }  // namespace
 
-TrainConfig TrainConfig::Default() {
+TrainConfig TrainConfig::V1() {
   TrainConfig c;
   c.vq.channels = 32;
   c.vq.latent_channels = 8;
@@ -588,6 +611,25 @@ TrainConfig TrainConfig::Default() {
   c.unet.base_channels = 48;
   c.sampler.ddim_steps = 20;
   return c;
+}
+
+TrainConfig TrainConfig::V2() {
+  TrainConfig c = V1();
+  c.tasks = {"all"};
+  c.vq_moving_weight = 10.0;
+  c.ema_warmup = true;
+  c.diffusion_steps = 5000;
+  return c;
+}
+
+TrainConfig TrainConfig::Default() { return V1(); }
+
+TrainConfig TrainConfig::Named(const std::string& name) {
+  if (name == "v1") return V1();
+  if (name == "v2") return V2();
+  if (name == "default") return Default();
+  TEVIR_THROW_UNLESS(false, "unknown recipe '", name, "' (v1, v2 or default)");
+  return {};
 }
 
 TrainConfig TrainConfig::Tiny() {
@@ -639,7 +681,8 @@ nlohmann::json TrainConfig::Recipe() const {
             {"learning_rate", vq.learning_rate},
             {"steps", vq_steps},
             {"batch", vq_batch},
-            {"stride", vq_stride}}},
+            {"stride", vq_stride},
+            {"moving_weight", vq_moving_weight}}},
           {"text",
            {{"max_tokens", text.max_tokens},
             {"word_dim", text.word_dim},
@@ -655,6 +698,7 @@ nlohmann::json TrainConfig::Recipe() const {
             {"cond_dropout", diffusion.cond_dropout},
             {"learning_rate", diffusion.learning_rate},
             {"ema_decay", diffusion.ema_decay},
+            {"ema_warmup", ema_warmup},
             {"steps", diffusion_steps},
             {"batch", diffusion_batch}}},
           {"sampler", {{"ddim_steps", sampler.ddim_steps}, {"guidance", sampler.guidance}}},

@@ -23,7 +23,8 @@ struct TrainConfig {
   std::string out_dir;  ///< where the finished bundle goes
   std::string paraphrases = "models/text/paraphrases.json";
   std::string name = "default";
-  std::vector<std::string> tasks;  ///< empty: all eleven
+  /// Task names, or one group ("all", "single", "shared"; tevir-sim's); empty: "single".
+  std::vector<std::string> tasks;
   int episodes = 30;
   uint64_t first_seed = 0;
   std::vector<std::string> views = {"left", "top", "close"};
@@ -34,6 +35,9 @@ struct TrainConfig {
   int vq_steps = 1500;
   int vq_batch = 32;
   int vq_stride = 2;  ///< every stride-th frame of every episode trains the autoencoder
+  /// Reconstruction weight of the pixels that differ from their episode's first frame (the
+  /// hand and what it moves): 1 + this; 0 is plain pixel MSE (model v1).
+  double vq_moving_weight = 0.0;
 
   TextEncoderConfig text;
   int text_steps = 300;
@@ -42,6 +46,9 @@ struct TrainConfig {
   DiffusionConfig diffusion;
   int diffusion_steps = 4000;
   int diffusion_batch = 16;
+  /// EMA warm-up: step n averages with decay min(ema_decay, (1 + n) / (10 + n)), so the
+  /// initial weights fade within the first hundreds of steps (model v1: false, a constant decay).
+  bool ema_warmup = false;
   SampleOptions sampler;  ///< recorded in the manifest as the bundle's default
 
   int checkpoint_every = 200;  ///< training steps between checkpoints
@@ -53,7 +60,15 @@ struct TrainConfig {
   /// Interrupting and resuming gives the same weights as one run.
   int stop_after_steps = -1;
 
+  /// The shipped default bundle's recipe (one of the versions below).
   static TrainConfig Default();
+  /// Model v1: the eleven single-scene tasks, plain MSE, constant EMA decay, 4000 steps.
+  static TrainConfig V1();
+  /// Model v2 (docs/model.md, "Model v2"): all seventeen tasks (the shared scenes too),
+  /// reconstruction weighted toward moving pixels, EMA warm-up, 5000 diffusion steps.
+  static TrainConfig V2();
+  /// A recipe by name: "v1", "v2" or "default"; throws InvalidArgument otherwise.
+  static TrainConfig Named(const std::string& name);
   static TrainConfig Tiny();
   /// The recipe (everything that changes the result), as recorded in the manifest.
   nlohmann::json Recipe() const;

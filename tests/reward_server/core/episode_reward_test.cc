@@ -1,5 +1,6 @@
 #include "reward_server/core/episode_reward.h"
 
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -222,6 +223,33 @@ TEST(EpisodeRewardTest, PropertiesHoldOnRandomEpisodes) {
       ASSERT_EQ(ca.m, cb.m);
     }
   }
+}
+
+// Per-frame thresholds (model v2): frame h + 1 unlocks on θ_h, and the success term uses
+// θ_{H−1}, whatever the scalar θ says.
+TEST(EpisodeRewardTest, PerFrameThresholdsGateEachUnlockAndTheSuccess) {
+  RewardParams p = FixtureParams(0.1);  // the scalar would unlock and pay at once
+  p.theta_frames = {0.7, 0.95, 0.9};
+  EpisodeReward r(FixturePlan(), FixtureViews(), p);
+  EXPECT_EQ(r.Step({V(1, 0), V(1, 0)}).m, 1);
+  EXPECT_EQ(r.m(), 2);  // σ(z, ẑ_0) = 1 >= θ_0
+  // σ(z, ẑ_1) = (1/√2 + 3) / 4 ≈ 0.927: enough for θ = 0.7, not for θ_1 = 0.95.
+  r.Step({V(1, 1), V(1, 0)});
+  EXPECT_EQ(r.m(), 2);
+  r.Step({V(0, 1), V(1, 0)});  // ẑ_1 itself
+  EXPECT_EQ(r.m(), 3);
+  // σ(z, ẑ_2) = (1 + 3/√2) / 4 ≈ 0.780: above the scalar θ, below θ_2 = 0.9.
+  RewardComponents c = r.Step({V(0, 1), V(1, 1)});
+  EXPECT_NEAR(c.final_similarity, (1.0 + 3.0 * kInvSqrt2) / 4.0, kTol);
+  EXPECT_NEAR(c.prog, 0.5 * c.h_star, kTol);
+  c = r.Step({V(0, 1), V(0, 1)});
+  EXPECT_NEAR(c.prog, 0.5 * 2 + 1.0, kTol);
+
+  // One threshold per plan frame, each finite.
+  p.theta_frames = {0.7, 0.9};
+  EXPECT_THROW(EpisodeReward(FixturePlan(), FixtureViews(), p), InvalidArgument);
+  p.theta_frames = {0.7, std::nan(""), 0.9};
+  EXPECT_THROW(EpisodeReward(FixturePlan(), FixtureViews(), p), InvalidArgument);
 }
 
 }  // namespace

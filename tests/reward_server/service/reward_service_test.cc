@@ -269,6 +269,8 @@ TEST_F(RewardServiceTest, EndedAndEvictedEpisodes) {
 
 // Per-episode overrides change the reward; invalid ones are answered BAD_VALUE.
 TEST_F(RewardServiceTest, TaskOverrides) {
+  // Per-frame thresholds that nothing passes: the Task's one θ must replace them too.
+  config_.tasks["drawer-open"].params.theta_frames.assign(config_.horizon, 2.0);
   Start();
   msg::Task t = MakeTask("env", 8);
   t.overrides.has_theta = true;
@@ -286,6 +288,8 @@ TEST_F(RewardServiceTest, TaskOverrides) {
   for (uint32_t s = 0; s < 3; ++s) service_->OnObservation(MakeObs("env", 8, s));
   service_->OnObservation(MakeObs("env", 9, 0));
   service_->OnObservation(MakeObs("env", 10, 0));
+  service_->OnTask(MakeTask("env", 11));  // no override: the config's θ_h hold M at 1
+  for (uint32_t s = 0; s < 3; ++s) service_->OnObservation(MakeObs("env", 11, s));
   const auto rewards = Rewards();
   std::map<uint64_t, std::vector<msg::Reward>> by_episode;
   for (const auto& r : rewards) by_episode[r.episode].push_back(r);
@@ -297,6 +301,9 @@ TEST_F(RewardServiceTest, TaskOverrides) {
   EXPECT_NE(by_episode[9][0].message.find("alpha"), std::string::npos);
   EXPECT_EQ(by_episode[10][0].status, Status::kBadValue);
   EXPECT_NE(by_episode[10][0].message.find("wrist"), std::string::npos);
+  ASSERT_EQ(by_episode[11].size(), 3u);
+  EXPECT_EQ(by_episode[11][2].m, 1u);
+  EXPECT_EQ(by_episode[11][2].prog, 0.0);
 }
 
 // TeViR+ is chosen per task (config) and per episode (the Task's override): then the

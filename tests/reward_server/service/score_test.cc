@@ -34,6 +34,19 @@ TEST(ScoreTest, HandComputedFixture) {
   EXPECT_EQ(out[3]["step"], 3);
 }
 
+// Per-frame thresholds: θ_1 = 0.95 holds the pointer where θ = 0.7 let it move.
+TEST(ScoreTest, PerFrameThresholds) {
+  json in = Fixture();
+  in["params"]["theta_frames"] = {0.7, 0.95, 0.7};
+  const json out = ScoreTrajectory(in);
+  EXPECT_EQ(out[1]["m"], 2);
+  EXPECT_EQ(out[2]["m"], 2);
+  in["params"]["theta_frames"] = "high";
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+  in["params"]["theta_frames"] = {0.7, 0.9};  // H = 3 frames
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+}
+
 // With use_sparse the given sparse reward replaces the indicator.
 TEST(ScoreTest, TevirPlus) {
   json in = Fixture();

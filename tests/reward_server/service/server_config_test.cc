@@ -60,7 +60,7 @@ plan_source: {kind: demo, horizon: 4, demos: {default: demos/any, door-open: /ab
 limits: {task_wait_s: 0.5}
 tasks:
   door-open: {theta: 0.5, weights: {top: 2.0}}
-  my-task: {alpha: 0.3}
+  my-task: {alpha: 0.3, theta_frames: [0.9, 0.9, 0.95, 0.8]}
 )");
   const ServerConfig c = LoadServerConfig(path);
   EXPECT_EQ(c.server_id, "s1");
@@ -74,6 +74,9 @@ tasks:
   EXPECT_DOUBLE_EQ(c.ParamsFor("door-open").theta, 0.5);
   EXPECT_EQ(c.WeightsFor("door-open"), (std::vector<double>{0.3, 2.0, 0.5}));
   EXPECT_DOUBLE_EQ(c.ParamsFor("my-task").alpha, 0.3);
+  EXPECT_EQ(c.ParamsFor("my-task").theta_frames, (std::vector<double>{0.9, 0.9, 0.95, 0.8}));
+  EXPECT_DOUBLE_EQ(c.ParamsFor("my-task").ThetaAt(3), 0.8);
+  EXPECT_TRUE(c.ParamsFor("door-open").theta_frames.empty());
 }
 
 // Typos and bad values are errors that name the file and the key.
@@ -96,6 +99,10 @@ TEST(ServerConfigTest, RejectsTyposAndBadValues) {
   EXPECT_NE(message("type.yaml", demos + "workers: many\n").find("bad value for 'workers'"),
             std::string::npos);
   EXPECT_NE(message("empty.yaml", "").find("demos"), std::string::npos);
+  // θ_h needs one value per plan frame (horizon 8 by default).
+  EXPECT_NE(message("frames.yaml", demos + "tasks: {x: {theta_frames: [0.9, 0.9]}}\n")
+                .find("theta_frames has 2 values, horizon is 8"),
+            std::string::npos);
   EXPECT_THROW(LoadServerConfig("/nonexistent/tevir.yaml"), InvalidArgument);
 }
 

@@ -201,6 +201,18 @@ TEST_F(PipelineTest, CalibrationWritesServerTasks) {
     if (t["separable"].get<bool>()) {
       EXPECT_GT(theta, t["max_start"].get<double>());
     }
+    // θ_h: one per plan frame; each middle frame's lies below every episode's reach of it by
+    // the margin, and at or below the median of what the expert had reached by its key frame.
+    const auto frames = t["theta_frames"].get<std::vector<double>>();
+    ASSERT_EQ(frames.size(), 8u);
+    const auto reach = t["frame_reach"].get<std::vector<std::vector<double>>>();
+    const auto at_key = t["frame_at_key"].get<std::vector<std::vector<double>>>();
+    for (size_t h = 1; h + 1 < frames.size(); ++h) {
+      ASSERT_EQ(reach[h].size(), 2u);
+      for (double r : reach[h]) EXPECT_LE(frames[h], r - o.reach_margin + 1e-12) << h;
+      EXPECT_LE(frames[h], 0.5 * (at_key[h][0] + at_key[h][1]) + 1e-12) << h;
+    }
+    EXPECT_DOUBLE_EQ(frames[0], frames[1]);
   }
   // The block, appended to a server config with the learned models, is read back.
   std::ifstream block(root_ / "calibration" / "tasks.yaml");
@@ -210,6 +222,9 @@ TEST_F(PipelineTest, CalibrationWritesServerTasks) {
                              << block.rdbuf();
   const ServerConfig config = LoadServerConfig(config_path.string());
   EXPECT_NEAR(config.ParamsFor("drawer-open").theta, c["tasks"]["drawer-open"]["theta"], 1e-4);
+  ASSERT_EQ(config.ParamsFor("drawer-open").theta_frames.size(), 8u);
+  EXPECT_NEAR(config.ParamsFor("drawer-open").theta_frames[3],
+              c["tasks"]["drawer-open"]["theta_frames"][3].get<double>(), 1e-4);
 }
 
 // A work folder remembers its recipe: resuming with other options is refused.
