@@ -34,7 +34,8 @@ std::string MachineDescription() {
 }
 
 void WriteModelCard(const std::string& dir, const nlohmann::json& manifest,
-                    const nlohmann::json& metrics, double eval_s) {
+                    const nlohmann::json& metrics, double eval_s,
+                    const std::string& preset_option) {
   const nlohmann::json& t = manifest.at("training");
   const nlohmann::json& recipe = t.at("recipe");
   const double dataset_s = t["dataset"].value("wall_s", 0.0);
@@ -81,8 +82,9 @@ void WriteModelCard(const std::string& dir, const nlohmann::json& manifest,
      << Fixed(t["diffusion"]["first_loss"].get<double>(), 3) << " → "
      << Fixed(t["diffusion"]["final_loss_mean100"].get<double>(), 3) << " (mean of last 100) |\n\n"
      << "Loss curves: `card/encoder-loss.png`, `card/text-loss.png`, `card/diffusion-loss.png`.\n\n"
-     << "Reproduce from scratch: `build/bin/tevir-train run --work DIR --out " << dir
-     << "` (the default recipe; seed and sizes are in `manifest.json` under `training.recipe`). "
+     << "Reproduce from scratch: `build/bin/tevir-train run " << preset_option
+     << " --work DIR --out " << dir
+     << "` (seed and sizes are in `manifest.json` under `training.recipe`; docs/model.md). "
      << "On this machine the stages took " << Minutes(total_s) << " in all (dataset "
      << Minutes(dataset_s) << ", evaluation " << Minutes(eval_s) << ").\n\n"
      << "## Evaluation\n\n"

@@ -578,7 +578,8 @@ struct Pipeline {
     }
     WriteModelCard(config.out_dir, ReadJson(fs::path(config.out_dir) / "manifest.json"),
                    ReadJson(work / "eval" / "metrics.json"),
-                   ReadJson(work / "eval" / "done.json").value("wall_s", 0.0));
+                   ReadJson(work / "eval" / "done.json").value("wall_s", 0.0),
+                   config.preset == "tiny" ? "--tiny" : "--recipe " + config.preset);
     log << "[done] bundle in " << config.out_dir << " (this call: " << Eta(Seconds(pipeline_start))
         << ")\n";
     return true;
@@ -615,6 +616,7 @@ TrainConfig TrainConfig::V1() {
 
 TrainConfig TrainConfig::V2() {
   TrainConfig c = V1();
+  c.preset = "v2";
   c.tasks = {"all"};
   c.vq_moving_weight = 10.0;
   c.ema_warmup = true;
@@ -622,7 +624,7 @@ TrainConfig TrainConfig::V2() {
   return c;
 }
 
-TrainConfig TrainConfig::Default() { return V1(); }
+TrainConfig TrainConfig::Default() { return V2(); }
 
 TrainConfig TrainConfig::Named(const std::string& name) {
   if (name == "v1") return V1();
@@ -635,6 +637,7 @@ TrainConfig TrainConfig::Named(const std::string& name) {
 TrainConfig TrainConfig::Tiny() {
   TrainConfig c;
   c.name = "tiny";
+  c.preset = "tiny";
   c.tasks = {"drawer-open", "button-press"};
   c.episodes = 2;
   c.vq.channels = 8;

@@ -23,6 +23,9 @@ struct TrainConfig {
   std::string out_dir;  ///< where the finished bundle goes
   std::string paraphrases = "models/text/paraphrases.json";
   std::string name = "default";
+  /// Which preset this is ("v1", "v2", "tiny"): the model card's reproduce command names it.
+  /// Not part of Recipe(): the options themselves are.
+  std::string preset = "v1";
   /// Task names, or one group ("all", "single", "shared"; tevir-sim's); empty: "single".
   std::vector<std::string> tasks;
   int episodes = 30;
