@@ -20,19 +20,27 @@ limits:
   idle_timeout_s: 60
 heartbeat_s: 1.0
 log_level: info
-# θ per task for models/default from `build/bin/tevir-train calibrate --bundle models/default
-# --out DIR --first-seed 0 --episodes 10` (training seeds; docs/model.md, "Calibrating θ").
-# View weights are equal: the paper's weights were tuned for another encoder, and the
-# calibration assumes equal weights.
+# θ per task for models/default (model v2) from `build/bin/tevir-train calibrate --bundle
+# models/default --out DIR --first-seed 0 --episodes 20` (training seeds; docs/model.md,
+# "Calibrating θ"). theta_frames are the per-frame thresholds θ_h (docs/reward.md): frame h + 1
+# unlocks once σ(z_t, ẑ_h) >= θ_h, and θ_7 gates the success term; theta is the one-θ rule's
+# value, used only where a frame has no θ_h. View weights are equal: the paper's weights were
+# tuned for another encoder, and the calibration assumes equal weights.
 tasks:
-  button-press-topdown: {theta: 0.9713, weights: {left: 1, top: 1, close: 1}}
-  button-press: {theta: 0.9637, weights: {left: 1, top: 1, close: 1}}
-  coffee-button: {theta: 0.9701, weights: {left: 1, top: 1, close: 1}}
-  door-close: {theta: 0.9049, weights: {left: 1, top: 1, close: 1}}
-  door-open: {theta: 0.9168, weights: {left: 1, top: 1, close: 1}}
-  drawer-close: {theta: 0.9547, weights: {left: 1, top: 1, close: 1}}
-  drawer-open: {theta: 0.9381, weights: {left: 1, top: 1, close: 1}}
-  handle-press-side: {theta: 0.9601, weights: {left: 1, top: 1, close: 1}}
-  handle-press: {theta: 0.9620, weights: {left: 1, top: 1, close: 1}}
-  window-close: {theta: 0.9123, weights: {left: 1, top: 1, close: 1}}
-  window-open: {theta: 0.8936, weights: {left: 1, top: 1, close: 1}}
+  button-press: {theta: 0.8891, theta_frames: [0.9753, 0.9753, 0.9665, 0.9682, 0.9623, 0.9694, 0.9612, 0.8891], weights: {left: 1, top: 1, close: 1}}
+  button-press-topdown: {theta: 0.9089, theta_frames: [0.9624, 0.9624, 0.9699, 0.9689, 0.9736, 0.9745, 0.9659, 0.9090], weights: {left: 1, top: 1, close: 1}}
+  coffee-button: {theta: 0.9074, theta_frames: [0.9817, 0.9817, 0.9775, 0.9725, 0.9709, 0.9693, 0.9699, 0.9076], weights: {left: 1, top: 1, close: 1}}
+  desk-a-button-press-topdown: {theta: 0.9024, theta_frames: [0.9733, 0.9733, 0.9713, 0.9753, 0.9776, 0.9668, 0.9670, 0.9039], weights: {left: 1, top: 1, close: 1}}
+  desk-a-drawer-open: {theta: 0.8889, theta_frames: [0.9752, 0.9752, 0.9765, 0.9725, 0.9730, 0.9749, 0.9745, 0.8889], weights: {left: 1, top: 1, close: 1}}
+  desk-a-window-close: {theta: 0.8713, theta_frames: [0.9781, 0.9781, 0.9759, 0.9660, 0.9689, 0.9699, 0.9639, 0.8713], weights: {left: 1, top: 1, close: 1}}
+  desk-b-button-press: {theta: 0.9057, theta_frames: [0.9800, 0.9800, 0.9849, 0.9822, 0.9798, 0.9685, 0.9548, 0.9079], weights: {left: 1, top: 1, close: 1}}
+  desk-b-drawer-close: {theta: 0.8787, theta_frames: [0.9820, 0.9820, 0.9852, 0.9846, 0.9810, 0.9659, 0.9711, 0.8794], weights: {left: 1, top: 1, close: 1}}
+  desk-b-window-open: {theta: 0.8562, theta_frames: [0.9780, 0.9780, 0.9789, 0.9827, 0.9792, 0.9708, 0.9658, 0.8562], weights: {left: 1, top: 1, close: 1}}
+  door-close: {theta: 0.8319, theta_frames: [0.9844, 0.9844, 0.9854, 0.9806, 0.9758, 0.9254, 0.9251, 0.8388], weights: {left: 1, top: 1, close: 1}}
+  door-open: {theta: 0.8405, theta_frames: [0.9773, 0.9773, 0.9694, 0.9622, 0.9651, 0.9548, 0.9494, 0.8405], weights: {left: 1, top: 1, close: 1}}
+  drawer-close: {theta: 0.8725, theta_frames: [0.9791, 0.9791, 0.9723, 0.9655, 0.9575, 0.9671, 0.9622, 0.8734], weights: {left: 1, top: 1, close: 1}}
+  drawer-open: {theta: 0.8340, theta_frames: [0.9747, 0.9747, 0.9714, 0.9713, 0.9640, 0.9662, 0.9578, 0.8342], weights: {left: 1, top: 1, close: 1}}
+  handle-press: {theta: 0.9034, theta_frames: [0.9713, 0.9713, 0.9690, 0.9603, 0.9574, 0.9633, 0.9543, 0.9034], weights: {left: 1, top: 1, close: 1}}
+  handle-press-side: {theta: 0.9098, theta_frames: [0.9751, 0.9751, 0.9761, 0.9669, 0.9696, 0.9680, 0.9527, 0.9112], weights: {left: 1, top: 1, close: 1}}
+  window-close: {theta: 0.8328, theta_frames: [0.9798, 0.9798, 0.9781, 0.9763, 0.9691, 0.9646, 0.9631, 0.8328], weights: {left: 1, top: 1, close: 1}}
+  window-open: {theta: 0.8655, theta_frames: [0.9547, 0.9547, 0.9677, 0.9453, 0.9343, 0.9459, 0.9466, 0.8693], weights: {left: 1, top: 1, close: 1}}
