@@ -112,18 +112,18 @@ void ServerConfig::Validate() const {
   TEVIR_THROW_UNLESS(rnd_hidden >= 1 && rnd_output_dim >= 1, "rnd sizes must be >= 1");
   TEVIR_THROW_UNLESS(std::isfinite(rnd_learning_rate) && rnd_learning_rate > 0,
                      "rnd.learning_rate must be > 0");
+  // θ_h, when given, needs one value per plan frame.
+  const auto check_frames = [this](const RewardParams& params, const char* key) {
+    TEVIR_THROW_UNLESS(
+        params.theta_frames.empty() || static_cast<int>(params.theta_frames.size()) == horizon,
+        key, " has ", params.theta_frames.size(), " values, horizon is ", horizon);
+  };
   defaults.params.Validate();
-  TEVIR_THROW_UNLESS(defaults.params.theta_frames.empty() ||
-                         static_cast<int>(defaults.params.theta_frames.size()) == horizon,
-                     "defaults.theta_frames has ", defaults.params.theta_frames.size(),
-                     " values, horizon is ", horizon);
+  check_frames(defaults.params, "defaults.theta_frames");
   for (const auto& [name, task] : tasks) {
     try {
       task.params.Validate();
-      TEVIR_THROW_UNLESS(task.params.theta_frames.empty() ||
-                             static_cast<int>(task.params.theta_frames.size()) == horizon,
-                         "theta_frames has ", task.params.theta_frames.size(),
-                         " values, horizon is ", horizon);
+      check_frames(task.params, "theta_frames");
       ViewSet{views, WeightsFor(name)}.Validate();
     } catch (const InvalidArgument& e) {
       TEVIR_THROW_UNLESS(false, "task '", name, "': ", e.what());

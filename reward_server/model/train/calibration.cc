@@ -33,6 +33,13 @@ double Quantile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
+// The success term's θ: the middle of the gap between the first frame's similarity to the
+// final plan frame (max over episodes) and how close the expert gets (a low quantile); just
+// under the latter where the two overlap.
+double GapMiddle(double max_start, double low_reach) {
+  return max_start < low_reach ? 0.5 * (max_start + low_reach) : low_reach - 0.002;
+}
+
 }  // namespace
 
 nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& log) {
@@ -104,13 +111,13 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
     const double max_start = *std::max_element(start[task].begin(), start[task].end());
     const double low_reach = Quantile(reach[task], 0.1);
     const bool separable = max_start < low_reach;
-    const double theta = separable ? 0.5 * (max_start + low_reach) : low_reach - 0.002;
+    const double theta = GapMiddle(max_start, low_reach);
     // Per-frame thresholds (model v2): frame h's θ_h is the median over episodes of the
     // similarity the expert has reached by the key frame's own step, so frame h + 1 unlocks
     // about when the expert gets there; capped below the lowest reach of that frame (by
-    // default), so that every calibration episode still passes it. θ_{H−1} (the success term) keeps the
-    // middle of the start/reach gap, now of the final frame alone; θ_0 is never tested below
-    // 1 (σ(z_0, ẑ_0) = 1) and takes θ_1.
+    // default), so that every calibration episode still passes it. θ_{H−1} (the success term)
+    // keeps the middle of the start/reach gap, now of the final frame alone; θ_0 is never
+    // tested below 1 (σ(z_0, ẑ_0) = 1) and takes θ_1.
     const auto& fr = frame_reach[task];
     const auto& fk = frame_at_key[task];
     const size_t horizon = fr.size();
@@ -120,9 +127,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
                            Quantile(fr[h], options.reach_quantile) - options.reach_margin);
     }
     if (horizon >= 2) {
-      const double last_reach = Quantile(fr[horizon - 1], 0.1);
-      frames[horizon - 1] = max_start < last_reach ? 0.5 * (max_start + last_reach)
-                                                   : last_reach - 0.002;
+      frames[horizon - 1] = GapMiddle(max_start, Quantile(fr[horizon - 1], 0.1));
       frames[0] = horizon > 2 ? frames[1] : frames[horizon - 1];
     }
     out["tasks"][task] = {
