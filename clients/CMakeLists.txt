@@ -1,6 +1,8 @@
 # The client library (RewardClient, SimClient) and the client-side tools.
-add_library(tevir_clients STATIC observation.cc reward_client.cc sim_client.cc synthetic_scene.cc)
-target_link_libraries(tevir_clients PUBLIC tevir_model tevir_dds PRIVATE spdlog::spdlog)
+add_library(tevir_clients STATIC child_peer.cc observation.cc plot.cc reward_client.cc sim_client.cc
+  synthetic_scene.cc)
+target_link_libraries(tevir_clients PUBLIC tevir_model tevir_dds PRIVATE spdlog::spdlog
+  opencv_imgcodecs opencv_imgproc)
 tevir_warnings(tevir_clients)
 
 # Two short programs that show the library (docs/clients.md).
@@ -24,8 +26,10 @@ add_library(tevir_bag STATIC
   bag/exporter.cc
   bag/player.cc
   bag/recorder.cc
+  bag/relabel_report.cc
+  bag/relabeler.cc
   ${CMAKE_CURRENT_BINARY_DIR}/protocol_idl.cc)
-target_link_libraries(tevir_bag PUBLIC tevir_dds tevir_model SQLite::SQLite3
+target_link_libraries(tevir_bag PUBLIC tevir_clients tevir_dds tevir_model SQLite::SQLite3
   PRIVATE nlohmann_json::nlohmann_json)
 tevir_warnings(tevir_bag)
 
@@ -40,7 +44,6 @@ add_library(tevir_eval STATIC
   eval/episode.cc
   eval/inside_episode.cc
   eval/metrics.cc
-  eval/peers.cc
   eval/report.cc
   eval/robustness.cc)
 target_link_libraries(tevir_eval PUBLIC tevir_clients tevir_service nlohmann_json::nlohmann_json)
@@ -58,7 +61,6 @@ tevir_warnings(tevir-eval)
 find_package(Torch REQUIRED)
 add_library(tevir_rl STATIC
   rl/dds_environment.cc
-  rl/plot.cc
   rl/policy.cc
   rl/replay_buffer.cc
   rl/reward_mode.cc

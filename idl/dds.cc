@@ -882,13 +882,13 @@ bool RawWriter::WaitForReaders(int count, std::chrono::milliseconds timeout) con
       count, timeout);
 }
 
-CdrDecoder::CdrDecoder(const Participant& participant, TopicKind kind)
+CdrCodec::CdrCodec(const Participant& participant, TopicKind kind)
     : kind_(kind), sertype_(std::make_unique<SertypeRef>(participant, kind)) {}
 
-CdrDecoder::~CdrDecoder() = default;
+CdrCodec::~CdrCodec() = default;
 
 template <typename M>
-M CdrDecoder::Decode(const std::vector<uint8_t>& cdr) const {
+M CdrCodec::Decode(const std::vector<uint8_t>& cdr) const {
   TEVIR_THROW_UNLESS(Wire<M>::desc() == Descriptor(kind_), "decoding ", Info(kind_).type_name,
                      " bytes as ", Wire<M>::desc()->m_typename);
   TEVIR_THROW_UNLESS(cdr.size() >= 4, "a CDR sample has at least its 4-byte header");
@@ -904,14 +904,37 @@ M CdrDecoder::Decode(const std::vector<uint8_t>& cdr) const {
   return SerdataToMessage<M>(sd);
 }
 
-template msg::Task CdrDecoder::Decode<msg::Task>(const std::vector<uint8_t>&) const;
-template msg::Observation CdrDecoder::Decode<msg::Observation>(const std::vector<uint8_t>&) const;
-template msg::Reward CdrDecoder::Decode<msg::Reward>(const std::vector<uint8_t>&) const;
-template msg::Plan CdrDecoder::Decode<msg::Plan>(const std::vector<uint8_t>&) const;
-template msg::Reset CdrDecoder::Decode<msg::Reset>(const std::vector<uint8_t>&) const;
-template msg::Action CdrDecoder::Decode<msg::Action>(const std::vector<uint8_t>&) const;
-template msg::ServerStatus CdrDecoder::Decode<msg::ServerStatus>(const std::vector<uint8_t>&) const;
-template msg::SimStatus CdrDecoder::Decode<msg::SimStatus>(const std::vector<uint8_t>&) const;
+template <typename M>
+std::vector<uint8_t> CdrCodec::Encode(const M& message) const {
+  TEVIR_THROW_UNLESS(Wire<M>::desc() == Descriptor(kind_), "encoding ", Wire<M>::desc()->m_typename,
+                     " as ", Info(kind_).type_name);
+  typename Wire<M>::C c{};
+  Scratch scratch;
+  Wire<M>::ToC(message, &c, &scratch);
+  ddsi_serdata* sd = ddsi_serdata_from_sample(sertype_->type, SDK_DATA, &c);
+  TEVIR_THROW_UNLESS(sd != nullptr, "cannot serialise a ", Info(kind_).type_name, " sample");
+  struct Unref {
+    ddsi_serdata* sd;
+    ~Unref() { ddsi_serdata_unref(sd); }
+  } unref{sd};
+  std::vector<uint8_t> out(ddsi_serdata_size(sd));
+  ddsi_serdata_to_ser(sd, 0, out.size(), out.data());
+  return out;
+}
+
+template std::vector<uint8_t> CdrCodec::Encode(const msg::Task&) const;
+template std::vector<uint8_t> CdrCodec::Encode(const msg::Observation&) const;
+template std::vector<uint8_t> CdrCodec::Encode(const msg::Reward&) const;
+template std::vector<uint8_t> CdrCodec::Encode(const msg::Plan&) const;
+
+template msg::Task CdrCodec::Decode<msg::Task>(const std::vector<uint8_t>&) const;
+template msg::Observation CdrCodec::Decode<msg::Observation>(const std::vector<uint8_t>&) const;
+template msg::Reward CdrCodec::Decode<msg::Reward>(const std::vector<uint8_t>&) const;
+template msg::Plan CdrCodec::Decode<msg::Plan>(const std::vector<uint8_t>&) const;
+template msg::Reset CdrCodec::Decode<msg::Reset>(const std::vector<uint8_t>&) const;
+template msg::Action CdrCodec::Decode<msg::Action>(const std::vector<uint8_t>&) const;
+template msg::ServerStatus CdrCodec::Decode<msg::ServerStatus>(const std::vector<uint8_t>&) const;
+template msg::SimStatus CdrCodec::Decode<msg::SimStatus>(const std::vector<uint8_t>&) const;
 
 // The message types of the protocol.
 template class Writer<msg::Task>;

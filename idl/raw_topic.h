@@ -91,14 +91,19 @@ class RawWriter {
   Entity writer_;
 };
 
-/// Decodes CDR bytes of a topic into the C++ messages (for info and export).
-class CdrDecoder {
+/// Decodes CDR bytes of a topic into the C++ messages (for info and export) and encodes
+/// messages into the bytes a RawWriter publishes and a bag stores (for relabel).
+class CdrCodec {
  public:
-  CdrDecoder(const Participant& participant, TopicKind kind);
-  ~CdrDecoder();
+  CdrCodec(const Participant& participant, TopicKind kind);
+  ~CdrCodec();
   /// Throws InvalidArgument if the bytes do not decode as M (M must match the topic).
   template <typename M>
   M Decode(const std::vector<uint8_t>& cdr) const;
+  /// The CDR bytes of `message`, with their 4-byte encapsulation header, as a reader takes
+  /// them. Throws InvalidArgument if M is not the topic's type.
+  template <typename M>
+  std::vector<uint8_t> Encode(const M& message) const;
 
  private:
   TopicKind kind_;

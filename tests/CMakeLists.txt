@@ -118,7 +118,7 @@ tevir_test(bag_dds_test
     clients/bag/crash_test.cc
     clients/bag/recorder_player_test.cc
     clients/bag/relabel_test.cc
-  LIBS tevir_bag tevir_clients
+  LIBS tevir_bag tevir_clients nlohmann_json::nlohmann_json
   LABELS dds)
 target_compile_definitions(bag_dds_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>"
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")

@@ -302,4 +302,38 @@ std::vector<BagMessage> BagReader::Episode(int64_t topic_id, const std::string& 
   return out;
 }
 
+std::vector<BagIndexEntry> BagReader::Index(int64_t topic_id) const {
+  Statement s(db_,
+              "SELECT id, timestamp, source, episode, disposed FROM messages WHERE topic_id = ? "
+              "ORDER BY timestamp, id");
+  sqlite3_bind_int64(s.stmt, 1, topic_id);
+  std::vector<BagIndexEntry> out;
+  int rc = 0;
+  while ((rc = sqlite3_step(s.stmt)) == SQLITE_ROW) {
+    out.push_back(BagIndexEntry{sqlite3_column_int64(s.stmt, 0), sqlite3_column_int64(s.stmt, 1),
+                                Text(s.stmt, 2),
+                                static_cast<uint64_t>(sqlite3_column_int64(s.stmt, 3)),
+                                sqlite3_column_int64(s.stmt, 4) != 0});
+  }
+  Check(rc, db_, "index messages");
+  return out;
+}
+
+std::vector<BagMessage> BagReader::Messages(const std::vector<int64_t>& ids) const {
+  Statement s(db_, std::string("SELECT ") + kMessageColumns + " FROM messages WHERE id = ?");
+  std::vector<BagMessage> out;
+  out.reserve(ids.size());
+  for (const int64_t id : ids) {
+    sqlite3_reset(s.stmt);
+    sqlite3_bind_int64(s.stmt, 1, id);
+    const int rc = sqlite3_step(s.stmt);
+    if (rc != SQLITE_ROW) {
+      Check(rc, db_, "read message");
+      throw BagError(path_ + ": no message " + std::to_string(id));
+    }
+    out.push_back(ReadMessage(s.stmt));
+  }
+  return out;
+}
+
 }  // namespace tevir::bag

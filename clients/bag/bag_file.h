@@ -45,6 +45,15 @@ struct BagMessage {
   bool disposed = false;      ///< the instance was disposed (a lifecycle event, no data)
 };
 
+/// Where a message is, without its data (for reading a large bag episode by episode).
+struct BagIndexEntry {
+  int64_t id = 0;
+  int64_t timestamp = 0;
+  std::string source;
+  uint64_t episode = 0;
+  bool disposed = false;
+};
+
 /// Per-topic totals.
 struct TopicSummary {
   BagTopic topic;
@@ -107,9 +116,15 @@ class BagReader {
   /// >= from_ns, in receive order (id breaks ties). Stops early when fn returns false.
   void ForEach(const std::vector<int64_t>& topic_ids, int64_t from_ns,
                const std::function<bool(const BagMessage&)>& fn) const;
-  /// Messages of one episode on one topic, in order.
+  /// Messages of one episode on one topic, in order. Scans the table: for many episodes of a
+  /// large bag, take Index() once and Messages() per episode.
   std::vector<BagMessage> Episode(int64_t topic_id, const std::string& source,
                                   uint64_t episode) const;
+  /// Every message of one topic without its data, in receive order (one scan).
+  std::vector<BagIndexEntry> Index(int64_t topic_id) const;
+  /// The messages with these ids (rowid lookups), in the order given. Throws BagError for an
+  /// id that is not in the bag.
+  std::vector<BagMessage> Messages(const std::vector<int64_t>& ids) const;
 
  private:
   std::string path_;

@@ -4,8 +4,12 @@
 //   tevir-bag play FILE [--rate X] [--start-offset S] [--loop] [--topics T,...] [--domain D]
 //   tevir-bag info FILE [--json]
 //   tevir-bag export FILE --episode SOURCE/EPISODE --out DIR
+//   tevir-bag relabel FILE --out DIR (--config C | --connect) [--parallel N] [--window W]
 //   tevir-bag publish-load --rate HZ --seconds S [--domain D]   synthetic observations (benchmark)
 
+#include <unistd.h>
+
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -19,6 +23,7 @@
 #include "clients/bag/exporter.h"
 #include "clients/bag/player.h"
 #include "clients/bag/recorder.h"
+#include "clients/bag/relabeler.h"
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
@@ -79,6 +84,51 @@ int Info(const std::string& file, bool json) {
   std::printf("episodes:  %zu\n", s.episodes.size());
   for (const auto& [key, n] : s.episodes) {
     std::printf("  %-30s %lld messages\n", key.c_str(), static_cast<long long>(n));
+  }
+  return 0;
+}
+
+// The progress line of relabel: rewritten in place on a terminal, every 10 s otherwise.
+void RelabelProgress(const bag::RelabelSummary& s) {
+  static int calls = 0;
+  const bool tty = isatty(2) != 0;
+  if (!tty && ++calls % 20 != 1) return;
+  const double rate = s.observations_per_s;
+  const double left = rate > 0 ? static_cast<double>(s.observations - s.answered) / rate : 0.0;
+  std::fprintf(stderr,
+               "%srelabel: %lld/%lld observations (%.0f%%), %lld/%lld episodes, %.0f obs/s, ETA "
+               "%.0f s; BUSY retried %lld, restarts %lld%s",
+               tty ? "\r" : "", static_cast<long long>(s.answered),
+               static_cast<long long>(s.observations),
+               s.observations > 0 ? 100.0 * static_cast<double>(s.answered) /
+                                        static_cast<double>(s.observations)
+                                  : 100.0,
+               static_cast<long long>(s.episodes_done), static_cast<long long>(s.episodes), rate,
+               left, static_cast<long long>(s.busy_retries), static_cast<long long>(s.restarts),
+               tty ? "   " : "\n");
+}
+
+int RunRelabel(const bag::RelabelOptions& options) {
+  std::atomic<bool> stop{false};
+  const StopSignals signals([&] { stop = true; });
+  const bag::RelabelSummary s = bag::Relabel(options, RelabelProgress, &stop);
+  std::fprintf(stderr, "\n");
+  std::string statuses;
+  for (const auto& [name, n] : s.new_status)
+    statuses += (statuses.empty() ? "" : ", ") + name + " " + std::to_string(n);
+  std::printf("relabelled %lld of %lld episodes, %lld of %lld observations, in %.1f s (%.0f "
+              "observations/s, %d episodes at once)\n",
+              static_cast<long long>(s.episodes_done), static_cast<long long>(s.episodes),
+              static_cast<long long>(s.answered), static_cast<long long>(s.observations),
+              s.seconds, s.observations_per_s, s.parallel);
+  std::printf("final answers: %s; BUSY retried %lld; episodes started again %lld\n",
+              statuses.empty() ? "none" : statuses.c_str(), static_cast<long long>(s.busy_retries),
+              static_cast<long long>(s.restarts));
+  std::printf("wrote %s and %s/report.md, report.json, rewards.csv, curves.png\n", s.bag.c_str(),
+              options.out.c_str());
+  if (s.interrupted) {
+    std::fprintf(stderr, "tevir-bag relabel: interrupted; the episodes done are written\n");
+    return 2;
   }
   return 0;
 }
@@ -162,6 +212,27 @@ int main(int argc, char** argv) {
   ex->add_option("--episode", export_episode, "SOURCE/EPISODE, e.g. sim/0/3")->required();
   ex->add_option("--out", export_out, "output folder")->required();
 
+  bag::RelabelOptions relabel;
+  std::string relabel_episodes;
+  CLI::App* rel = app.add_subcommand(
+      "relabel", "score a recorded bag again (new model or parameters), closed-loop, losing nothing");
+  rel->add_option("file", relabel.in, "recorded bag")->required()->check(CLI::ExistingFile);
+  rel->add_option("--out,-o", relabel.out, "folder to create (new bag and report)")->required();
+  CLI::Option* rel_config = rel->add_option(
+      "--config,-c", relabel.config, "server config: start a tevir-server of its own (private domain)");
+  rel->add_option("--bundle", relabel.bundle, "with --config: the bundle to serve instead")
+      ->needs(rel_config);
+  rel->add_flag("--connect", relabel.connect, "use the running server on --domain/--tag")
+      ->excludes(rel_config);
+  rel->add_option("--parallel", relabel.parallel, "episodes at once (0: the server's workers)");
+  rel->add_option("--window", relabel.window, "unanswered observations per episode");
+  rel->add_option("--timeout", relabel.timeout_s,
+                  "seconds without an answer before the server counts as lost");
+  rel->add_option("--server-wait", relabel.server_wait_s, "seconds to wait for a server");
+  rel->add_option("--curves", relabel.curves, "episodes drawn in curves.png");
+  rel->add_option("--episodes", relabel_episodes, "comma-separated SOURCE/EPISODE (default: all)");
+  add_dds(rel);
+
   double load_rate = 250.0;
   double load_seconds = 60.0;
   CLI::App* load = app.add_subcommand("publish-load", "publish synthetic observations at a rate");
@@ -209,6 +280,11 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*in) return Info(info_file, info_json);
+    if (*rel) {
+      relabel.dds = dds_config;
+      relabel.episodes = SplitList(relabel_episodes);
+      return RunRelabel(relabel);
+    }
     if (*ex) {
       const size_t slash = export_episode.rfind('/');
       TEVIR_THROW_UNLESS(slash != std::string::npos && slash + 1 < export_episode.size(),

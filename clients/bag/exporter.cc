@@ -61,7 +61,7 @@ ExportResult ExportEpisode(const std::string& file, const std::string& source, u
                      "the bag has no observation or reward of episode ", source, "/", episode);
   fs::create_directories(out_dir);
   if (!observations.empty()) {
-    const dds::CdrDecoder decoder(participant, dds::TopicKind::kObservation);
+    const dds::CdrCodec decoder(participant, dds::TopicKind::kObservation);
     for (const BagMessage& m : observations) {
       const msg::Observation o = decoder.Decode<msg::Observation>(m.data);
       for (const msg::Image& v : o.views) {
@@ -87,7 +87,7 @@ ExportResult ExportEpisode(const std::string& file, const std::string& source, u
   std::ofstream csv(fs::path(out_dir) / "rewards.csv");
   csv << "step,status,total,dist,prog,expl,h_star,m,latency_ms,message\n";
   if (!rewards.empty()) {
-    const dds::CdrDecoder decoder(participant, dds::TopicKind::kReward);
+    const dds::CdrCodec decoder(participant, dds::TopicKind::kReward);
     for (const BagMessage& m : rewards) {
       const msg::Reward r = decoder.Decode<msg::Reward>(m.data);
       const double latency_ms =

@@ -29,7 +29,7 @@
 #include "clients/eval/episode.h"
 #include "clients/eval/inside_episode.h"
 #include "clients/eval/metrics.h"
-#include "clients/eval/peers.h"
+#include "clients/child_peer.h"
 #include "clients/eval/report.h"
 #include "clients/eval/robustness.h"
 #include "idl/stop_signals.h"
@@ -43,6 +43,8 @@ namespace {
 
 using namespace tevir;
 using namespace tevir::eval;
+using tevir::clients::ChildPeer;
+using tevir::clients::ExecutableDir;
 using std::chrono::milliseconds;
 
 struct Options {

@@ -26,7 +26,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "clients/eval/peers.h"
+#include "clients/child_peer.h"
 #include "clients/rl/dds_environment.h"
 #include "clients/rl/replay_buffer.h"
 #include "clients/rl/rl_config.h"
@@ -56,7 +56,7 @@ struct PeerOptions {
 };
 
 struct Peers {
-  std::unique_ptr<eval::ChildPeer> server, bridge;
+  std::unique_ptr<clients::ChildPeer> server, bridge;
   dds::DdsConfig dds;
   std::string prefix;
 };
@@ -69,7 +69,7 @@ Peers StartPeers(const PeerOptions& o, int envs, int max_steps, const std::strin
   p.dds.tag = !o.tag.empty() ? o.tag : (o.connect ? "" : "tevir-rl-" + std::to_string(getpid()));
   p.prefix = o.prefix;
   if (o.connect) return p;
-  const std::string bin = eval::ExecutableDir();
+  const std::string bin = clients::ExecutableDir();
   std::filesystem::create_directories(log_dir);
   std::vector<std::string> server_args = {
       bin + "/tevir-server",           "serve", "--config", o.server_config, "--domain",
@@ -78,8 +78,8 @@ Peers StartPeers(const PeerOptions& o, int envs, int max_steps, const std::strin
     server_args.push_back("--bundle");
     server_args.push_back(o.bundle);
   }
-  p.server = std::make_unique<eval::ChildPeer>(server_args, log_dir + "/tevir-server.log");
-  p.bridge = std::make_unique<eval::ChildPeer>(
+  p.server = std::make_unique<clients::ChildPeer>(server_args, log_dir + "/tevir-server.log");
+  p.bridge = std::make_unique<clients::ChildPeer>(
       std::vector<std::string>{bin + "/tevir-sim", "serve", "--domain",
                                std::to_string(p.dds.domain_id), "--tag", p.dds.tag, "--prefix",
                                p.prefix, "--envs", std::to_string(envs), "--max-steps",
@@ -371,7 +371,7 @@ int main(int argc, char** argv) {
     so.rl_config = config_path;
     so.server_config = po.server_config;
     so.bundle = po.bundle;
-    so.executable = eval::ExecutableDir() + "/tevir-rl";
+    so.executable = clients::ExecutableDir() + "/tevir-rl";
     return rl::RunStudy(so, &stop);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tevir-rl: %s\n", e.what());

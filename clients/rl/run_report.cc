@@ -3,9 +3,13 @@
 #include <cstdio>
 #include <fstream>
 
-#include "clients/rl/plot.h"
+#include "clients/plot.h"
 
 namespace tevir::rl {
+
+using clients::PlotPanel;
+using clients::PlotSeries;
+using clients::WritePanels;
 
 void WriteRunReport(const std::string& out_dir, const RlConfig& c,
                     const std::vector<EvalRow>& rows) {

@@ -14,8 +14,8 @@
 #include <yaml-cpp/yaml.h>
 #include <nlohmann/json.hpp>
 
-#include "clients/eval/peers.h"
-#include "clients/rl/plot.h"
+#include "clients/child_peer.h"
+#include "clients/plot.h"
 #include "clients/rl/reward_mode.h"
 #include "clients/rl/trainer.h"
 #include "reward_server/core/check.h"
@@ -23,6 +23,10 @@
 #include "sim_bridge/tasks/task.h"
 
 namespace tevir::rl {
+
+using clients::PlotPanel;
+using clients::PlotSeries;
+using clients::WritePanels;
 namespace {
 
 namespace fs = std::filesystem;
@@ -140,7 +144,7 @@ int RunStudy(const StudyOptions& o, const std::atomic<bool>* stop) {
               o.parallel);
   struct Running {
     StudyCell cell;
-    std::unique_ptr<eval::ChildPeer> child;
+    std::unique_ptr<clients::ChildPeer> child;
     std::chrono::steady_clock::time_point start;
   };
   std::vector<Running> running;
@@ -153,7 +157,7 @@ int RunStudy(const StudyOptions& o, const std::atomic<bool>* stop) {
       Running r{todo.front(), nullptr, std::chrono::steady_clock::now()};
       todo.pop_front();
       fs::create_directories(o.out_dir + "/" + r.cell.Dir());
-      r.child = std::make_unique<eval::ChildPeer>(TrainArgs(o, r.cell),
+      r.child = std::make_unique<clients::ChildPeer>(TrainArgs(o, r.cell),
                                                   o.out_dir + "/" + r.cell.Dir() + "/train.log");
       std::printf("tevir-rl study: started %s (log %s/train.log)\n", r.cell.Dir().c_str(),
                   (o.out_dir + "/" + r.cell.Dir()).c_str());

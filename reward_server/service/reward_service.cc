@@ -313,8 +313,10 @@ void RewardService::Process(Job& job, bool from_parked) {
   }
   const msg::Status status = answer->status;
   Publish(std::move(*answer));
-  // The last step ends the episode whatever its answer (unless it had already ended).
-  if (obs.last && !ep.ended && status != msg::Status::kEpisodeEnded) {
+  // The last step ends the episode whatever its answer (unless it had already ended), except
+  // BUSY: a refused observation was not taken, and the client may send it again.
+  if (obs.last && !ep.ended && status != msg::Status::kEpisodeEnded &&
+      status != msg::Status::kBusy) {
     EndEpisode(job.episode, "ended at step " + std::to_string(obs.step));
   }
 }

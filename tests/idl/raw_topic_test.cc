@@ -65,12 +65,23 @@ TEST(RawTopicTest, RawRoundTripIsExact) {
   EXPECT_EQ(typed[0].views[0].data, o.views[0].data);
 
   // Decoding offline gives the message; garbage is refused.
-  const CdrDecoder decoder(q, TopicKind::kObservation);
+  const CdrCodec decoder(q, TopicKind::kObservation);
   EXPECT_EQ(decoder.Decode<msg::Observation>(first[0].cdr).state, o.state);
   EXPECT_THROW(decoder.Decode<msg::Observation>({0, 1, 0, 0, 0xff, 0xff, 0xff, 0xff}),
                InvalidArgument);
   EXPECT_THROW(decoder.Decode<msg::Reward>(first[0].cdr), InvalidArgument);
   EXPECT_THROW(raw_writer.Write({0, 1}, 0), InvalidArgument);
+
+  // Encoding gives the bytes the writer sent; they decode to the message (relabel rekeys so).
+  EXPECT_EQ(decoder.Encode(o), first[0].cdr);
+  msg::Observation rekeyed = o;
+  rekeyed.source = "relabel";
+  rekeyed.episode = 7;
+  const msg::Observation back = decoder.Decode<msg::Observation>(decoder.Encode(rekeyed));
+  EXPECT_EQ(back.source, "relabel");
+  EXPECT_EQ(back.episode, 7u);
+  EXPECT_EQ(back.views[0].data, o.views[0].data);
+  EXPECT_THROW(decoder.Encode(msg::Reward{}), InvalidArgument);
 }
 
 // Every topic is listed with a type and a QoS description.

@@ -75,6 +75,24 @@ TEST_F(BagFileTest, WriteAndRead) {
   EXPECT_EQ(ep[0].data, std::vector<uint8_t>{4});
 }
 
+// The index lists a topic's messages in time order without data; Messages() fetches by id.
+TEST_F(BagFileTest, IndexAndMessagesById) {
+  const std::string path = MakeBag("index.db3");
+  const BagReader r(path);
+  const std::vector<BagIndexEntry> index = r.Index(r.topics()[0].id);
+  ASSERT_EQ(index.size(), 2u);
+  EXPECT_EQ(index[0].timestamp, 100);
+  EXPECT_EQ(index[1].timestamp, 300);
+  EXPECT_EQ(index[0].source, "env");
+  EXPECT_EQ(index[0].episode, 1u);
+  const auto messages = r.Messages({index[1].id, index[0].id});
+  ASSERT_EQ(messages.size(), 2u);
+  EXPECT_EQ(messages[0].data, (std::vector<uint8_t>{1, 2, 3}));
+  EXPECT_EQ(messages[1].data, std::vector<uint8_t>{4});
+  EXPECT_TRUE(r.Index(r.topics()[1].id + 10).empty());
+  EXPECT_THROW(r.Messages({12345}), BagError);
+}
+
 // An existing file is never overwritten.
 TEST_F(BagFileTest, RefusesToOverwrite) {
   const std::string path = MakeBag("once.db3");

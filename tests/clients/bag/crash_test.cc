@@ -50,7 +50,7 @@ TEST(BagCrashTest, KillNineKeepsCommittedSamples) {
   EXPECT_GT(s.messages, 0);
   EXPECT_LE(s.messages, static_cast<int64_t>(published));
   // What is there is a prefix of the stream: steps 0, 1, 2, ... without holes, all decodable.
-  const dds::CdrDecoder decoder(p, dds::TopicKind::kObservation);
+  const dds::CdrCodec decoder(p, dds::TopicKind::kObservation);
   uint32_t expected = 0;
   reader.ForEach({}, 0, [&](const BagMessage& m) {
     EXPECT_EQ(decoder.Decode<msg::Observation>(m.data).step, expected);

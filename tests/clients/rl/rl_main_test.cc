@@ -12,12 +12,12 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "clients/eval/peers.h"
+#include "clients/child_peer.h"
 
 namespace {
 
 namespace fs = std::filesystem;
-using tevir::eval::ChildPeer;
+using tevir::clients::ChildPeer;
 
 std::string Read(const fs::path& p) {
   std::ifstream in(p);

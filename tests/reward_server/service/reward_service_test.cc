@@ -641,7 +641,11 @@ TEST_F(RewardServiceTest, FullWorkerQueueAnswersBusy) {
   service_->Drain();
   service_->OnObservation(MakeObs("env", 30, 1));  // the worker takes it and blocks in the sink
   while (service_->stats().queue_depth != 0) std::this_thread::yield();
-  for (uint32_t t = 2; t < 7; ++t) service_->OnObservation(MakeObs("env", 30, t));
+  for (uint32_t t = 2; t < 7; ++t) {
+    msg::Observation o = MakeObs("env", 30, t);
+    o.last = (t == 6);
+    service_->OnObservation(o);
+  }
   {
     std::lock_guard<std::mutex> lock(gate_mutex);
     open = true;
@@ -654,6 +658,23 @@ TEST_F(RewardServiceTest, FullWorkerQueueAnswersBusy) {
     EXPECT_EQ(rewards[t].status, t <= 3 ? Status::kOk : Status::kBusy) << t;
   }
   EXPECT_NE(rewards[6].message.find("queue full"), std::string::npos) << rewards[6].message;
+
+  // The refused last step did not end the episode: sent again, the refused steps are answered,
+  // and the last one ends it.
+  for (uint32_t t = 4; t < 7; ++t) {
+    msg::Observation o = MakeObs("env", 30, t);
+    o.last = (t == 6);
+    service_->OnObservation(o);
+    service_->Drain();
+  }
+  service_->OnObservation(MakeObs("env", 30, 7));
+  const auto again = Rewards();
+  ASSERT_EQ(again.size(), 11u);
+  for (uint32_t t = 4; t < 7; ++t) {
+    EXPECT_EQ(again[7 + t - 4].step, t);
+    EXPECT_EQ(again[7 + t - 4].status, Status::kOk) << again[7 + t - 4].message;
+  }
+  EXPECT_EQ(again[10].status, Status::kEpisodeEnded);
 }
 
 }  // namespace

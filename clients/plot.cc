@@ -1,4 +1,4 @@
-#include "clients/rl/plot.h"
+#include "clients/plot.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include "reward_server/core/check.h"
 
-namespace tevir::rl {
+namespace tevir::clients {
 namespace {
 
 constexpr int kPanelW = 520;
@@ -114,4 +114,4 @@ void WritePanels(const std::string& path, const std::vector<PlotPanel>& panels, 
   TEVIR_THROW_UNLESS(cv::imwrite(path, img), "cannot write '", path, "'");
 }
 
-}  // namespace tevir::rl
+}  // namespace tevir::clients

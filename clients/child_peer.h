@@ -7,11 +7,12 @@
 #include <string>
 #include <vector>
 
-namespace tevir::eval {
+namespace tevir::clients {
 
-/// A child process (a tevir-server or tevir-sim that tevir-eval starts for itself), its output
+/// A child process (a tevir-server or tevir-sim that a tool such as tevir-eval, tevir-rl or
+/// `tevir-bag relabel` starts for itself), its output
 /// in a log file. The child gets SIGTERM when this process dies, whatever the cause, so no peer
-/// outlives the evaluation; Stop() (and the destructor) ends it with SIGTERM, then SIGKILL after
+/// outlives the tool; Stop() (and the destructor) ends it with SIGTERM, then SIGKILL after
 /// 5 s.
 class ChildPeer {
  public:
@@ -43,4 +44,4 @@ class ChildPeer {
 /// The folder of the running executable (to find tevir-server and tevir-sim beside it).
 std::string ExecutableDir();
 
-}  // namespace tevir::eval
+}  // namespace tevir::clients

@@ -1,4 +1,4 @@
-#include "clients/eval/peers.h"
+#include "clients/child_peer.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -13,7 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
-namespace tevir::eval {
+namespace tevir::clients {
 
 ChildPeer::ChildPeer(std::vector<std::string> argv, std::string log_path)
     : log_path_(std::move(log_path)) {
@@ -85,4 +85,4 @@ std::string ExecutableDir() {
   return std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
 }
 
-}  // namespace tevir::eval
+}  // namespace tevir::clients

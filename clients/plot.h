@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-namespace tevir::rl {
+namespace tevir::clients {
 
 /// One line of a plot, with an optional band (lo..hi, e.g. the range over seeds).
 struct PlotSeries {
@@ -27,4 +27,4 @@ struct PlotPanel {
 /// cannot be written.
 void WritePanels(const std::string& path, const std::vector<PlotPanel>& panels, int columns = 2);
 
-}  // namespace tevir::rl
+}  // namespace tevir::clients
