@@ -23,6 +23,7 @@ file(READ ${CMAKE_SOURCE_DIR}/idl/tevir.idl TEVIR_IDL_TEXT)
 configure_file(bag/protocol_idl.cc.in ${CMAKE_CURRENT_BINARY_DIR}/protocol_idl.cc @ONLY)
 add_library(tevir_bag STATIC
   bag/bag_file.cc
+  bag/closed_loop.cc
   bag/exporter.cc
   bag/player.cc
   bag/recorder.cc
