@@ -100,9 +100,9 @@ void RelabelProgress(const bag::RelabelSummary& s) {
                "%.0f s; BUSY retried %lld, restarts %lld%s",
                tty ? "\r" : "", static_cast<long long>(s.answered),
                static_cast<long long>(s.observations),
-               s.observations > 0 ? 100.0 * static_cast<double>(s.answered) /
-                                        static_cast<double>(s.observations)
-                                  : 100.0,
+               s.observations > 0
+                   ? 100.0 * static_cast<double>(s.answered) / static_cast<double>(s.observations)
+                   : 100.0,
                static_cast<long long>(s.episodes_done), static_cast<long long>(s.episodes), rate,
                left, static_cast<long long>(s.busy_retries), static_cast<long long>(s.restarts),
                tty ? "   " : "\n");
@@ -116,11 +116,12 @@ int RunRelabel(const bag::RelabelOptions& options) {
   std::string statuses;
   for (const auto& [name, n] : s.new_status)
     statuses += (statuses.empty() ? "" : ", ") + name + " " + std::to_string(n);
-  std::printf("relabelled %lld of %lld episodes, %lld of %lld observations, in %.1f s (%.0f "
-              "observations/s, %d episodes at once)\n",
-              static_cast<long long>(s.episodes_done), static_cast<long long>(s.episodes),
-              static_cast<long long>(s.answered), static_cast<long long>(s.observations),
-              s.seconds, s.observations_per_s, s.parallel);
+  std::printf(
+      "relabelled %lld of %lld episodes, %lld of %lld observations, in %.1f s (%.0f "
+      "observations/s, %d episodes at once)\n",
+      static_cast<long long>(s.episodes_done), static_cast<long long>(s.episodes),
+      static_cast<long long>(s.answered), static_cast<long long>(s.observations), s.seconds,
+      s.observations_per_s, s.parallel);
   std::printf("final answers: %s; BUSY retried %lld; episodes started again %lld\n",
               statuses.empty() ? "none" : statuses.c_str(), static_cast<long long>(s.busy_retries),
               static_cast<long long>(s.restarts));
@@ -215,11 +216,13 @@ int main(int argc, char** argv) {
   bag::RelabelOptions relabel;
   std::string relabel_episodes;
   CLI::App* rel = app.add_subcommand(
-      "relabel", "score a recorded bag again (new model or parameters), closed-loop, losing nothing");
+      "relabel",
+      "score a recorded bag again (new model or parameters), closed-loop, losing nothing");
   rel->add_option("file", relabel.in, "recorded bag")->required()->check(CLI::ExistingFile);
   rel->add_option("--out,-o", relabel.out, "folder to create (new bag and report)")->required();
-  CLI::Option* rel_config = rel->add_option(
-      "--config,-c", relabel.config, "server config: start a tevir-server of its own (private domain)");
+  CLI::Option* rel_config =
+      rel->add_option("--config,-c", relabel.config,
+                      "server config: start a tevir-server of its own (private domain)");
   rel->add_option("--bundle", relabel.bundle, "with --config: the bundle to serve instead")
       ->needs(rel_config);
   rel->add_flag("--connect", relabel.connect, "use the running server on --domain/--tag")

@@ -286,10 +286,10 @@ bool ClosedLoop::Run(std::vector<ScoreEpisode> episodes,
   parallel = std::min<int>(parallel, static_cast<int>(episodes.size()));
   d.stats.parallel = parallel;
   while (static_cast<int>(d.lanes.size()) < parallel) {
-    d.lanes.push_back(Lane{std::make_unique<clients::RewardClient>(
-                               d.participant,
-                               d.options.source_prefix + "-" + std::to_string(d.lanes.size())),
-                           {}});
+    d.lanes.push_back(
+        Lane{std::make_unique<clients::RewardClient>(
+                 d.participant, d.options.source_prefix + "-" + std::to_string(d.lanes.size())),
+             {}});
   }
   std::map<std::string, size_t> lane_of_source;
   for (size_t k = 0; k < d.lanes.size(); ++k) lane_of_source[d.lanes[k].client->source()] = k;

@@ -19,9 +19,9 @@
 namespace tevir::bag {
 
 struct ClosedLoopOptions {
-  int parallel = 0;             ///< episodes at once; 0: the server's reward workers
-  int window = 4;               ///< unanswered observations per episode
-  double timeout_s = 30.0;      ///< no answer this long: the server is lost, the episode starts again
+  int parallel = 0;         ///< episodes at once; 0: the server's reward workers
+  int window = 4;           ///< unanswered observations per episode
+  double timeout_s = 30.0;  ///< no answer this long: the server is lost, the episode starts again
   double server_wait_s = 60.0;  ///< how long to wait for a server heartbeat
   std::string source_prefix;    ///< lanes publish as `<prefix>-<k>` (unique on the domain)
 };
@@ -49,7 +49,7 @@ struct ScoredEpisode {
 
 struct ClosedLoopStats {
   int parallel = 0;
-  int64_t answered = 0;       ///< final answers (episodes done and running attempts)
+  int64_t answered = 0;  ///< final answers (episodes done and running attempts)
   int64_t episodes_done = 0;
   int64_t busy_retries = 0;
   int64_t restarts = 0;       ///< episode attempts started again

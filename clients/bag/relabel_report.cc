@@ -26,7 +26,8 @@ std::string Csv(const std::string& s) {
 
 std::string Statuses(const std::map<std::string, int64_t>& counts) {
   std::string out;
-  for (const auto& [name, n] : counts) out += (out.empty() ? "" : ", ") + name + " " + std::to_string(n);
+  for (const auto& [name, n] : counts)
+    out += (out.empty() ? "" : ", ") + name + " " + std::to_string(n);
   return out.empty() ? "none" : out;
 }
 
@@ -88,15 +89,16 @@ void ReportWriter::AddEpisode(RelabelEpisode* result, const std::vector<msg::Rew
     const auto it = old_of_step.find(n.step);
     const msg::Reward* o = it == old_of_step.end() ? nullptr : it->second;
     const bool o_ok = o != nullptr && o->status == msg::Status::kOk;
-    if (o_ok && n_ok) result->max_abs_delta = std::max(result->max_abs_delta, std::abs(n.total - o->total));
+    if (o_ok && n_ok)
+      result->max_abs_delta = std::max(result->max_abs_delta, std::abs(n.total - o->total));
     csv_ << Csv(result->source) << ',' << result->episode << ',' << n.step << ','
          << (o ? msg::StatusName(o->status) : "") << ',' << (o_ok ? Num(o->total, 17) : "") << ','
          << (o_ok ? Num(o->dist, 17) : "") << ',' << (o_ok ? Num(o->prog, 17) : "") << ','
          << (o_ok ? Num(o->expl, 17) : "") << ',' << msg::StatusName(n.status) << ','
          << (n_ok ? Num(n.total, 17) : "") << ',' << (n_ok ? Num(n.dist, 17) : "") << ','
-         << (n_ok ? Num(n.prog, 17) : "") << ',' << (n_ok ? Num(n.expl, 17) : "") << ','
-         << n.h_star << ',' << n.m << ','
-         << Num(static_cast<double>(received_ns[i] - sent_ns[i]) * 1e-6, 4) << '\n';
+         << (n_ok ? Num(n.prog, 17) : "") << ',' << (n_ok ? Num(n.expl, 17) : "") << ',' << n.h_star
+         << ',' << n.m << ',' << Num(static_cast<double>(received_ns[i] - sent_ns[i]) * 1e-6, 4)
+         << '\n';
   }
   for (const auto& [step, r] : old_of_step) {
     if (r->status != msg::Status::kOk) continue;
@@ -105,8 +107,12 @@ void ReportWriter::AddEpisode(RelabelEpisode* result, const std::vector<msg::Rew
   }
   if (static_cast<int>(panels_.size()) < curves_) {
     panels_.push_back(clients::PlotPanel{
-        result->source + "#" + std::to_string(result->episode) + " " + result->task_name, "step",
-        "reward (total)", {old_line, new_line}, {}, {}});
+        result->source + "#" + std::to_string(result->episode) + " " + result->task_name,
+        "step",
+        "reward (total)",
+        {old_line, new_line},
+        {},
+        {}});
   }
   csv_.flush();
 }
@@ -138,13 +144,14 @@ void ReportWriter::Finish(const RelabelSummary& s) {
      << "- new bag: `" << s.bag << "`\n"
      << "- server: " << s.server_id << ", model `" << s.model_id << "`\n"
      << "- " << s.episodes_done << " of " << s.episodes << " episodes, " << s.answered << " of "
-     << s.observations << " observations answered"
-     << (s.interrupted ? " (interrupted)" : "") << "\n"
-     << "- " << Num(s.seconds, 4) << " s from the first observation sent to the last answer: "
-     << Num(s.observations_per_s, 4) << " observations/s, " << s.parallel
-     << " episodes at once, window " << s.window << "\n"
-     << "- final answers: " << Statuses(s.new_status) << "; BUSY answers retried: "
-     << s.busy_retries << "; episode attempts started again: " << s.restarts
+     << s.observations << " observations answered" << (s.interrupted ? " (interrupted)" : "")
+     << "\n"
+     << "- " << Num(s.seconds, 4)
+     << " s from the first observation sent to the last answer: " << Num(s.observations_per_s, 4)
+     << " observations/s, " << s.parallel << " episodes at once, window " << s.window << "\n"
+     << "- final answers: " << Statuses(s.new_status)
+     << "; BUSY answers retried: " << s.busy_retries
+     << "; episode attempts started again: " << s.restarts
      << "; observation writes retried: " << s.write_retries << "\n\n"
      << "| episode | task | steps | recorded return | new return | max abs Δ | new answers | "
         "recorded answers | attempts | BUSY retried |\n"

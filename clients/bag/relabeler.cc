@@ -132,11 +132,11 @@ RelabelSummary Relabel(const RelabelOptions& options,
   };
   if (!options.connect) {
     fs::create_directories(options.out + "/logs");
-    const std::string bin = options.server_bin.empty()
-                                ? clients::ExecutableDir() + "/tevir-server"
-                                : options.server_bin;
-    server_args = {bin,      "serve", "--config",    options.config, "--domain",
-                   std::to_string(dds.domain_id), "--tag", dds.tag, "--log-level", "warn"};
+    const std::string bin = options.server_bin.empty() ? clients::ExecutableDir() + "/tevir-server"
+                                                       : options.server_bin;
+    server_args = {
+        bin,     "serve", "--config",    options.config, "--domain", std::to_string(dds.domain_id),
+        "--tag", dds.tag, "--log-level", "warn"};
     if (!options.bundle.empty()) {
       server_args.push_back("--bundle");
       server_args.push_back(options.bundle);
@@ -198,8 +198,8 @@ RelabelSummary Relabel(const RelabelOptions& options,
     const dds::TopicInfo* info = nullptr;
     for (const dds::TopicInfo& t : dds::AllTopics())
       if (t.kind == kind) info = &t;
-    return writer.AddTopic(BagTopic{0, old ? old->name : prefix + info->short_name,
-                                    info->type_name, "cdr", dds::DescribeQos(info->profile)},
+    return writer.AddTopic(BagTopic{0, old ? old->name : prefix + info->short_name, info->type_name,
+                                    "cdr", dds::DescribeQos(info->profile)},
                            ProtocolIdl());
   };
   const int64_t reward_out = new_topic(old_reward_topic, dds::TopicKind::kReward);
@@ -222,14 +222,14 @@ RelabelSummary Relabel(const RelabelOptions& options,
       continue;
     }
     scored_of.push_back(i);
-    episodes.push_back(ScoreEpisode{
-        clients::EpisodeSpec{rec.task->task_name, rec.task->text, rec.task->overrides},
-        rec.observation_ids.size(), [&reader, &obs_codec, &rec] {
-          std::vector<msg::Observation> out;
-          for (const BagMessage& m : reader.Messages(rec.observation_ids))
-            out.push_back(obs_codec.Decode<msg::Observation>(m.data));
-          return out;
-        }});
+    episodes.push_back(
+        ScoreEpisode{clients::EpisodeSpec{rec.task->task_name, rec.task->text, rec.task->overrides},
+                     rec.observation_ids.size(), [&reader, &obs_codec, &rec] {
+                       std::vector<msg::Observation> out;
+                       for (const BagMessage& m : reader.Messages(rec.observation_ids))
+                         out.push_back(obs_codec.Decode<msg::Observation>(m.data));
+                       return out;
+                     }});
   }
   auto copy_stats = [&](const ClosedLoopStats& st) {
     summary.parallel = st.parallel;
@@ -270,8 +270,8 @@ RelabelSummary Relabel(const RelabelOptions& options,
       p.source = rec.source;
       p.episode = rec.episode;
       const int64_t at = rec.observation_ns[0] + (scored.plan_received_ns - scored.sent_ns[0]);
-      writer.Write(BagMessage{0, plan_out, at, at, rec.source, rec.episode, plan_codec.Encode(p),
-                              false});
+      writer.Write(
+          BagMessage{0, plan_out, at, at, rec.source, rec.episode, plan_codec.Encode(p), false});
       result.plan = true;
     }
     writer.Commit();

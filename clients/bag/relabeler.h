@@ -42,19 +42,19 @@ struct RelabelEpisode {
   uint64_t episode = 0;
   std::string task_name;
   std::string text;
-  int64_t steps = 0;             ///< recorded observations
-  double old_return = 0.0;       ///< sum of the recorded OK totals (one per step)
-  double new_return = 0.0;       ///< sum of the new OK totals
-  double max_abs_delta = 0.0;    ///< max |new − old| total over the steps OK in both
-  int64_t old_rewards = 0;       ///< steps with a recorded Reward
+  int64_t steps = 0;                          ///< recorded observations
+  double old_return = 0.0;                    ///< sum of the recorded OK totals (one per step)
+  double new_return = 0.0;                    ///< sum of the new OK totals
+  double max_abs_delta = 0.0;                 ///< max |new − old| total over the steps OK in both
+  int64_t old_rewards = 0;                    ///< steps with a recorded Reward
   std::map<std::string, int64_t> old_status;  ///< recorded answers by status
   std::map<std::string, int64_t> new_status;  ///< final answers by status (sum = steps)
-  int attempts = 0;              ///< 1 unless the episode had to start again
-  int64_t busy_retries = 0;      ///< BUSY answers, retried
-  int timeouts = 0;              ///< attempts ended by a timeout (a server lost)
-  int plan_changes = 0;          ///< attempts ended because a second plan was built mid-episode
-  bool plan = false;             ///< the new Plan was received and stored
-  std::string skipped;           ///< why it was not relabelled (empty: relabelled)
+  int attempts = 0;                           ///< 1 unless the episode had to start again
+  int64_t busy_retries = 0;                   ///< BUSY answers, retried
+  int timeouts = 0;                           ///< attempts ended by a timeout (a server lost)
+  int plan_changes = 0;  ///< attempts ended because a second plan was built mid-episode
+  bool plan = false;     ///< the new Plan was received and stored
+  std::string skipped;   ///< why it was not relabelled (empty: relabelled)
 };
 
 struct RelabelSummary {
@@ -68,9 +68,9 @@ struct RelabelSummary {
   int64_t episodes = 0;
   int64_t episodes_done = 0;
   int64_t busy_retries = 0;
-  int64_t restarts = 0;      ///< episode attempts started again
-  int64_t write_retries = 0; ///< observation writes that timed out (a lost server), sent again
-  double seconds = 0.0;      ///< from the first observation sent to the last answer
+  int64_t restarts = 0;       ///< episode attempts started again
+  int64_t write_retries = 0;  ///< observation writes that timed out (a lost server), sent again
+  double seconds = 0.0;       ///< from the first observation sent to the last answer
   double observations_per_s = 0.0;
   bool interrupted = false;  ///< stopped before the end (what is done is written)
   std::map<std::string, int64_t> new_status;

@@ -26,10 +26,10 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "clients/child_peer.h"
 #include "clients/eval/episode.h"
 #include "clients/eval/inside_episode.h"
 #include "clients/eval/metrics.h"
-#include "clients/child_peer.h"
 #include "clients/eval/report.h"
 #include "clients/eval/robustness.h"
 #include "idl/stop_signals.h"
@@ -43,9 +43,9 @@ namespace {
 
 using namespace tevir;
 using namespace tevir::eval;
+using std::chrono::milliseconds;
 using tevir::clients::ChildPeer;
 using tevir::clients::ExecutableDir;
-using std::chrono::milliseconds;
 
 struct Options {
   std::string tasks = "all";

@@ -158,7 +158,7 @@ int RunStudy(const StudyOptions& o, const std::atomic<bool>* stop) {
       todo.pop_front();
       fs::create_directories(o.out_dir + "/" + r.cell.Dir());
       r.child = std::make_unique<clients::ChildPeer>(TrainArgs(o, r.cell),
-                                                  o.out_dir + "/" + r.cell.Dir() + "/train.log");
+                                                     o.out_dir + "/" + r.cell.Dir() + "/train.log");
       std::printf("tevir-rl study: started %s (log %s/train.log)\n", r.cell.Dir().c_str(),
                   (o.out_dir + "/" + r.cell.Dir()).c_str());
       std::fflush(stdout);

@@ -66,100 +66,12 @@ std::map<Key, msg::Reward> Collect(dds::Reader<msg::Reward>& reader, size_t n) {
   return out;
 }
 
-TEST(RelabelTest, ReplayIntoFreshServerReproducesRewards) {
-  const fs::path dir = fs::temp_directory_path() / ("tevir_relabel_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  SaveDemonstration((dir / "demo").string(), SyntheticScene(0).ExpertDemo(24));
-  dds::DdsConfig live = dds::TestConfig(43);
-  dds::DdsConfig fresh = dds::TestConfig(44);
-  fresh.tag += "-fresh";
-
-  // 1. A live session: server, recorder, and a worker that plays two episodes.
-  Server server1(dir, "live", live);
-  RecordOptions ro;
-  ro.dds = live;
-  ro.out = (dir / "session.db3").string();
-  ro.report_s = 0;
-  Recorder recorder(ro);
-  std::thread rec([&] { recorder.Run(); });
-  {
-    dds::Participant p(live);
-    dds::Writer<msg::Task> tasks(p, dds::kTaskTopic, dds::QosProfile::kTask);
-    dds::Writer<msg::Observation> obs(p, dds::kObservationTopic, dds::QosProfile::kObservation);
-    dds::Reader<msg::Reward> rewards(p, dds::kRewardTopic, dds::QosProfile::kReward);
-    ASSERT_TRUE(obs.WaitForReaders(2, 20s)) << server1.process->Log();  // server + recorder
-    ASSERT_TRUE(rewards.WaitForWriters(1, 20s));
-    for (uint64_t e = 1; e <= 2; ++e) {
-      tasks.Write(msg::Task{"worker", e, "drawer-open", "Open a drawer.", {}, msg::NowNs()});
-      const SyntheticScene scene(10 + e);
-      for (uint32_t s = 0; s < kSteps; ++s) {
-        msg::Observation o = MakeObservation("worker", e, s, SyntheticScene::views(),
-                                             scene.Render(scene.ExpertState(s / (kSteps - 1.0))));
-        o.last = (s + 1 == kSteps);
-        obs.Write(o);
-      }
-    }
-    ASSERT_EQ(Collect(rewards, 2 * kSteps).size(), 2u * kSteps);
-    std::this_thread::sleep_for(300ms);  // the recorder takes the last rewards too
-  }
-  recorder.Stop();
-  rec.join();
-
-  // 2. The recorded rewards.
-  std::map<Key, msg::Reward> recorded;
-  {
-    const BagReader reader(ro.out);
-    dds::Participant p(fresh);
-    const dds::CdrCodec decoder(p, dds::TopicKind::kReward);
-    int64_t reward_topic = -1;
-    for (const BagTopic& t : reader.topics()) {
-      if (t.type == "tevir_msg::Reward") reward_topic = t.id;
-    }
-    reader.ForEach({reward_topic}, 0, [&](const BagMessage& m) {
-      if (m.disposed) return true;  // the server disposes an episode's Reward instance at its end
-      const msg::Reward r = decoder.Decode<msg::Reward>(m.data);
-      recorded[{r.episode, r.step}] = r;
-      return true;
-    });
-  }
-  ASSERT_EQ(recorded.size(), 2u * kSteps);
-
-  // 3. Replay Task and Observation into a fresh server and compare its rewards.
-  Server server2(dir, "fresh", fresh);
-  dds::Participant p(fresh);
-  dds::Reader<msg::Reward> rewards(p, dds::kRewardTopic, dds::QosProfile::kReward);
-  ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << server2.process->Log();
-  PlayOptions po;
-  po.dds = fresh;
-  po.file = ro.out;
-  po.rate = 0;  // as fast as the server takes them
-  po.topics = {"task", "observation"};
-  po.wait_for_readers_s = 10;
-  Player player(po);
-  player.Run();
-  const auto relabelled = Collect(rewards, 2 * kSteps);
-  ASSERT_EQ(relabelled.size(), 2u * kSteps) << server2.process->Log();
-  for (const auto& [key, r] : recorded) {
-    const msg::Reward& n = relabelled.at(key);
-    ASSERT_EQ(r.status, msg::Status::kOk);
-    EXPECT_EQ(n.status, msg::Status::kOk) << n.message;
-    EXPECT_EQ(n.dist, r.dist) << "episode " << key.first << " step " << key.second;
-    EXPECT_EQ(n.prog, r.prog);
-    EXPECT_EQ(n.h_star, r.h_star);
-    EXPECT_EQ(n.m, r.m);
-    EXPECT_EQ(n.obs_stamp_ns, r.obs_stamp_ns);  // the replayed observation is the recorded one
-  }
-  fs::remove_all(dir);
-}
-
-// ---- tevir-bag relabel (closed loop) ----
-
-class RelabelCommandTest : public ::testing::Test {
+// A recorded live session, and the checks of a relabelled one.
+class RelabelTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("tevir_relabel_cmd_" + std::to_string(::getpid()) + "_" +
+           ("tevir_relabel_" + std::to_string(::getpid()) + "_" +
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
@@ -269,9 +181,41 @@ class RelabelCommandTest : public ::testing::Test {
   std::string relabel_log_;
 };
 
+// `play --rate 0` of a session's Task and Observation samples into a fresh server gives the
+// same dist, prog, h* and M (16 steps per episode stay below the server's queue limits).
+TEST_F(RelabelTest, ReplayIntoFreshServerReproducesRewards) {
+  const std::string bag = RecordSession(43, 2, kSteps);
+  dds::DdsConfig fresh = dds::TestConfig(44);
+  fresh.tag += "-fresh";
+  Server server2(dir_, "fresh", fresh);
+  dds::Participant p(fresh);
+  dds::Reader<msg::Reward> rewards(p, dds::kRewardTopic, dds::QosProfile::kReward);
+  ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << server2.process->Log();
+  PlayOptions po;
+  po.dds = fresh;
+  po.file = bag;
+  po.rate = 0;  // as fast as the server takes them
+  po.topics = {"task", "observation"};
+  po.wait_for_readers_s = 10;
+  Player player(po);
+  player.Run();
+  const auto relabelled = Collect(rewards, 2 * kSteps);
+  ASSERT_EQ(relabelled.size(), 2u * kSteps) << server2.process->Log();
+  for (const auto& [key, r] : recorded_) {
+    const msg::Reward& n = relabelled.at(key);
+    ASSERT_EQ(r.status, msg::Status::kOk);
+    EXPECT_EQ(n.status, msg::Status::kOk) << n.message;
+    EXPECT_EQ(n.dist, r.dist) << "episode " << key.first << " step " << key.second;
+    EXPECT_EQ(n.prog, r.prog);
+    EXPECT_EQ(n.h_star, r.h_star);
+    EXPECT_EQ(n.m, r.m);
+    EXPECT_EQ(n.obs_stamp_ns, r.obs_stamp_ns);  // the replayed observation is the recorded one
+  }
+}
+
 // With the same model and seeds, `tevir-bag relabel --config` reproduces every recorded
 // reward exactly, with no BUSY, and writes the bag, the CSV, the curves and the report.
-TEST_F(RelabelCommandTest, ReproducesEveryRecordedReward) {
+TEST_F(RelabelTest, ReproducesEveryRecordedReward) {
   const std::string bag = RecordSession(46, 4, kSteps);
   dds::DdsConfig fresh = dds::TestConfig(47);
   const std::string config = WriteConfig(dir_, "fresh", fresh);
@@ -309,7 +253,7 @@ TEST_F(RelabelCommandTest, ReproducesEveryRecordedReward) {
 
 // A server with a queue of one observation answers BUSY to most of a window; relabel retries
 // them in order and still gets every reward, equal to the recorded one.
-TEST_F(RelabelCommandTest, SmallServerQueueLosesNothing) {
+TEST_F(RelabelTest, SmallServerQueueLosesNothing) {
   const std::string bag = RecordSession(48, 3, kSteps);
   dds::DdsConfig fresh = dds::TestConfig(49);
   const std::string config =
@@ -327,7 +271,7 @@ TEST_F(RelabelCommandTest, SmallServerQueueLosesNothing) {
 // The server is killed (SIGKILL) in the middle of a relabel with --connect and a new one is
 // started: the interrupted episodes start again, and every observation still gets exactly one
 // final answer, equal to the recorded one.
-TEST_F(RelabelCommandTest, ServerKillNineLosesNothing) {
+TEST_F(RelabelTest, ServerKillNineLosesNothing) {
   constexpr uint32_t kLong = 40;
   const std::string bag = RecordSession(50, 5, kLong);
   dds::DdsConfig target = dds::TestConfig(51);
@@ -336,10 +280,11 @@ TEST_F(RelabelCommandTest, ServerKillNineLosesNothing) {
   dds::Participant p(target);
   dds::Reader<msg::Reward> watch(p, dds::kRewardTopic, dds::QosProfile::kReward);
   const std::string out = (dir_ / "relabelled").string();
-  std::vector<std::string> args = {TEVIR_BAG_BIN, "relabel", bag, "--out", out, "--connect",
-                                   "--domain", std::to_string(target.domain_id), "--tag",
-                                   target.tag, "--parallel", "1", "--window", "1", "--timeout",
-                                   "2"};
+  std::vector<std::string> args = {
+      TEVIR_BAG_BIN, "relabel",   bag,          "--out",
+      out,           "--connect", "--domain",   std::to_string(target.domain_id),
+      "--tag",       target.tag,  "--parallel", "1",
+      "--window",    "1",         "--timeout",  "2"};
   testing::ChildProcess relabel(args, (dir_ / "relabel.log").string());
   // Kill the server once the relabel is under way.
   size_t seen = 0;
