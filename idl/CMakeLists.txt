@@ -12,3 +12,4 @@ add_library(tevir_dds STATIC
 target_link_libraries(tevir_dds PRIVATE tevir_idl_gen PUBLIC tevir_core CycloneDDS::ddsc Threads::Threads)
 target_include_directories(tevir_dds PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/..)
 tevir_warnings(tevir_dds)
+add_subdirectory(ros2)

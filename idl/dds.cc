@@ -673,17 +673,17 @@ M SerdataToMessage(const ddsi_serdata* sd) {
 // topic's sertype. It is read off one sample that a probe writer sends to a probe reader on a
 // private topic of the same type in the same participant (nobody else subscribes to it).
 struct SertypeRef {
+  // Any idlc type: the probe sample is a zeroed C sample (empty strings and sequences).
+  SertypeRef(const Participant& participant, const dds_topic_descriptor_t* desc) {
+    Probe(participant, desc, [desc](int32_t writer) {
+      CSample sample(desc);
+      TEVIR_DDS_CHECK(dds_write(writer, sample.data));
+    });
+  }
   SertypeRef(const Participant& participant, TopicKind kind) {
-    static std::atomic<int> counter{0};
-    const std::string name =
-        "tevir_probe_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
-    QosPtr qos = MakeQos(QosProfile::kObservation);
-    Entity topic(TEVIR_DDS_CHECK(dds_create_topic(participant.handle(), Descriptor(kind),
-                                                  name.c_str(), qos.get(), nullptr)));
-    Entity reader(TEVIR_DDS_CHECK(
-        dds_create_reader(participant.handle(), topic.handle(), qos.get(), nullptr)));
-    Entity writer(TEVIR_DDS_CHECK(
-        dds_create_writer(participant.handle(), topic.handle(), qos.get(), nullptr)));
+    Probe(participant, Descriptor(kind), [kind](int32_t writer) { WriteDefault(writer, kind); });
+  }
+  static void WriteDefault(int32_t writer, TopicKind kind) {
     // A default sample (empty strings and sequences).
     Scratch scratch;
     auto write_default = [&](auto tag) {
@@ -691,7 +691,7 @@ struct SertypeRef {
       const M m{};
       typename Wire<M>::C c{};
       Wire<M>::ToC(m, &c, &scratch);
-      TEVIR_DDS_CHECK(dds_write(writer.handle(), &c));
+      TEVIR_DDS_CHECK(dds_write(writer, &c));
     };
     switch (kind) {
       case TopicKind::kTask:
@@ -719,6 +719,21 @@ struct SertypeRef {
         write_default(msg::SimStatus{});
         break;
     }
+  }
+  template <typename WriteSample>
+  void Probe(const Participant& participant, const dds_topic_descriptor_t* desc,
+             WriteSample write_sample) {
+    static std::atomic<int> counter{0};
+    const std::string name =
+        "tevir_probe_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
+    QosPtr qos = MakeQos(QosProfile::kObservation);
+    Entity topic(TEVIR_DDS_CHECK(
+        dds_create_topic(participant.handle(), desc, name.c_str(), qos.get(), nullptr)));
+    Entity reader(TEVIR_DDS_CHECK(
+        dds_create_reader(participant.handle(), topic.handle(), qos.get(), nullptr)));
+    Entity writer(TEVIR_DDS_CHECK(
+        dds_create_writer(participant.handle(), topic.handle(), qos.get(), nullptr)));
+    write_sample(writer.handle());
     ddsi_serdata* sd = nullptr;
     dds_sample_info_t info;
     for (int i = 0; i < 1000 && sd == nullptr; ++i) {
@@ -926,6 +941,32 @@ template std::vector<uint8_t> CdrCodec::Encode(const msg::Task&) const;
 template std::vector<uint8_t> CdrCodec::Encode(const msg::Observation&) const;
 template std::vector<uint8_t> CdrCodec::Encode(const msg::Reward&) const;
 template std::vector<uint8_t> CdrCodec::Encode(const msg::Plan&) const;
+
+CSampleCodec::CSampleCodec(const Participant& participant, const dds_topic_descriptor* desc)
+    : desc_(desc), sertype_(std::make_unique<SertypeRef>(participant, desc)) {}
+
+CSampleCodec::~CSampleCodec() = default;
+
+std::vector<uint8_t> CSampleCodec::Serialize(const void* c_sample) const {
+  ddsi_serdata* sd = ddsi_serdata_from_sample(sertype_->type, SDK_DATA, c_sample);
+  TEVIR_THROW_UNLESS(sd != nullptr, "cannot serialise a ", desc_->m_typename, " sample");
+  std::vector<uint8_t> out(ddsi_serdata_size(sd));
+  ddsi_serdata_to_ser(sd, 0, out.size(), out.data());
+  ddsi_serdata_unref(sd);
+  return out;
+}
+
+void CSampleCodec::Deserialize(const std::vector<uint8_t>& cdr, void* c_sample) const {
+  TEVIR_THROW_UNLESS(cdr.size() >= 4, "a CDR sample has at least its 4-byte header");
+  ddsrt_iovec_t iov;
+  iov.iov_base = const_cast<uint8_t*>(cdr.data());
+  iov.iov_len = static_cast<ddsrt_iov_len_t>(cdr.size());
+  ddsi_serdata* sd = ddsi_serdata_from_ser_iov(sertype_->type, SDK_DATA, 1, &iov, cdr.size());
+  TEVIR_THROW_UNLESS(sd != nullptr, "bytes are not a valid ", desc_->m_typename, " sample");
+  const bool ok = ddsi_serdata_to_sample(sd, c_sample, nullptr, nullptr);
+  ddsi_serdata_unref(sd);
+  TEVIR_THROW_UNLESS(ok, "bytes do not decode as ", desc_->m_typename);
+}
 
 template msg::Task CdrCodec::Decode<msg::Task>(const std::vector<uint8_t>&) const;
 template msg::Observation CdrCodec::Decode<msg::Observation>(const std::vector<uint8_t>&) const;

@@ -12,6 +12,8 @@
 
 #include "idl/dds.h"
 
+struct dds_topic_descriptor;
+
 namespace tevir::dds {
 
 /// The protocol's topics, for tools that handle every topic alike.
@@ -107,6 +109,25 @@ class CdrCodec {
 
  private:
   TopicKind kind_;
+  std::unique_ptr<SertypeRef> sertype_;
+};
+
+/// Serialises and deserialises samples of any idlc-generated C type (CDR with its 4-byte
+/// encapsulation header, as a Cyclone writer of the type sends it), without a topic: for types
+/// outside the protocol's topics (the ROS 2 messages, idl/ros2/).
+class CSampleCodec {
+ public:
+  CSampleCodec(const Participant& participant, const dds_topic_descriptor* desc);
+  ~CSampleCodec();
+  /// The bytes of a C sample of the descriptor's type.
+  std::vector<uint8_t> Serialize(const void* c_sample) const;
+  /// Fills `c_sample` (a zeroed sample of the descriptor's type; the caller frees its contents
+  /// with dds_sample_free(..., DDS_FREE_CONTENTS)). Throws InvalidArgument for bytes that are
+  /// not a sample of the type.
+  void Deserialize(const std::vector<uint8_t>& cdr, void* c_sample) const;
+
+ private:
+  const dds_topic_descriptor* desc_;
   std::unique_ptr<SertypeRef> sertype_;
 };
 

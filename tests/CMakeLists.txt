@@ -104,6 +104,11 @@ tevir_test(bridge_node_test
   LIBS tevir_sim
   LABELS dds egl)
 
+tevir_test(ros2_topic_test
+  SOURCES idl/ros2/ros2_topic_test.cc
+  LIBS tevir_ros2
+  LABELS dds)
+
 tevir_test(raw_topic_test
   SOURCES idl/raw_topic_test.cc
   LIBS tevir_dds
