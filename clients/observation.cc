@@ -1,6 +1,6 @@
 #include "clients/observation.h"
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 

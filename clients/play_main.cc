@@ -15,7 +15,7 @@
 
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/model/demonstration.h"
 
 namespace {

@@ -7,7 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::clients {
 namespace {

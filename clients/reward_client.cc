@@ -13,7 +13,7 @@
 #include <spdlog/spdlog.h>
 
 #include "idl/dds_error.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::clients {
 namespace {

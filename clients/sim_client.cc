@@ -11,7 +11,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::clients {
 namespace {

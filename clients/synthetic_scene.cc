@@ -6,7 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace {

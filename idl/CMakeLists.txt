@@ -9,7 +9,7 @@ add_library(tevir_dds STATIC
   messages.cc
   qos.cc
   stop_signals.cc)
-target_link_libraries(tevir_dds PRIVATE tevir_idl_gen PUBLIC tevir_core CycloneDDS::ddsc Threads::Threads)
+target_link_libraries(tevir_dds PRIVATE tevir_idl_gen PUBLIC CycloneDDS::ddsc Threads::Threads)
 target_include_directories(tevir_dds PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/..)
 tevir_warnings(tevir_dds)
 add_subdirectory(ros2)

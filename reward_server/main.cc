@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "idl/stop_signals.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/service/score.h"
 #include "reward_server/service/server_bench.h"
 #include "reward_server/service/server_config.h"

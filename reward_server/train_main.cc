@@ -18,7 +18,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/string_list.h"
 #include "reward_server/model/train/calibration.h"
 #include "reward_server/model/train/evaluation.h"

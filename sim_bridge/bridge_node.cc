@@ -10,7 +10,7 @@
 
 #include "idl/dds.h"
 #include "idl/dds_error.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "sim_bridge/renderer.h"
 
 namespace tevir::sim {

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/model/demonstration.h"
 #include "sim_bridge/renderer.h"
 

@@ -5,7 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "sim_bridge/renderer.h"
 #include "sim_bridge/sim_env.h"
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <random>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::sim {
 

@@ -18,7 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "idl/stop_signals.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "sim_bridge/bench.h"
 #include "sim_bridge/bridge_node.h"
 #include "sim_bridge/collector.h"

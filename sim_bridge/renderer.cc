@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "sim_bridge/mujoco_error.h"
 
 namespace tevir::sim {

@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "sim_bridge/mujoco_error.h"
 #include "sim_bridge/tasks/shaped_reward.h"
 #include "sim_bridge/tasks/task.h"

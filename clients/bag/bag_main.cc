@@ -28,7 +28,7 @@
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
 #include "idl/stop_signals.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/string_list.h"
 
 namespace {

@@ -9,7 +9,7 @@
 #include <thread>
 
 #include "idl/raw_topic.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::bag {
 namespace {

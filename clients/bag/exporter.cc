@@ -8,7 +8,7 @@
 
 #include "clients/bag/bag_file.h"
 #include "idl/raw_topic.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/model/rgb_image.h"
 
 namespace tevir::bag {

@@ -7,7 +7,7 @@
 
 #include "clients/bag/bag_file.h"
 #include "idl/raw_topic.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::bag {
 namespace {

@@ -17,7 +17,7 @@
 #include "clients/bag/relabel_report.h"
 #include "clients/child_peer.h"
 #include "idl/raw_topic.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::bag {
 namespace {

@@ -7,7 +7,7 @@
 #include <map>
 #include <random>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::eval {
 namespace {

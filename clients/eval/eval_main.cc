@@ -33,7 +33,7 @@
 #include "clients/eval/report.h"
 #include "clients/eval/robustness.h"
 #include "idl/stop_signals.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/string_list.h"
 #include "reward_server/service/server_config.h"
 #include "reward_server/service/server_models.h"

@@ -5,7 +5,7 @@
 #include <limits>
 #include <numeric>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::eval {
 namespace {

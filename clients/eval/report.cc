@@ -13,7 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "clients/eval/metrics.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/episode_metrics.h"
 #include "reward_server/service/observation_decoder.h"
 

@@ -6,7 +6,7 @@
 #include <numeric>
 #include <random>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/episode_reward.h"
 
 namespace tevir::eval {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::rl {
 

@@ -1,6 +1,6 @@
 #include "clients/rl/reward_mode.h"
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::rl {
 

@@ -4,7 +4,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/service/yaml_read.h"
 
 namespace tevir::rl {

@@ -35,7 +35,7 @@
 #include "clients/rl/trainer.h"
 #include "idl/dds.h"
 #include "idl/stop_signals.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/string_list.h"
 #include "sim_bridge/tasks/task.h"
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::rl {
 namespace {

@@ -18,7 +18,7 @@
 #include "clients/rl/replay_buffer.h"
 #include "clients/rl/run_report.h"
 #include "clients/rl/sac_agent.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::rl {
 namespace {

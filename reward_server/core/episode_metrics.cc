@@ -6,7 +6,7 @@
 
 #include <Eigen/Cholesky>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/key_frames.h"
 #include "reward_server/core/similarity.h"
 

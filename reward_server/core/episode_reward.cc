@@ -3,7 +3,7 @@
 #include <cmath>
 #include <utility>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/similarity.h"
 
 namespace tevir {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <set>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 

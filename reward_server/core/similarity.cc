@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace fs = std::filesystem;

@@ -1,6 +1,6 @@
 #include "reward_server/model/demo_plan_source.h"
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/key_frames.h"
 
 namespace tevir {

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace fs = std::filesystem;

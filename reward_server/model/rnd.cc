@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <mutex>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace {

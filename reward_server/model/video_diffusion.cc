@@ -7,7 +7,7 @@
 #include <cstring>
 #include <filesystem>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace {

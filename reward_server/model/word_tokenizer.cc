@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace {

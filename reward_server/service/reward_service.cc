@@ -6,7 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/episode_reward.h"
 #include "reward_server/service/observation_decoder.h"
 

@@ -4,7 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace fs = std::filesystem;

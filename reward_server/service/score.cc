@@ -3,7 +3,7 @@
 #include <cmath>
 #include <string>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/episode_reward.h"
 
 namespace tevir {

@@ -13,7 +13,7 @@
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/service/server_config.h"
 #include "reward_server/service/server_models.h"
 #include "reward_server/service/server_node.h"

@@ -6,7 +6,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/multi_view.h"
 #include "reward_server/service/yaml_read.h"
 

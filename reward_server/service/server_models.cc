@@ -6,7 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/demo_plan_source.h"
 #include "reward_server/service/rnd_bank.h"

@@ -5,7 +5,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 

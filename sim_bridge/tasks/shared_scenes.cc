@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "sim_bridge/tasks/task.h"
 
 namespace tevir::sim {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <utility>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/string_list.h"
 #include "sim_bridge/tasks/scene_xml.h"
 

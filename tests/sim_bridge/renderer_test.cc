@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "sim_bridge/mujoco_error.h"
 #include "sim_bridge/sim_env.h"
 #include "sim_bridge/tasks/task.h"

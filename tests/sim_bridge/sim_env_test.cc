@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "sim_bridge/mujoco_error.h"
 #include "sim_bridge/tasks/task.h"
 

@@ -9,7 +9,7 @@
 #include <numeric>
 #include <sstream>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/key_frames.h"
 #include "reward_server/core/similarity.h"
 #include "reward_server/model/bundle.h"

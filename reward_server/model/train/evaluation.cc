@@ -11,7 +11,7 @@
 #include <limits>
 #include <map>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/episode_metrics.h"
 #include "reward_server/core/episode_reward.h"
 #include "reward_server/core/similarity.h"

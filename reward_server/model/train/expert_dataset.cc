@@ -13,7 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/key_frames.h"
 
 namespace tevir {

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <thread>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace {

@@ -10,7 +10,7 @@
 #include <random>
 #include <thread>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/paraphrases.h"
 #include "reward_server/model/train/evaluation.h"

@@ -7,7 +7,7 @@
 #include <limits>
 #include <set>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir::rl {
 namespace {

@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "clients/rl/trainer.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "tests/clients/rl/point_mass.h"
 
 namespace tevir::rl {

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace {

@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "clients/synthetic_scene.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "tests/support/small_bundle.h"
 
 namespace tevir {

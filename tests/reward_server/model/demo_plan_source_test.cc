@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "clients/synthetic_scene.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/key_frames.h"
 #include "reward_server/core/similarity.h"
 

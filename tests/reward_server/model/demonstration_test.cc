@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "clients/synthetic_scene.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace {

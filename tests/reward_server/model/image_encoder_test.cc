@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "clients/synthetic_scene.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/similarity.h"
 
 namespace tevir {

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/model/word_tokenizer.h"
 
 namespace tevir {

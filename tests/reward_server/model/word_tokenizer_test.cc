@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 
 namespace tevir {
 namespace {

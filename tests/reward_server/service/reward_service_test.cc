@@ -11,7 +11,7 @@
 
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/core/episode_reward.h"
 #include "reward_server/model/demo_plan_source.h"
 

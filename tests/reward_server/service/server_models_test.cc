@@ -10,7 +10,7 @@
 
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/service/reward_service.h"
 #include "reward_server/service/rnd_bank.h"
 #include "tests/support/small_bundle.h"

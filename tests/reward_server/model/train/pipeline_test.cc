@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "reward_server/core/check.h"
+#include "base/check.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/train/calibration.h"
 #include "reward_server/model/train/expert_dataset.h"
