@@ -70,8 +70,8 @@ TEST(Ros2CdrTest, Float32) {
 // and the one after is_bigendian. A real bag had 0x61 in the second: pad bytes are not checked.
 Bytes ImageFixture(uint8_t pad_after_frame, uint8_t pad_after_bigendian) {
   Bytes b = {0x00, 0x01, 0x00, 0x00};
-  AppendU32(&b, 0);  // sec
-  AppendU32(&b, 5);  // nanosec
+  AppendU32(&b, 0);                          // sec
+  AppendU32(&b, 5);                          // nanosec
   AppendString(&b, "camera_optical_frame");  // 4 + 21 bytes: ends at payload offset 33
   Append(&b, {pad_after_frame, pad_after_frame, pad_after_frame});
   AppendU32(&b, 2);  // height
