@@ -13,9 +13,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "base/check.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
-#include "base/check.h"
 #include "reward_server/model/demonstration.h"
 
 namespace {

@@ -12,8 +12,8 @@
 
 #include <spdlog/spdlog.h>
 
-#include "idl/dds_error.h"
 #include "base/check.h"
+#include "idl/dds_error.h"
 
 namespace tevir::clients {
 namespace {

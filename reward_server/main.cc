@@ -12,8 +12,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "idl/stop_signals.h"
 #include "base/check.h"
+#include "idl/stop_signals.h"
 #include "reward_server/service/score.h"
 #include "reward_server/service/server_bench.h"
 #include "reward_server/service/server_config.h"

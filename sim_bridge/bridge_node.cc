@@ -8,9 +8,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include "base/check.h"
 #include "idl/dds.h"
 #include "idl/dds_error.h"
-#include "base/check.h"
 #include "sim_bridge/renderer.h"
 
 namespace tevir::sim {

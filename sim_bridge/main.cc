@@ -17,8 +17,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "idl/stop_signals.h"
 #include "base/check.h"
+#include "idl/stop_signals.h"
 #include "sim_bridge/bench.h"
 #include "sim_bridge/bridge_node.h"
 #include "sim_bridge/collector.h"

@@ -19,7 +19,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "base/check.h"
 #include "clients/bag/bag_file.h"
+#include "clients/bag/closed_loop.h"
 #include "clients/bag/exporter.h"
 #include "clients/bag/player.h"
 #include "clients/bag/recorder.h"
@@ -28,7 +30,6 @@
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
 #include "idl/stop_signals.h"
-#include "base/check.h"
 #include "reward_server/core/string_list.h"
 
 namespace {
@@ -111,7 +112,13 @@ void RelabelProgress(const bag::RelabelSummary& s) {
 int RunRelabel(const bag::RelabelOptions& options) {
   std::atomic<bool> stop{false};
   const StopSignals signals([&] { stop = true; });
-  const bag::RelabelSummary s = bag::Relabel(options, RelabelProgress, &stop);
+  bag::RelabelSummary s;
+  try {
+    s = bag::Relabel(options, RelabelProgress, &stop);
+  } catch (const bag::StoppedError&) {
+    std::fprintf(stderr, "\ntevir-bag relabel: interrupted while waiting for a server\n");
+    return 2;
+  }
   std::fprintf(stderr, "\n");
   std::string statuses;
   for (const auto& [name, n] : s.new_status)

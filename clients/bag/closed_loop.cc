@@ -8,8 +8,8 @@
 #include <mutex>
 #include <thread>
 
-#include "idl/raw_topic.h"
 #include "base/check.h"
+#include "idl/raw_topic.h"
 
 namespace tevir::bag {
 namespace {
@@ -227,7 +227,7 @@ struct ClosedLoop::Impl {
         return *s;
       }
       if (stop != nullptr && stop->load())
-        throw std::runtime_error("stopped while waiting for a reward server");
+        throw StoppedError("stopped while waiting for a reward server");
       if (Clock::now() > deadline) {
         const dds::DdsConfig& c = participant.config();
         throw std::runtime_error("no reward server heartbeat for " +
@@ -366,7 +366,13 @@ bool ClosedLoop::Run(std::vector<ScoreEpisode> episodes,
       Lane& lane = d.lanes[k];
       if (!lane.job) continue;
       Job& job = *lane.job;
-      if (job.hold && job.in_flight == 0) d.Decide(lane, stop);
+      if (job.hold && job.in_flight == 0) {
+        try {
+          d.Decide(lane, stop);
+        } catch (const StoppedError&) {
+          break;  // the stop flag ends the run below
+        }
+      }
       if (!job.hold && job.in_flight == 0 && job.next == job.observations.size()) {
         bool any_ok = false;
         for (const auto& a : job.answers) any_ok = any_ok || a->status == msg::Status::kOk;

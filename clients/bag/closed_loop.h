@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,12 @@
 #include "idl/messages.h"
 
 namespace tevir::bag {
+
+/// Thrown when the stop flag is set while the loop waits for a server.
+class StoppedError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 struct ClosedLoopOptions {
   int parallel = 0;         ///< episodes at once; 0: the server's reward workers
@@ -76,7 +83,7 @@ class ClosedLoop {
   ClosedLoop& operator=(const ClosedLoop&) = delete;
 
   /// A heartbeat newer than `after_ns` (system clock), waiting up to server_wait_s. Throws
-  /// std::runtime_error when none comes or `stop` is set.
+  /// std::runtime_error when none comes, StoppedError when `stop` is set.
   msg::ServerStatus WaitForServer(int64_t after_ns, const std::atomic<bool>* stop = nullptr);
 
   /// Scores `episodes`: `done(i, scored)` is called for each as it completes, on this thread,

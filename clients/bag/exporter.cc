@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include "base/check.h"
 #include "clients/bag/bag_file.h"
 #include "idl/raw_topic.h"
-#include "base/check.h"
 #include "reward_server/model/rgb_image.h"
 
 namespace tevir::bag {

@@ -5,10 +5,10 @@
 #include <memory>
 #include <thread>
 
+#include "base/check.h"
 #include "clients/bag/bag_file.h"
 #include "idl/dds_error.h"
 #include "idl/raw_topic.h"
-#include "base/check.h"
 
 namespace tevir::bag {
 

@@ -5,9 +5,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/check.h"
 #include "clients/bag/bag_file.h"
 #include "idl/raw_topic.h"
-#include "base/check.h"
 
 namespace tevir::bag {
 namespace {

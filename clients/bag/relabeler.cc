@@ -11,13 +11,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/check.h"
 #include "clients/bag/bag_file.h"
 #include "clients/bag/closed_loop.h"
 #include "clients/bag/recorder.h"
 #include "clients/bag/relabel_report.h"
 #include "clients/child_peer.h"
 #include "idl/raw_topic.h"
-#include "base/check.h"
 
 namespace tevir::bag {
 namespace {
@@ -148,7 +148,9 @@ RelabelSummary Relabel(const RelabelOptions& options,
   loop_options.window = options.window;
   loop_options.timeout_s = options.timeout_s;
   loop_options.server_wait_s = options.server_wait_s;
-  loop_options.source_prefix = "relabel-" + std::to_string(::getpid());
+  char host[64] = {};
+  ::gethostname(host, sizeof(host) - 1);
+  loop_options.source_prefix = std::string("relabel-") + host + "-" + std::to_string(::getpid());
   ClosedLoop loop(participant, loop_options, [&] {
     if (server && !server->Running()) {
       TEVIR_THROW_UNLESS(server_starts < 4, "tevir-server exited ", server_starts,

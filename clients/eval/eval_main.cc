@@ -26,6 +26,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "base/check.h"
 #include "clients/child_peer.h"
 #include "clients/eval/episode.h"
 #include "clients/eval/inside_episode.h"
@@ -33,7 +34,6 @@
 #include "clients/eval/report.h"
 #include "clients/eval/robustness.h"
 #include "idl/stop_signals.h"
-#include "base/check.h"
 #include "reward_server/core/string_list.h"
 #include "reward_server/service/server_config.h"
 #include "reward_server/service/server_models.h"

@@ -12,8 +12,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "clients/eval/metrics.h"
 #include "base/check.h"
+#include "clients/eval/metrics.h"
 #include "reward_server/core/episode_metrics.h"
 #include "reward_server/service/observation_decoder.h"
 

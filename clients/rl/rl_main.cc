@@ -26,6 +26,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "base/check.h"
 #include "clients/child_peer.h"
 #include "clients/rl/dds_environment.h"
 #include "clients/rl/replay_buffer.h"
@@ -35,7 +36,6 @@
 #include "clients/rl/trainer.h"
 #include "idl/dds.h"
 #include "idl/stop_signals.h"
-#include "base/check.h"
 #include "reward_server/core/string_list.h"
 #include "sim_bridge/tasks/task.h"
 

@@ -14,11 +14,11 @@
 #include <yaml-cpp/yaml.h>
 #include <nlohmann/json.hpp>
 
+#include "base/check.h"
 #include "clients/child_peer.h"
 #include "clients/plot.h"
 #include "clients/rl/reward_mode.h"
 #include "clients/rl/trainer.h"
-#include "base/check.h"
 #include "reward_server/service/yaml_read.h"
 #include "sim_bridge/tasks/task.h"
 

@@ -15,10 +15,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/check.h"
 #include "clients/rl/replay_buffer.h"
 #include "clients/rl/run_report.h"
 #include "clients/rl/sac_agent.h"
-#include "base/check.h"
 
 namespace tevir::rl {
 namespace {

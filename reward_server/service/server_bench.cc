@@ -10,10 +10,10 @@
 #include <mutex>
 #include <thread>
 
+#include "base/check.h"
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
-#include "base/check.h"
 #include "reward_server/service/server_config.h"
 #include "reward_server/service/server_models.h"
 #include "reward_server/service/server_node.h"

@@ -5,9 +5,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include "base/check.h"
 #include "idl/dds.h"
 #include "idl/dds_error.h"
-#include "base/check.h"
 #include "reward_server/model/demo_plan_source.h"
 #include "reward_server/model/image_encoder.h"
 #include "reward_server/service/reward_service.h"

@@ -4,8 +4,8 @@
 
 #include <filesystem>
 
-#include "clients/rl/trainer.h"
 #include "base/check.h"
+#include "clients/rl/trainer.h"
 #include "tests/clients/rl/point_mass.h"
 
 namespace tevir::rl {

@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "clients/synthetic_scene.h"
 #include "base/check.h"
+#include "clients/synthetic_scene.h"
 #include "tests/support/small_bundle.h"
 
 namespace tevir {

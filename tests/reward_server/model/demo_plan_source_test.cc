@@ -4,8 +4,8 @@
 
 #include <gtest/gtest.h>
 
-#include "clients/synthetic_scene.h"
 #include "base/check.h"
+#include "clients/synthetic_scene.h"
 #include "reward_server/core/key_frames.h"
 #include "reward_server/core/similarity.h"
 

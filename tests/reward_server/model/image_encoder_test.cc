@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include "clients/synthetic_scene.h"
 #include "base/check.h"
+#include "clients/synthetic_scene.h"
 #include "reward_server/core/similarity.h"
 
 namespace tevir {

@@ -5,8 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include "clients/synthetic_scene.h"
 #include "base/check.h"
+#include "clients/synthetic_scene.h"
 
 namespace tevir {
 namespace {

@@ -9,9 +9,9 @@
 
 #include <gtest/gtest.h>
 
+#include "base/check.h"
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
-#include "base/check.h"
 #include "reward_server/core/episode_reward.h"
 #include "reward_server/model/demo_plan_source.h"
 

@@ -8,9 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include "base/check.h"
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
-#include "base/check.h"
 #include "reward_server/service/reward_service.h"
 #include "reward_server/service/rnd_bank.h"
 #include "tests/support/small_bundle.h"
