@@ -8,21 +8,17 @@
 
 #include "base/check.h"
 #include "clients/bag/bag_file.h"
+#include "clients/bag/bag_topics.h"
 #include "idl/raw_topic.h"
 #include "reward_server/model/rgb_image.h"
 
 namespace tevir::bag {
 namespace {
 
-// The bag topic of a tevir type (by type, whatever topic prefix the recording used).
+// The bag topic id of a tevir type, or -1.
 int64_t TopicId(const BagReader& reader, dds::TopicKind kind) {
-  for (const dds::TopicInfo& info : dds::AllTopics()) {
-    if (info.kind != kind) continue;
-    for (const BagTopic& t : reader.topics()) {
-      if (t.type == info.type_name) return t.id;
-    }
-  }
-  return -1;
+  const BagTopic* t = FindBagTopic(reader, kind);
+  return t != nullptr ? t->id : -1;
 }
 
 // The data samples of one episode on one topic (disposals carry no data).
@@ -34,12 +30,6 @@ std::vector<BagMessage> Samples(const BagReader& reader, int64_t topic, const st
     if (!m.disposed) out.push_back(std::move(m));
   }
   return out;
-}
-
-std::string Csv(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) out += (c == '"') ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
 }
 
 }  // namespace
@@ -94,7 +84,7 @@ ExportResult ExportEpisode(const std::string& file, const std::string& source, u
           r.obs_stamp_ns > 0 ? static_cast<double>(r.stamp_ns - r.obs_stamp_ns) * 1e-6 : 0.0;
       csv << r.step << "," << msg::StatusName(r.status) << "," << r.total << "," << r.dist << ","
           << r.prog << "," << r.expl << "," << r.h_star << "," << r.m << "," << latency_ms << ","
-          << Csv(r.message) << "\n";
+          << CsvQuote(r.message) << "\n";
       ++result.rewards;
     }
   }

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "base/check.h"
+#include "clients/bag/bag_topics.h"
 
 namespace tevir::bag {
 namespace {
@@ -16,12 +17,6 @@ std::string Num(double v, int digits = 6) {
   char buf[48];
   std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
   return buf;
-}
-
-std::string Csv(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) out += (c == '"') ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
 }
 
 std::string Statuses(const std::map<std::string, int64_t>& counts) {
@@ -91,7 +86,7 @@ void ReportWriter::AddEpisode(RelabelEpisode* result, const std::vector<msg::Rew
     const bool o_ok = o != nullptr && o->status == msg::Status::kOk;
     if (o_ok && n_ok)
       result->max_abs_delta = std::max(result->max_abs_delta, std::abs(n.total - o->total));
-    csv_ << Csv(result->source) << ',' << result->episode << ',' << n.step << ','
+    csv_ << CsvQuote(result->source) << ',' << result->episode << ',' << n.step << ','
          << (o ? msg::StatusName(o->status) : "") << ',' << (o_ok ? Num(o->total, 17) : "") << ','
          << (o_ok ? Num(o->dist, 17) : "") << ',' << (o_ok ? Num(o->prog, 17) : "") << ','
          << (o_ok ? Num(o->expl, 17) : "") << ',' << msg::StatusName(n.status) << ','

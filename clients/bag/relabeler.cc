@@ -13,6 +13,7 @@
 
 #include "base/check.h"
 #include "clients/bag/bag_file.h"
+#include "clients/bag/bag_topics.h"
 #include "clients/bag/closed_loop.h"
 #include "clients/bag/recorder.h"
 #include "clients/bag/relabel_report.h"
@@ -24,17 +25,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The bag topic of a tevir type (by type, whatever topic prefix the recording used), or null.
-const BagTopic* FindBagTopic(const BagReader& reader, dds::TopicKind kind) {
-  for (const dds::TopicInfo& info : dds::AllTopics()) {
-    if (info.kind != kind) continue;
-    for (const BagTopic& t : reader.topics()) {
-      if (t.type == info.type_name) return &t;
-    }
-  }
-  return nullptr;
-}
-
 // A recorded episode: its Task and its observations (ids in the bag, in receive order).
 struct Recorded {
   std::string source;
@@ -42,6 +32,7 @@ struct Recorded {
   std::optional<msg::Task> task;
   std::vector<int64_t> observation_ids;
   std::vector<int64_t> observation_ns;
+  std::vector<int64_t> old_reward_ids;  // the recorded Rewards of the episode
 };
 
 bool Contains(const std::vector<std::string>& list, const std::string& s) {
@@ -89,9 +80,15 @@ RelabelSummary Relabel(const RelabelOptions& options,
     for (const BagIndexEntry& e : reader.Index(obs_topic->id)) {
       if (e.disposed) continue;
       auto [it, fresh] = by_key.emplace(std::make_pair(e.source, e.episode), recorded.size());
-      if (fresh) recorded.push_back(Recorded{e.source, e.episode, {}, {}, {}});
+      if (fresh) recorded.push_back(Recorded{e.source, e.episode, {}, {}, {}, {}});
       recorded[it->second].observation_ids.push_back(e.id);
       recorded[it->second].observation_ns.push_back(e.timestamp);
+    }
+    if (old_reward_topic != nullptr) {
+      for (const BagIndexEntry& e : reader.Index(old_reward_topic->id)) {
+        const auto it = by_key.find({e.source, e.episode});
+        if (!e.disposed && it != by_key.end()) recorded[it->second].old_reward_ids.push_back(e.id);
+      }
     }
     reader.ForEach({task_topic->id}, 0, [&](const BagMessage& m) {
       if (m.disposed) return true;
@@ -279,11 +276,8 @@ RelabelSummary Relabel(const RelabelOptions& options,
     writer.Commit();
     // The recorded rewards of the episode, to compare.
     std::vector<msg::Reward> old;
-    if (old_reward_topic != nullptr) {
-      for (const BagMessage& m : reader.Episode(old_reward_topic->id, rec.source, rec.episode)) {
-        if (!m.disposed) old.push_back(reward_codec.Decode<msg::Reward>(m.data));
-      }
-    }
+    for (const BagMessage& m : reader.Messages(rec.old_reward_ids))
+      old.push_back(reward_codec.Decode<msg::Reward>(m.data));
     report.AddEpisode(&result, scored.answers, old, scored.received_ns, scored.sent_ns);
     done[idx] = std::move(result);
   };
