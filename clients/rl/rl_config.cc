@@ -5,7 +5,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "base/check.h"
-#include "reward_server/service/yaml_read.h"
+#include "base/yaml_read.h"
 
 namespace tevir::rl {
 

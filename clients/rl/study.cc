@@ -19,7 +19,7 @@
 #include "clients/plot.h"
 #include "clients/rl/reward_mode.h"
 #include "clients/rl/trainer.h"
-#include "reward_server/service/yaml_read.h"
+#include "base/yaml_read.h"
 #include "sim_bridge/tasks/task.h"
 
 namespace tevir::rl {

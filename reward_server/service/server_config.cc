@@ -8,7 +8,7 @@
 
 #include "base/check.h"
 #include "reward_server/core/multi_view.h"
-#include "reward_server/service/yaml_read.h"
+#include "base/yaml_read.h"
 
 namespace tevir {
 namespace {
