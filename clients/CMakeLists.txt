@@ -19,19 +19,34 @@ tevir_warnings(tevir-play)
 
 # Record and replay: tevir-bag (docs/bags.md).
 find_package(SQLite3 REQUIRED)
+# MCAP chunk compression (docs/rosbag2.md).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 file(READ ${CMAKE_SOURCE_DIR}/idl/tevir.idl TEVIR_IDL_TEXT)
 configure_file(bag/protocol_idl.cc.in ${CMAKE_CURRENT_BINARY_DIR}/protocol_idl.cc @ONLY)
+file(READ ${CMAKE_SOURCE_DIR}/idl/ros2/tevir_msgs/msg/Reward.msg TEVIR_REWARD_MSG_TEXT)
+configure_file(bag/reward_msg.cc.in ${CMAKE_CURRENT_BINARY_DIR}/reward_msg.cc @ONLY)
 add_library(tevir_bag STATIC
   bag/bag_file.cc
+  bag/cell_relabeler.cc
   bag/closed_loop.cc
   bag/exporter.cc
   bag/player.cc
   bag/recorder.cc
   bag/relabel_report.cc
+  bag/relabel_server.cc
   bag/relabeler.cc
-  ${CMAKE_CURRENT_BINARY_DIR}/protocol_idl.cc)
-target_link_libraries(tevir_bag PUBLIC tevir_clients tevir_dds tevir_model SQLite::SQLite3
-  PRIVATE nlohmann_json::nlohmann_json)
+  bag/rosbag2/crc32.cc
+  bag/rosbag2/mcap.cc
+  bag/rosbag2/rosbag2_bag.cc
+  bag/rosbag2/rosbag2_info.cc
+  bag/rosbag2/rosbag2_metadata.cc
+  bag/rosbag2/sqlite3_storage.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/protocol_idl.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/reward_msg.cc)
+target_link_libraries(tevir_bag PUBLIC tevir_cell tevir_clients tevir_dds tevir_model SQLite::SQLite3
+  PRIVATE nlohmann_json::nlohmann_json yaml-cpp PkgConfig::LZ4 PkgConfig::ZSTD)
 tevir_warnings(tevir_bag)
 
 add_executable(tevir-bag bag/bag_main.cc)
@@ -82,3 +97,21 @@ target_compile_definitions(tevir-rl PRIVATE
   TEVIR_DEFAULT_RL_CONFIG="${CMAKE_SOURCE_DIR}/clients/rl/config/default.yaml"
   TEVIR_DEFAULT_SERVER_CONFIG="${CMAKE_SOURCE_DIR}/reward_server/config/default.yaml")
 tevir_warnings(tevir-rl)
+
+# tevir-cell, the robot-cell adapter (docs/robot-cell.md): ROS 2 camera topics in, rewards out.
+add_library(tevir_cell STATIC
+  cell/camera_player.cc
+  cell/cell.cc
+  cell/cell_bench.cc
+  cell/cell_config.cc
+  cell/frame_assembler.cc
+  cell/frame_convert.cc)
+target_link_libraries(tevir_cell PUBLIC tevir_clients tevir_ros2 tevir_dds
+  nlohmann_json::nlohmann_json PRIVATE yaml-cpp spdlog::spdlog opencv_imgcodecs opencv_imgproc)
+target_compile_definitions(tevir_cell PRIVATE
+  TEVIR_DEFAULT_SERVER_CONFIG="${CMAKE_SOURCE_DIR}/reward_server/config/default.yaml")
+tevir_warnings(tevir_cell)
+
+add_executable(tevir-cell cell/cell_main.cc)
+target_link_libraries(tevir-cell PRIVATE tevir_cell CLI11::CLI11 spdlog::spdlog)
+tevir_warnings(tevir-cell)

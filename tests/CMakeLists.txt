@@ -118,6 +118,13 @@ tevir_test(bag_file_test
   SOURCES clients/bag/bag_file_test.cc
   LIBS tevir_bag)
 
+# rosbag2 folders: metadata.yaml, sqlite3 storage, MCAP, the reader and writer, info.
+tevir_test(rosbag2_test
+  SOURCES clients/bag/rosbag2_test.cc
+  LIBS tevir_bag yaml-cpp nlohmann_json::nlohmann_json)
+target_compile_definitions(rosbag2_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>")
+add_dependencies(rosbag2_test tevir-bag)
+
 tevir_test(bag_dds_test
   SOURCES
     clients/bag/crash_test.cc
@@ -249,3 +256,16 @@ if(NOT TEVIR_SANITIZE)
   add_dependencies(rl_main_test tevir-server tevir-sim tevir-rl)
   set_tests_properties(TevirRlTest.SurvivesAServerKillAndKeepsTraining PROPERTIES TIMEOUT 300)
 endif()
+
+tevir_test(cell_unit_test
+  SOURCES clients/cell/cell_unit_test.cc
+  LIBS tevir_cell opencv_imgcodecs)
+target_compile_definitions(cell_unit_test PRIVATE TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+tevir_test(cell_test
+  SOURCES clients/cell/cell_test.cc
+  LIBS tevir_cell tevir_bag tevir_sim_physics tevir_sim_render nlohmann_json::nlohmann_json
+  LABELS dds egl)
+target_compile_definitions(cell_test PRIVATE TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>"
+  TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>" TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(cell_test tevir-server tevir-bag)

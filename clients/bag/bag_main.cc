@@ -2,9 +2,11 @@
 //
 //   tevir-bag record --out FILE [--topics T,...] [--domain D] [--tag T] [--duration S]
 //   tevir-bag play FILE [--rate X] [--start-offset S] [--loop] [--topics T,...] [--domain D]
-//   tevir-bag info FILE [--json]
+//   tevir-bag info FILE|ROSBAG2 [--json]     (ROSBAG2: a rosbag2 folder, .db3 or .mcap)
 //   tevir-bag export FILE --episode SOURCE/EPISODE --out DIR
 //   tevir-bag relabel FILE --out DIR (--config C | --connect) [--parallel N] [--window W]
+//   tevir-bag relabel --cell CELL.yaml [--task T] [--text "..."] ROSBAG2 --out DIR
+//                     (--config C | --connect) [--bag sqlite3|mcap]
 //   tevir-bag publish-load --rate HZ --seconds S [--domain D]   synthetic observations (benchmark)
 
 #include <unistd.h>
@@ -21,11 +23,13 @@
 
 #include "base/check.h"
 #include "clients/bag/bag_file.h"
+#include "clients/bag/cell_relabeler.h"
 #include "clients/bag/closed_loop.h"
 #include "clients/bag/exporter.h"
 #include "clients/bag/player.h"
 #include "clients/bag/recorder.h"
 #include "clients/bag/relabeler.h"
+#include "clients/bag/rosbag2/rosbag2_info.h"
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
@@ -50,6 +54,11 @@ std::string Seconds(int64_t ns) {
 }
 
 int Info(const std::string& file, bool json) {
+  // A rosbag2 bag (a folder, an .mcap, a .db3 that is not tevir's) gets the ROS 2 view.
+  if (bag::rosbag2::IsRosbag2Path(file)) {
+    bag::rosbag2::PrintRosbag2Info(file, json, std::cout);
+    return 0;
+  }
   const bag::BagReader reader(file);
   const bag::BagSummary s = reader.Summary();
   if (json) {
@@ -141,6 +150,54 @@ int RunRelabel(const bag::RelabelOptions& options) {
   return 0;
 }
 
+// relabel --cell: a rosbag2 recording of a robot cell.
+int RunCellRelabel(const bag::CellRelabelOptions& options) {
+  std::atomic<bool> stop{false};
+  const StopSignals signals([&] { stop = true; });
+  bag::CellRelabelSummary s;
+  const bool tty = isatty(2) != 0;
+  try {
+    s = bag::RelabelCell(
+        options,
+        [tty](int64_t done, int64_t total) {
+          static int calls = 0;
+          if (!tty && ++calls % 20 != 1) return;
+          std::fprintf(stderr, "%srelabel --cell: %lld/%lld sets%s", tty ? "\r" : "",
+                       static_cast<long long>(done), static_cast<long long>(total),
+                       tty ? "   " : "\n");
+        },
+        &stop);
+  } catch (const bag::StoppedError&) {
+    std::fprintf(stderr, "\ntevir-bag relabel: interrupted while waiting for a server\n");
+    return 2;
+  }
+  std::fprintf(stderr, "\n");
+  std::string statuses;
+  for (const auto& [name, n] : s.status)
+    statuses += (statuses.empty() ? "" : ", ") + name + " " + std::to_string(n);
+  std::printf(
+      "relabelled %lld camera frames into %lld synchronised sets, %lld episodes, in %.1f s "
+      "(%.0f sets/s); answers: %s\n",
+      static_cast<long long>(s.frames), static_cast<long long>(s.sets),
+      static_cast<long long>(s.episodes), s.seconds, s.observations_per_s,
+      statuses.empty() ? "none" : statuses.c_str());
+  for (size_t i = 0; i < s.cameras.size(); ++i) {
+    std::printf("  camera %zu: %lld received, %lld in sets, %lld dropped by sync, %lld bad\n", i,
+                static_cast<long long>(s.cameras[i]["received"]),
+                static_cast<long long>(s.cameras[i]["used"]),
+                static_cast<long long>(s.cameras[i]["dropped_by_sync"]),
+                static_cast<long long>(s.cameras[i]["bad_encoding"] + s.cameras[i]["bad_layout"] +
+                                       s.cameras[i]["undecodable"] + s.cameras[i]["out_of_order"]));
+  }
+  std::printf("wrote %s/rewards.csv, rewards.json%s%s\n", options.out.c_str(),
+              s.bag.empty() ? "" : " and the rosbag2 folder ", s.bag.c_str());
+  if (s.interrupted) {
+    std::fprintf(stderr, "tevir-bag relabel: interrupted; what was scored is written\n");
+    return 2;
+  }
+  return 0;
+}
+
 // Publishes synthetic three-view 64x64 observations at a fixed rate (for the load benchmark).
 int PublishLoad(const dds::DdsConfig& config, double rate_hz, double seconds) {
   dds::Participant participant(config);
@@ -209,7 +266,9 @@ int main(int argc, char** argv) {
   std::string info_file;
   bool info_json = false;
   CLI::App* in = app.add_subcommand("info", "what a bag holds");
-  in->add_option("file", info_file, "bag file")->required()->check(CLI::ExistingFile);
+  in->add_option("file", info_file, "tevir bag file, or a rosbag2 folder, .db3 or .mcap")
+      ->required()
+      ->check(CLI::ExistingPath);
   in->add_flag("--json", info_json, "print JSON");
 
   std::string export_file;
@@ -225,7 +284,9 @@ int main(int argc, char** argv) {
   CLI::App* rel = app.add_subcommand(
       "relabel",
       "score a recorded bag again (new model or parameters), closed-loop, losing nothing");
-  rel->add_option("file", relabel.in, "recorded bag")->required()->check(CLI::ExistingFile);
+  rel->add_option("file", relabel.in, "recorded bag (a rosbag2 folder or file with --cell)")
+      ->required()
+      ->check(CLI::ExistingPath);
   rel->add_option("--out,-o", relabel.out, "folder to create (new bag and report)")->required();
   CLI::Option* rel_config =
       rel->add_option("--config,-c", relabel.config,
@@ -241,6 +302,17 @@ int main(int argc, char** argv) {
   rel->add_option("--server-wait", relabel.server_wait_s, "seconds to wait for a server");
   rel->add_option("--curves", relabel.curves, "episodes drawn in curves.png");
   rel->add_option("--episodes", relabel_episodes, "comma-separated SOURCE/EPISODE (default: all)");
+  bag::CellRelabelOptions cell_relabel;
+  CLI::Option* rel_cell =
+      rel->add_option("--cell", cell_relabel.cell,
+                      "cell config: FILE is a rosbag2 recording of the cell's cameras");
+  rel->add_option("--task", cell_relabel.task, "with --cell: the server's task name")
+      ->needs(rel_cell);
+  rel->add_option("--text", cell_relabel.text, "with --cell: the instruction")->needs(rel_cell);
+  rel->add_option("--bag", cell_relabel.bag_storage,
+                  "with --cell: also write OUT/bag, a rosbag2 folder (sqlite3 or mcap) with the "
+                  "reward topic added")
+      ->needs(rel_cell);
   add_dds(rel);
 
   double load_rate = 250.0;
@@ -290,6 +362,18 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*in) return Info(info_file, info_json);
+    if (*rel && !cell_relabel.cell.empty()) {
+      cell_relabel.in = relabel.in;
+      cell_relabel.out = relabel.out;
+      cell_relabel.config = relabel.config;
+      cell_relabel.bundle = relabel.bundle;
+      cell_relabel.connect = relabel.connect;
+      cell_relabel.dds = dds_config;
+      cell_relabel.window = relabel.window;
+      cell_relabel.timeout_s = relabel.timeout_s;
+      cell_relabel.server_wait_s = relabel.server_wait_s;
+      return RunCellRelabel(cell_relabel);
+    }
     if (*rel) {
       relabel.dds = dds_config;
       relabel.episodes = SplitList(relabel_episodes);

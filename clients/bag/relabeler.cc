@@ -17,7 +17,7 @@
 #include "clients/bag/closed_loop.h"
 #include "clients/bag/recorder.h"
 #include "clients/bag/relabel_report.h"
-#include "clients/child_peer.h"
+#include "clients/bag/relabel_server.h"
 #include "idl/raw_topic.h"
 
 namespace tevir::bag {
@@ -62,12 +62,10 @@ RelabelSummary Relabel(const RelabelOptions& options,
   TEVIR_THROW_UNLESS(task_topic != nullptr, options.in,
                      " has no Task topic: record at least `task,observation`");
   // Decoding and encoding need Cyclone's type objects: a participant on the run's domain.
-  dds::DdsConfig dds = options.dds;
-  if (!options.connect) {
-    dds.domain_id = 60 + static_cast<uint32_t>(::getpid() % 80);
-    dds.tag = "tevir-bag-relabel-" + std::to_string(::getpid());
-    dds.interface = "lo";
-  }
+  RelabelServer server(RelabelServerOptions{options.config, options.bundle, options.connect,
+                                            options.dds, options.server_bin,
+                                            options.out + "/logs"});
+  const dds::DdsConfig& dds = server.dds();
   const dds::Participant participant(dds);
   const dds::CdrCodec task_codec(participant, dds::TopicKind::kTask);
   const dds::CdrCodec obs_codec(participant, dds::TopicKind::kObservation);
@@ -118,28 +116,7 @@ RelabelSummary Relabel(const RelabelOptions& options,
 
   // 2. The server: our own on a private domain (started again if it exits), or the running one.
   fs::create_directories(options.out);
-  std::unique_ptr<clients::ChildPeer> server;
-  std::vector<std::string> server_args;
-  int server_starts = 0;
-  auto start_server = [&] {
-    server = std::make_unique<clients::ChildPeer>(
-        server_args, options.out + "/logs/tevir-server" +
-                         (server_starts > 0 ? "-" + std::to_string(server_starts) : "") + ".log");
-    ++server_starts;
-  };
-  if (!options.connect) {
-    fs::create_directories(options.out + "/logs");
-    const std::string bin = options.server_bin.empty() ? clients::ExecutableDir() + "/tevir-server"
-                                                       : options.server_bin;
-    server_args = {
-        bin,     "serve", "--config",    options.config, "--domain", std::to_string(dds.domain_id),
-        "--tag", dds.tag, "--log-level", "warn"};
-    if (!options.bundle.empty()) {
-      server_args.push_back("--bundle");
-      server_args.push_back(options.bundle);
-    }
-    start_server();
-  }
+  server.Launch();
   ClosedLoopOptions loop_options;
   loop_options.parallel = options.parallel;
   loop_options.window = options.window;
@@ -148,13 +125,7 @@ RelabelSummary Relabel(const RelabelOptions& options,
   char host[64] = {};
   ::gethostname(host, sizeof(host) - 1);
   loop_options.source_prefix = std::string("relabel-") + host + "-" + std::to_string(::getpid());
-  ClosedLoop loop(participant, loop_options, [&] {
-    if (server && !server->Running()) {
-      TEVIR_THROW_UNLESS(server_starts < 4, "tevir-server exited ", server_starts,
-                         " times; its log ends:\n", server->LogTail());
-      start_server();
-    }
-  });
+  ClosedLoop loop(participant, loop_options, [&] { server.RestartIfExited(); });
   const msg::ServerStatus status = loop.WaitForServer(0, stop);
   summary.model_id = status.model_id;
   summary.server_id = status.server_id;

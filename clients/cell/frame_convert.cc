@@ -1,0 +1,205 @@
+#include "clients/cell/frame_convert.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "base/check.h"
+
+namespace tevir::cell {
+namespace {
+
+int CvInterpolation(Interpolation interpolation) {
+  switch (interpolation) {
+    case Interpolation::kArea:
+      return cv::INTER_AREA;
+    case Interpolation::kLinear:
+      return cv::INTER_LINEAR;
+    case Interpolation::kNearest:
+      return cv::INTER_NEAREST;
+    case Interpolation::kCubic:
+      return cv::INTER_CUBIC;
+  }
+  return cv::INTER_AREA;
+}
+
+RgbImage FromMat(const cv::Mat& rgb) {
+  RgbImage out(rgb.cols, rgb.rows);
+  for (int y = 0; y < rgb.rows; ++y) {
+    std::memcpy(out.pixels.data() + static_cast<size_t>(y) * rgb.cols * 3, rgb.ptr(y),
+                static_cast<size_t>(rgb.cols) * 3);
+  }
+  return out;
+}
+
+cv::Mat ToMat(const RgbImage& image) {
+  return cv::Mat(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.pixels.data()));
+}
+
+}  // namespace
+
+const char* ToString(FrameProblem problem) {
+  switch (problem) {
+    case FrameProblem::kEncoding:
+      return "encoding";
+    case FrameProblem::kLayout:
+      return "layout";
+    case FrameProblem::kUndecodable:
+      return "undecodable";
+  }
+  return "?";
+}
+
+RgbImage ImageToRgb(const ros2::Image& image) {
+  int channels = 0;
+  int code = -1;  // cv::cvtColor code to RGB; -1: the bytes are RGB already
+  const std::string& e = image.encoding;
+  if (e == "rgb8") {
+    channels = 3;
+  } else if (e == "bgr8") {
+    channels = 3, code = cv::COLOR_BGR2RGB;
+  } else if (e == "rgba8") {
+    channels = 4, code = cv::COLOR_RGBA2RGB;
+  } else if (e == "bgra8") {
+    channels = 4, code = cv::COLOR_BGRA2RGB;
+  } else if (e == "mono8") {
+    channels = 1, code = cv::COLOR_GRAY2RGB;
+  } else {
+    throw FrameError(FrameProblem::kEncoding,
+                     "encoding '" + e + "' (tevir takes rgb8, bgr8, rgba8, bgra8, mono8)");
+  }
+  const uint64_t w = image.width, h = image.height;
+  if (w == 0 || h == 0 || w > 16384 || h > 16384) {
+    throw FrameError(FrameProblem::kLayout, internal::Concat("size ", w, "x", h));
+  }
+  if (image.step < w * channels) {
+    throw FrameError(FrameProblem::kLayout, internal::Concat("step ", image.step, " < width ", w,
+                                                             " x ", channels, " bytes"));
+  }
+  if (image.data.size() != static_cast<uint64_t>(image.step) * h) {
+    throw FrameError(
+        FrameProblem::kLayout,
+        internal::Concat("data has ", image.data.size(), " bytes, step ", image.step, " x height ",
+                         h, " = ", static_cast<uint64_t>(image.step) * h));
+  }
+  const cv::Mat in(static_cast<int>(h), static_cast<int>(w), CV_8UC(channels),
+                   const_cast<uint8_t*>(image.data.data()), image.step);
+  if (code < 0) return FromMat(in);
+  cv::Mat rgb;
+  cv::cvtColor(in, rgb, code);
+  return FromMat(rgb);
+}
+
+std::pair<int, int> JpegSize(const std::vector<uint8_t>& b) {
+  if (b.size() < 4 || b[0] != 0xff || b[1] != 0xd8) return {0, 0};
+  size_t i = 2;
+  while (i + 4 <= b.size()) {
+    if (b[i] != 0xff) return {0, 0};
+    const uint8_t marker = b[i + 1];
+    if (marker == 0xff) {  // fill byte
+      ++i;
+      continue;
+    }
+    if (marker == 0xd8 || (marker >= 0xd0 && marker <= 0xd7) || marker == 0x01) {
+      i += 2;  // markers without a length
+      continue;
+    }
+    const size_t len = (static_cast<size_t>(b[i + 2]) << 8) | b[i + 3];
+    if (len < 2) return {0, 0};
+    // SOF0..SOF15 except DHT (c4), JPG (c8) and DAC (cc): length, precision, height, width.
+    if (marker >= 0xc0 && marker <= 0xcf && marker != 0xc4 && marker != 0xc8 && marker != 0xcc) {
+      if (i + 9 > b.size()) return {0, 0};
+      const int h = (b[i + 5] << 8) | b[i + 6];
+      const int w = (b[i + 7] << 8) | b[i + 8];
+      return {w, h};
+    }
+    if (marker == 0xda) return {0, 0};  // scan data before a frame header
+    i += 2 + len;
+  }
+  return {0, 0};
+}
+
+int MaxReduction(int w, int h, int width, int height, ResizePolicy policy) {
+  if (w <= 0 || h <= 0) return 1;
+  // The region that is scaled to the model (width x height, or the letterbox's inner size).
+  double rw = w, rh = h, tw = width, th = height;
+  if (policy == ResizePolicy::kCenterCrop) {
+    if (static_cast<int64_t>(w) * height > static_cast<int64_t>(h) * width) {
+      rw = static_cast<double>(h) * width / height;
+    } else {
+      rh = static_cast<double>(w) * height / width;
+    }
+  } else if (policy == ResizePolicy::kLetterbox) {
+    const double s = std::min(static_cast<double>(width) / w, static_cast<double>(height) / h);
+    tw = w * s, th = h * s;
+  }
+  int r = 1;
+  while (r < 8 && rw / (2 * r) >= tw && rh / (2 * r) >= th) r *= 2;
+  return r;
+}
+
+RgbImage CompressedToRgb(const ros2::CompressedImage& image, int reduction) {
+  if (image.data.empty()) throw FrameError(FrameProblem::kUndecodable, "no bytes");
+  int flags = cv::IMREAD_COLOR;
+  if (reduction == 2) flags = cv::IMREAD_REDUCED_COLOR_2;
+  if (reduction == 4) flags = cv::IMREAD_REDUCED_COLOR_4;
+  if (reduction == 8) flags = cv::IMREAD_REDUCED_COLOR_8;
+  cv::Mat bgr;
+  try {
+    bgr = cv::imdecode(image.data, flags);
+  } catch (const cv::Exception& ex) {
+    throw FrameError(FrameProblem::kUndecodable,
+                     std::string("format '") + image.format + "': " + ex.what());
+  }
+  if (bgr.empty()) {
+    throw FrameError(FrameProblem::kUndecodable, "format '" + image.format +
+                                                     "': " + std::to_string(image.data.size()) +
+                                                     " bytes that are not a JPEG or PNG image");
+  }
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return FromMat(rgb);
+}
+
+RgbImage FitImage(const RgbImage& image, int width, int height, ResizePolicy policy,
+                  Interpolation interpolation) {
+  TEVIR_THROW_UNLESS(width > 0 && height > 0 && !image.empty(), "FitImage: empty image or size");
+  if (image.width == width && image.height == height) return image;
+  const cv::Mat in = ToMat(image);
+  const int interp = CvInterpolation(interpolation);
+  cv::Mat out;
+  switch (policy) {
+    case ResizePolicy::kStretch:
+      cv::resize(in, out, cv::Size(width, height), 0, 0, interp);
+      break;
+    case ResizePolicy::kCenterCrop: {
+      // The largest centred region with the target's aspect ratio.
+      int cw = image.width, ch = image.height;
+      if (static_cast<int64_t>(image.width) * height > static_cast<int64_t>(image.height) * width) {
+        cw = static_cast<int>(static_cast<int64_t>(image.height) * width / height);
+      } else {
+        ch = static_cast<int>(static_cast<int64_t>(image.width) * height / width);
+      }
+      cw = std::max(cw, 1), ch = std::max(ch, 1);
+      const cv::Rect roi((image.width - cw) / 2, (image.height - ch) / 2, cw, ch);
+      cv::resize(in(roi), out, cv::Size(width, height), 0, 0, interp);
+      break;
+    }
+    case ResizePolicy::kLetterbox: {
+      const double s = std::min(static_cast<double>(width) / image.width,
+                                static_cast<double>(height) / image.height);
+      const int sw = std::clamp(static_cast<int>(image.width * s + 0.5), 1, width);
+      const int sh = std::clamp(static_cast<int>(image.height * s + 0.5), 1, height);
+      out = cv::Mat::zeros(height, width, CV_8UC3);
+      cv::Mat scaled;
+      cv::resize(in, scaled, cv::Size(sw, sh), 0, 0, interp);
+      scaled.copyTo(out(cv::Rect((width - sw) / 2, (height - sh) / 2, sw, sh)));
+      break;
+    }
+  }
+  return FromMat(out);
+}
+
+}  // namespace tevir::cell
