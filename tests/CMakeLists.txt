@@ -73,6 +73,14 @@ target_compile_definitions(server_integration_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
 add_dependencies(server_integration_test tevir-server)
 
+tevir_test(hostile_input_test
+  SOURCES reward_server/service/hostile_input_test.cc
+  LIBS tevir_service tevir_clients
+  LABELS dds)
+target_compile_definitions(hostile_input_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
+add_dependencies(hostile_input_test tevir-server)
+
 tevir_test(server_main_test
   SOURCES reward_server/main_test.cc
   LIBS nlohmann_json::nlohmann_json)

@@ -72,6 +72,10 @@ bool FrameAssembler::AddDecoded(int camera, const M& message, int64_t received_n
     }
     if (error) *error = std::string(ToString(e.problem())) + ": " + e.what();
     return false;
+  } catch (const std::exception& e) {  // OpenCV or a check: the frame is refused, never the cell
+    ++c.undecodable;
+    if (error) *error = std::string("undecodable: ") + e.what();
+    return false;
   }
   c.last_stamp_ns = stamp;
   frame.stamp_ns = stamp;
@@ -89,9 +93,12 @@ bool FrameAssembler::Add(int camera, const ros2::CompressedImage& image, int64_t
                          std::string* error) {
   return AddDecoded(camera, image, received_ns, error, [this](const ros2::CompressedImage& m) {
     int reduction = 1;
-    if (config_.jpeg_reduced_decode) {
-      const auto [w, h] = JpegSize(m.data);
-      reduction = MaxReduction(w, h, config_.width, config_.height, config_.resize);
+    const bool jpeg = m.data.size() >= 2 && m.data[0] == 0xff && m.data[1] == 0xd8;
+    if (config_.jpeg_reduced_decode && jpeg) {
+      if (const std::optional<ImageSize> size = CompressedImageSize(m.data)) {
+        reduction =
+            MaxReduction(size->width, size->height, config_.width, config_.height, config_.resize);
+      }
     }
     return CompressedToRgb(m, reduction);
   });

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <optional>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -92,35 +93,6 @@ RgbImage ImageToRgb(const ros2::Image& image) {
   return FromMat(rgb);
 }
 
-std::pair<int, int> JpegSize(const std::vector<uint8_t>& b) {
-  if (b.size() < 4 || b[0] != 0xff || b[1] != 0xd8) return {0, 0};
-  size_t i = 2;
-  while (i + 4 <= b.size()) {
-    if (b[i] != 0xff) return {0, 0};
-    const uint8_t marker = b[i + 1];
-    if (marker == 0xff) {  // fill byte
-      ++i;
-      continue;
-    }
-    if (marker == 0xd8 || (marker >= 0xd0 && marker <= 0xd7) || marker == 0x01) {
-      i += 2;  // markers without a length
-      continue;
-    }
-    const size_t len = (static_cast<size_t>(b[i + 2]) << 8) | b[i + 3];
-    if (len < 2) return {0, 0};
-    // SOF0..SOF15 except DHT (c4), JPG (c8) and DAC (cc): length, precision, height, width.
-    if (marker >= 0xc0 && marker <= 0xcf && marker != 0xc4 && marker != 0xc8 && marker != 0xcc) {
-      if (i + 9 > b.size()) return {0, 0};
-      const int h = (b[i + 5] << 8) | b[i + 6];
-      const int w = (b[i + 7] << 8) | b[i + 8];
-      return {w, h};
-    }
-    if (marker == 0xda) return {0, 0};  // scan data before a frame header
-    i += 2 + len;
-  }
-  return {0, 0};
-}
-
 int MaxReduction(int w, int h, int width, int height, ResizePolicy policy) {
   if (w <= 0 || h <= 0) return 1;
   // The region that is scaled to the model (width x height, or the letterbox's inner size).
@@ -142,6 +114,12 @@ int MaxReduction(int w, int h, int width, int height, ResizePolicy policy) {
 
 RgbImage CompressedToRgb(const ros2::CompressedImage& image, int reduction) {
   if (image.data.empty()) throw FrameError(FrameProblem::kUndecodable, "no bytes");
+  // The header's size before decoding: a small file may declare a huge image.
+  if (const std::optional<ImageSize> size = CompressedImageSize(image.data);
+      size && (size->width > 16384 || size->height > 16384)) {
+    throw FrameError(FrameProblem::kLayout, internal::Concat("the header says ", size->width, "x",
+                                                             size->height, " (not decoded)"));
+  }
   int flags = cv::IMREAD_COLOR;
   if (reduction == 2) flags = cv::IMREAD_REDUCED_COLOR_2;
   if (reduction == 4) flags = cv::IMREAD_REDUCED_COLOR_4;

@@ -41,10 +41,6 @@ RgbImage ImageToRgb(const ros2::Image& image);
 /// much cheaper than a full decode). Throws FrameError.
 RgbImage CompressedToRgb(const ros2::CompressedImage& image, int reduction = 1);
 
-/// The width and height a JPEG's frame header declares, or {0, 0} if `bytes` is not a JPEG
-/// with a readable header.
-std::pair<int, int> JpegSize(const std::vector<uint8_t>& bytes);
-
 /// The largest JPEG reduction (1, 2, 4 or 8) that leaves at least width x height pixels in the
 /// region of a w x h frame that `policy` scales to the model's size.
 int MaxReduction(int w, int h, int width, int height, ResizePolicy policy);

@@ -11,13 +11,16 @@ namespace tevir {
 void RewardParams::Validate() const {
   TEVIR_THROW_UNLESS(std::isfinite(theta), "theta must be finite, got ", theta);
   for (size_t h = 0; h < theta_frames.size(); ++h) {
-    TEVIR_THROW_UNLESS(std::isfinite(theta_frames[h]), "theta_frames[", h,
-                       "] must be finite, got ", theta_frames[h]);
+    TEVIR_THROW_UNLESS(std::isfinite(theta_frames[h]), "theta_frames[", h, "] must be finite, got ",
+                       theta_frames[h]);
   }
-  TEVIR_THROW_UNLESS(std::isfinite(alpha) && alpha >= 0.0, "alpha must be finite and >= 0, got ",
-                     alpha);
-  TEVIR_THROW_UNLESS(std::isfinite(beta) && beta >= 0.0, "beta must be finite and >= 0, got ",
-                     beta);
+  // The bounds keep every OK reward finite: dist is at most 1 per view weight, prog at most H,
+  // and the exploration term is finite; 1e3 is far above any useful value. θ only compares
+  // (θ > 1 never unlocks), so finite is enough.
+  TEVIR_THROW_UNLESS(std::isfinite(alpha) && alpha >= 0.0 && alpha <= kMaxCoefficient,
+                     "alpha must be in [0, ", kMaxCoefficient, "], got ", alpha);
+  TEVIR_THROW_UNLESS(std::isfinite(beta) && beta >= 0.0 && beta <= kMaxCoefficient,
+                     "beta must be in [0, ", kMaxCoefficient, "], got ", beta);
 }
 
 EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, RewardParams params,
@@ -27,8 +30,8 @@ EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, R
   params_.Validate();
   TEVIR_THROW_UNLESS(!plan_.empty(), "a plan needs H >= 1 frames");
   TEVIR_THROW_UNLESS(params_.theta_frames.empty() || params_.theta_frames.size() == plan_.size(),
-                     "theta_frames has ", params_.theta_frames.size(), " values, the plan has H = ",
-                     plan_.size(), " frames");
+                     "theta_frames has ", params_.theta_frames.size(),
+                     " values, the plan has H = ", plan_.size(), " frames");
   for (size_t h = 0; h < plan_.size(); ++h) {
     TEVIR_THROW_UNLESS(static_cast<int>(plan_[h].size()) == views_.size(), "plan frame ", h,
                        " has ", plan_[h].size(), " views, expected ", views_.size());
@@ -78,9 +81,9 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
 
   // Progress: α h* plus the success term (indicator on the final frame, or the sparse reward).
   out.used_sparse = params_.use_sparse && sparse.has_value();
-  const double success =
-      out.used_sparse ? *sparse
-                      : (out.final_similarity > params_.ThetaAt(horizon_h - 1) ? 1.0 : 0.0);
+  const double success = out.used_sparse
+                             ? *sparse
+                             : (out.final_similarity > params_.ThetaAt(horizon_h - 1) ? 1.0 : 0.0);
   out.prog = params_.alpha * out.h_star + success;
 
   // Exploration: β · novelty, skipped entirely when β is 0.

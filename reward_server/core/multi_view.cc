@@ -16,8 +16,8 @@ void ViewSet::Validate() const {
   for (size_t i = 0; i < names.size(); ++i) {
     TEVIR_THROW_UNLESS(!names[i].empty(), "view ", i, " has an empty name");
     TEVIR_THROW_UNLESS(seen.insert(names[i]).second, "view '", names[i], "' appears twice");
-    TEVIR_THROW_UNLESS(std::isfinite(weights[i]) && weights[i] >= 0.0, "weight of view '", names[i],
-                       "' must be finite and >= 0, got ", weights[i]);
+    TEVIR_THROW_UNLESS(std::isfinite(weights[i]) && weights[i] >= 0.0 && weights[i] <= 1e3,
+                       "weight of view '", names[i], "' must be in [0, 1000], got ", weights[i]);
     sum += weights[i];
   }
   TEVIR_THROW_UNLESS(sum > 0.0, "view weights must not all be zero");

@@ -25,7 +25,11 @@ struct RewardParams {
     return theta_frames.empty() ? theta : theta_frames[static_cast<size_t>(h)];
   }
 
-  /// Throws InvalidArgument unless every value is finite, alpha >= 0 and beta >= 0.
+  /// The largest α and β accepted (an OK reward must stay finite).
+  static constexpr double kMaxCoefficient = 1e3;
+
+  /// Throws InvalidArgument unless θ and every θ_h are finite and α, β are in
+  /// [0, kMaxCoefficient].
   void Validate() const;
 };
 

@@ -1,5 +1,6 @@
 #include "reward_server/model/rgb_image.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include <opencv2/core.hpp>
@@ -34,6 +35,48 @@ cv::Mat ToBgr(const RgbImage& image) {
 }
 
 }  // namespace
+
+std::optional<ImageSize> CompressedImageSize(const std::vector<uint8_t>& b) {
+  static const uint8_t kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  auto be32 = [&b](size_t i) {
+    return (static_cast<uint32_t>(b[i]) << 24) | (static_cast<uint32_t>(b[i + 1]) << 16) |
+           (static_cast<uint32_t>(b[i + 2]) << 8) | b[i + 3];
+  };
+  if (b.size() >= 24 && std::equal(kPng, kPng + 8, b.begin())) {
+    // Signature, then the IHDR chunk: length, "IHDR", width, height (big-endian).
+    if (b[12] != 'I' || b[13] != 'H' || b[14] != 'D' || b[15] != 'R') return std::nullopt;
+    const uint32_t w = be32(16), h = be32(20);
+    if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu) return std::nullopt;
+    return ImageSize{static_cast<int>(w), static_cast<int>(h)};
+  }
+  if (b.size() < 4 || b[0] != 0xff || b[1] != 0xd8) return std::nullopt;
+  size_t i = 2;
+  while (i + 4 <= b.size()) {
+    if (b[i] != 0xff) return std::nullopt;
+    const uint8_t marker = b[i + 1];
+    if (marker == 0xff) {  // fill byte
+      ++i;
+      continue;
+    }
+    if (marker == 0xd8 || marker == 0x01 || (marker >= 0xd0 && marker <= 0xd7)) {
+      i += 2;  // markers without a length
+      continue;
+    }
+    const size_t len = (static_cast<size_t>(b[i + 2]) << 8) | b[i + 3];
+    if (len < 2) return std::nullopt;
+    // SOF0..SOF15 but DHT (c4), JPG (c8), DAC (cc): length, precision, height, width.
+    if (marker >= 0xc0 && marker <= 0xcf && marker != 0xc4 && marker != 0xc8 && marker != 0xcc) {
+      if (i + 9 > b.size()) return std::nullopt;
+      const int h = (b[i + 5] << 8) | b[i + 6];
+      const int w = (b[i + 7] << 8) | b[i + 8];
+      if (w == 0 || h == 0) return std::nullopt;
+      return ImageSize{w, h};
+    }
+    if (marker == 0xda || marker == 0xd9) return std::nullopt;  // scan or end before a frame
+    i += 2 + len;
+  }
+  return std::nullopt;
+}
 
 RgbImage DecodeCompressed(const std::vector<uint8_t>& bytes) {
   TEVIR_THROW_UNLESS(!bytes.empty(), "compressed image has no bytes");

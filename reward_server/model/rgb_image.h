@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,16 @@ struct RgbImage {
   RgbImage(int w, int h) : width(w), height(h), pixels(static_cast<size_t>(w) * h * 3, 0) {}
   bool empty() const { return pixels.empty(); }
 };
+
+/// An image's size as its header declares it.
+struct ImageSize {
+  int width = 0;
+  int height = 0;
+};
+
+/// The size a PNG (IHDR) or JPEG (first SOF marker) header declares, without decoding; nullopt
+/// when `bytes` starts with neither or the header is cut. Reads at most the header segments.
+std::optional<ImageSize> CompressedImageSize(const std::vector<uint8_t>& bytes);
 
 /// Decodes PNG or JPEG bytes to RGB. Throws InvalidArgument if the bytes are not an image.
 RgbImage DecodeCompressed(const std::vector<uint8_t>& bytes);

@@ -17,8 +17,14 @@ struct EpisodeKey {
   bool operator<(const EpisodeKey& o) const {
     return std::tie(source, episode) < std::tie(o.source, o.episode);
   }
-  /// "source#episode", for logs and messages.
-  std::string ToString() const { return source + "#" + std::to_string(episode); }
+  /// "source#episode", for logs and messages; a source over 64 bytes is cut (its length said),
+  /// so that a hostile source cannot make every log line huge.
+  std::string ToString() const {
+    const std::string s = source.size() <= 64 ? source
+                                              : source.substr(0, 48) + "...(" +
+                                                    std::to_string(source.size()) + " bytes)";
+    return s + "#" + std::to_string(episode);
+  }
 };
 
 struct EpisodeKeyHash {

@@ -1,6 +1,7 @@
 #include "reward_server/service/observation_decoder.h"
 
 #include <cmath>
+#include <optional>
 
 #include "base/check.h"
 
@@ -25,6 +26,14 @@ RgbImage DecodeView(const msg::Image& view, const ObservationLimits& limits) {
   RgbImage image;
   switch (view.encoding) {
     case msg::Encoding::kRgb8: {
+      // The size first: width x height x 3 of hostile values overflows 64 bits.
+      if (view.width != static_cast<uint32_t>(limits.width) ||
+          view.height != static_cast<uint32_t>(limits.height)) {
+        throw ObservationError(
+            Status::kBadImage,
+            internal::Concat("view '", view.name, "' is rgb8 ", view.width, "x", view.height,
+                             ", the server expects ", limits.width, "x", limits.height));
+      }
       const size_t expected = static_cast<size_t>(view.width) * view.height * 3;
       if (view.data.size() != expected) {
         throw ObservationError(
@@ -38,7 +47,22 @@ RgbImage DecodeView(const msg::Image& view, const ObservationLimits& limits) {
       break;
     }
     case msg::Encoding::kPng:
-    case msg::Encoding::kJpeg:
+    case msg::Encoding::kJpeg: {
+      // The header's size before any decoding: a small file may declare a huge image (a
+      // "bomb"); only the server's own size is decoded.
+      const std::optional<ImageSize> size = CompressedImageSize(view.data);
+      if (!size) {
+        throw ObservationError(Status::kBadImage,
+                               internal::Concat("view '", view.name, "': ", view.data.size(),
+                                                " bytes without a PNG or JPEG header"));
+      }
+      if (size->width != limits.width || size->height != limits.height) {
+        throw ObservationError(
+            Status::kBadImage,
+            internal::Concat("view '", view.name, "': its header says ", size->width, "x",
+                             size->height, ", the server expects ", limits.width, "x",
+                             limits.height, " (not decoded)"));
+      }
       try {
         image = DecodeCompressed(view.data);
       } catch (const InvalidArgument& e) {
@@ -46,6 +70,7 @@ RgbImage DecodeView(const msg::Image& view, const ObservationLimits& limits) {
                                internal::Concat("view '", view.name, "': ", e.what()));
       }
       break;
+    }
     default:
       throw ObservationError(Status::kBadImage,
                              internal::Concat("view '", view.name, "' has unknown encoding ",

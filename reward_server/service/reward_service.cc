@@ -15,6 +15,11 @@ namespace {
 
 int64_t Seconds(double s) { return static_cast<int64_t>(s * 1e9); }
 
+// A string for a log line: cut past `n` bytes, with its length said.
+std::string Clip(const std::string& s, size_t n = 160) {
+  return s.size() <= n ? s : s.substr(0, n) + "...(" + std::to_string(s.size()) + " bytes)";
+}
+
 // Task-only episodes (no observation yet) may exceed max_episodes up to this factor: a server
 // that restarts receives every live Task again and must not refuse them.
 constexpr int kTaskOnlyFactor = 4;
@@ -39,7 +44,8 @@ struct RewardService::Episode {
   msg::Task task;
   RewardParams params;
   ViewSet views;
-  std::string task_error;  // non-empty: the Task's overrides are invalid
+  std::string task_error;  // non-empty: the Task is invalid; its observations get task_status
+  msg::Status task_status = msg::Status::kBadValue;
 
   // Used only by the episode's worker thread.
   std::unique_ptr<EpisodeReward> reward;
@@ -128,6 +134,12 @@ int RewardService::CountWithObservations() const {
 
 void RewardService::OnTask(const msg::Task& task) {
   const EpisodeKey key{task.source, task.episode};
+  if (task.source.size() > config_.max_name_bytes) {
+    // Its observations are refused TOO_LARGE by their source alone (OnObservation).
+    spdlog::warn("Task for {} refused: source of {} bytes, the limit is {}", key.ToString(),
+                 task.source.size(), config_.max_name_bytes);
+    return;
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   if (ended_.count(key) > 0) {
     spdlog::debug("Task for ended episode {} ignored", key.ToString());
@@ -136,9 +148,18 @@ void RewardService::OnTask(const msg::Task& task) {
   auto it = episodes_.find(key);
   if (it == episodes_.end()) {
     if (static_cast<int>(episodes_.size()) >= kTaskOnlyFactor * config_.max_episodes) {
+      const std::string reason = "server at capacity: its Task was refused (" +
+                                 std::to_string(episodes_.size()) +
+                                 " episodes held); send the Task again later";
+      if (refused_.emplace(key, reason).second) refused_order_.push_back(key);
+      while (static_cast<int>(refused_order_.size()) > config_.ended_memory) {
+        refused_.erase(refused_order_.front());
+        refused_order_.pop_front();
+      }
       spdlog::warn("Task for {} refused: {} episodes held", key.ToString(), episodes_.size());
       return;
     }
+    refused_.erase(key);
     it = episodes_.emplace(key, std::make_shared<Episode>(key, clock_())).first;
   }
   Episode& ep = *it->second;
@@ -151,6 +172,11 @@ void RewardService::OnTask(const msg::Task& task) {
   }
   // Resolve the reward parameters: per-task config, then the Task's overrides.
   ep.task = task;
+  if (config_.tasks.count(task.task_name) == 0 && unknown_tasks_.size() < 1024 &&
+      unknown_tasks_.insert(task.task_name).second) {
+    spdlog::warn("task '{}' is not in the config: its episodes use the defaults",
+                 Clip(task.task_name, 64));
+  }
   ep.params = config_.ParamsFor(task.task_name);
   ep.views = ViewSet{config_.views, config_.WeightsFor(task.task_name)};
   const msg::RewardOverrides& o = task.overrides;
@@ -175,10 +201,20 @@ void RewardService::OnTask(const msg::Task& task) {
     ep.task_error = std::string("invalid Task overrides: ") + e.what();
     spdlog::warn("episode {}: {}", key.ToString(), ep.task_error);
   }
+  if (task.task_name.size() > config_.max_name_bytes || task.text.size() > config_.max_text_bytes) {
+    ep.task_error = "Task too large: task_name " + std::to_string(task.task_name.size()) +
+                    " bytes (limit " + std::to_string(config_.max_name_bytes) + "), text " +
+                    std::to_string(task.text.size()) + " bytes (limit " +
+                    std::to_string(config_.max_text_bytes) + ")";
+    ep.task_status = msg::Status::kTooLarge;
+    ep.task.text.clear();  // not kept
+    ep.task.task_name.clear();
+    spdlog::warn("episode {}: {}", key.ToString(), ep.task_error);
+  }
   ep.has_task = true;
   ep.last_seen_ns = clock_();
   spdlog::info("episode {} started: task '{}' \"{}\" theta={} alpha={}", key.ToString(),
-               task.task_name, task.text, ep.params.theta, ep.params.alpha);
+               Clip(ep.task.task_name, 64), Clip(ep.task.text), ep.params.theta, ep.params.alpha);
   // Held observations go to the worker now, under mutex_, so no later one can overtake them.
   std::deque<Job> release;
   release.swap(ep.pending);
@@ -187,7 +223,17 @@ void RewardService::OnTask(const msg::Task& task) {
 
 void RewardService::OnObservation(msg::Observation observation) {
   const EpisodeKey key{observation.source, observation.episode};
+  if (observation.source.size() > config_.max_name_bytes) {
+    Publish(Error(observation, msg::Status::kTooLarge,
+                  "source of " + std::to_string(observation.source.size()) +
+                      " bytes, the limit is " + std::to_string(config_.max_name_bytes)));
+    return;
+  }
   std::lock_guard<std::mutex> lock(mutex_);
+  if (auto refused = refused_.find(key); refused != refused_.end()) {
+    Publish(Error(observation, msg::Status::kBusy, refused->second));
+    return;
+  }
   if (auto ended = ended_.find(key); ended != ended_.end()) {
     // Through the episode's worker, so it is answered after the steps queued before it.
     std::shared_ptr<Episode> ep = ended->second;
@@ -407,7 +453,7 @@ std::optional<msg::Reward> RewardService::ComputeReward(const std::shared_ptr<Ep
     return Error(obs, msg::Status::kEpisodeEnded,
                  "episode " + ep.key.ToString() + " already ended");
   }
-  if (!ep.task_error.empty()) return Error(obs, msg::Status::kBadValue, ep.task_error);
+  if (!ep.task_error.empty()) return Error(obs, ep.task_status, ep.task_error);
   if (ep.last_step >= 0 && static_cast<int64_t>(obs.step) <= ep.last_step) {
     return Error(obs, msg::Status::kStepOutOfOrder,
                  "step " + std::to_string(obs.step) +
@@ -529,7 +575,11 @@ void RewardService::EndEpisode(const std::shared_ptr<Episode>& episode, const st
     auto it = episodes_.find(episode->key);
     if (it != episodes_.end() && it->second == episode) episodes_.erase(it);
     episode->end_reason = reason;
-    if (ended_.emplace(episode->key, episode).second) ended_order_.push_back(episode->key);
+    // Only the key and the reason are kept: a stub routed to the same worker.
+    auto stub = std::make_shared<Episode>(episode->key, episode->created_ns);
+    stub->ended = true;
+    stub->end_reason = reason;
+    if (ended_.emplace(episode->key, std::move(stub)).second) ended_order_.push_back(episode->key);
     while (static_cast<int>(ended_order_.size()) > config_.ended_memory) {
       ended_.erase(ended_order_.front());
       ended_order_.pop_front();

@@ -147,12 +147,18 @@ class RewardService {
   Sinks sinks_;
   Clock clock_;
 
-  std::mutex mutex_;  // guards episodes_, ended_, ended_order_
+  std::mutex mutex_;  // guards episodes_, ended_, ended_order_, refused_, unknown_tasks_
   std::unordered_map<EpisodeKey, std::shared_ptr<Episode>, EpisodeKeyHash> episodes_;
   // Ended episodes (plan released), so late observations are answered in order on the
   // episode's worker. Bounded by config.ended_memory, oldest forgotten first.
+  // Each is a stub holding only the key and why it ended, never the Task or the plan.
   std::unordered_map<EpisodeKey, std::shared_ptr<Episode>, EpisodeKeyHash> ended_;
   std::deque<EpisodeKey> ended_order_;
+  // Tasks refused because the episode table was full, with the reason: their observations
+  // are answered BUSY with it (not UNKNOWN_EPISODE). Bounded like ended_.
+  std::unordered_map<EpisodeKey, std::string, EpisodeKeyHash> refused_;
+  std::deque<EpisodeKey> refused_order_;
+  std::unordered_set<std::string> unknown_tasks_;  // task names warned about (at most 1024)
 
   std::mutex log_mutex_;  // guards logged_
   std::unordered_set<std::string> logged_;

@@ -7,8 +7,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include "base/check.h"
-#include "reward_server/core/multi_view.h"
 #include "base/yaml_read.h"
+#include "reward_server/core/multi_view.h"
 
 namespace tevir {
 namespace {
@@ -104,6 +104,8 @@ void ServerConfig::Validate() const {
   TEVIR_THROW_UNLESS(std::isfinite(heartbeat_s) && heartbeat_s > 0, "heartbeat_s must be > 0");
   TEVIR_THROW_UNLESS(max_image_bytes > 0, "max_image_bytes must be > 0");
   TEVIR_THROW_UNLESS(ended_memory >= 1, "ended_memory must be >= 1, got ", ended_memory);
+  TEVIR_THROW_UNLESS(max_name_bytes >= 16, "max_name_bytes must be >= 16");
+  TEVIR_THROW_UNLESS(max_text_bytes >= 16, "max_text_bytes must be >= 16");
   // Every task's parameters and weights must make a valid reward.
   ViewSet set{views, WeightsFor("")};
   set.Validate();
@@ -115,8 +117,8 @@ void ServerConfig::Validate() const {
   // θ_h, when given, needs one value per plan frame.
   const auto check_frames = [this](const RewardParams& params, const char* key) {
     TEVIR_THROW_UNLESS(
-        params.theta_frames.empty() || static_cast<int>(params.theta_frames.size()) == horizon,
-        key, " has ", params.theta_frames.size(), " values, horizon is ", horizon);
+        params.theta_frames.empty() || static_cast<int>(params.theta_frames.size()) == horizon, key,
+        " has ", params.theta_frames.size(), " values, horizon is ", horizon);
   };
   defaults.params.Validate();
   check_frames(defaults.params, "defaults.theta_frames");
@@ -216,10 +218,11 @@ ServerConfig LoadServerConfig(const std::string& path) {
       c.bundle = dir.lexically_normal().string();
     }
     if (const YAML::Node limits = root["limits"]) {
-      CheckYamlKeys(limits,
-                    {"max_episodes", "max_queue_per_worker", "max_pending_per_episode",
-                     "task_wait_s", "idle_timeout_s", "max_image_bytes", "ended_memory"},
-                    "limits");
+      CheckYamlKeys(
+          limits,
+          {"max_episodes", "max_queue_per_worker", "max_pending_per_episode", "task_wait_s",
+           "idle_timeout_s", "max_image_bytes", "ended_memory", "max_name_bytes", "max_text_bytes"},
+          "limits");
       ReadYaml(limits, "max_episodes", &c.max_episodes, "limits");
       ReadYaml(limits, "max_queue_per_worker", &c.max_queue_per_worker, "limits");
       ReadYaml(limits, "max_pending_per_episode", &c.max_pending_per_episode, "limits");
@@ -227,6 +230,8 @@ ServerConfig LoadServerConfig(const std::string& path) {
       ReadYaml(limits, "idle_timeout_s", &c.idle_timeout_s, "limits");
       ReadYaml(limits, "max_image_bytes", &c.max_image_bytes, "limits");
       ReadYaml(limits, "ended_memory", &c.ended_memory, "limits");
+      ReadYaml(limits, "max_name_bytes", &c.max_name_bytes, "limits");
+      ReadYaml(limits, "max_text_bytes", &c.max_text_bytes, "limits");
     }
     if (const YAML::Node d = root["defaults"]) ReadTaskDefaults(d, &c.defaults, "defaults");
     if (const YAML::Node tasks = root["tasks"]) {

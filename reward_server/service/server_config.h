@@ -74,7 +74,9 @@ struct ServerConfig {
   double task_wait_s = 2.0;
   double idle_timeout_s = 60.0;
   size_t max_image_bytes = 1 << 20;
-  int ended_memory = 4096;  ///< ended episodes remembered, to answer late observations
+  int ended_memory = 4096;  ///< ended episodes remembered (their keys), to answer late observations
+  size_t max_name_bytes = 256;   ///< a source, task name or view name; longer: TOO_LARGE
+  size_t max_text_bytes = 4096;  ///< an instruction; longer: TOO_LARGE
 
   double heartbeat_s = 1.0;
   std::string log_level = "info";

@@ -273,8 +273,9 @@ TEST(FrameConvertTest, ReducedJpegDecodeKeepsTheModelsResolution) {
   }
   ros2::CompressedImage jpeg;
   cv::imencode(".jpg", bgr, jpeg.data, {cv::IMWRITE_JPEG_QUALITY, 90});
-  EXPECT_EQ(JpegSize(jpeg.data), std::make_pair(640, 480));
-  EXPECT_EQ(JpegSize({0x89, 0x50, 0x4e, 0x47}), std::make_pair(0, 0));  // PNG
+  ASSERT_TRUE(CompressedImageSize(jpeg.data).has_value());
+  EXPECT_EQ(CompressedImageSize(jpeg.data)->width, 640);
+  EXPECT_EQ(CompressedImageSize(jpeg.data)->height, 480);
   const RgbImage full = CompressedToRgb(jpeg, 1);
   const RgbImage quarter = CompressedToRgb(jpeg, 4);
   EXPECT_EQ(quarter.width, 160);
