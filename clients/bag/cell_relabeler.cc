@@ -114,9 +114,9 @@ CellRelabelSummary RelabelCell(const CellRelabelOptions& options,
 
   // 2. The cameras synchronised as the live cell does, in the bag's receive order.
   std::vector<BagSet> sets;
-  int64_t now_bag_ns = 0;
   cell::FrameAssembler assembler(config, [&](cell::FrameSet&& s) {
-    sets.push_back(BagSet{std::move(s), now_bag_ns});
+    const int64_t completed = s.completed_ns;  // the bag time of its last frame
+    sets.push_back(BagSet{std::move(s), completed});
   });
   std::vector<int> camera_of(reader.topics().size(), -1);
   for (size_t i = 0; i < config.cameras.size(); ++i) {
@@ -126,7 +126,6 @@ CellRelabelSummary RelabelCell(const CellRelabelOptions& options,
   int64_t bad_cdr = 0;
   reader.ForEach(camera_topics, [&](size_t topic, int64_t ts, const std::vector<uint8_t>& cdr) {
     const int cam = camera_of[topic];
-    now_bag_ns = ts;
     ++summary.frames;
     std::string error;
     try {

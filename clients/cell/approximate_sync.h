@@ -159,6 +159,10 @@ class ApproximateSync {
       size_t start_i = 0, end_i = 0;
       int64_t start = 0, end = 0;
       Span(false, &start_i, &start, &end_i, &end);
+      // A drop only disqualifies its topic as the pivot of the next candidate.
+      for (size_t i = 0; i < queues_.size(); ++i) {
+        if (i != end_i) dropped_since_set_[i] = false;
+      }
       if (pivot_ < 0) {
         if (end - start > params_.max_interval_ns || dropped_since_set_[end_i]) {
           Drop(start_i, PopFront(start_i));

@@ -105,9 +105,9 @@ CameraPlayer::CameraPlayer(const dds::Participant& participant, std::vector<Play
   impl_->steps = steps.size();
   impl_->step_hz = step_hz;
   for (const PlayedCamera& cam : impl_->cameras) {
-    TEVIR_THROW_UNLESS(
-        cam.rate_hz > 0 && cam.view >= 0 && static_cast<size_t>(cam.view) < steps.front().size(),
-        "camera ", cam.topic, ": bad rate or view");
+    TEVIR_THROW_UNLESS(cam.rate_hz > 0 && cam.phase_s >= 0 && cam.view >= 0 &&
+                           static_cast<size_t>(cam.view) < steps.front().size(),
+                       "camera ", cam.topic, ": bad rate or view");
     std::vector<ros2::Image> raw_frames;
     std::vector<ros2::CompressedImage> packed_frames;
     for (const std::vector<RgbImage>& views : steps) {

@@ -30,7 +30,8 @@ int64_t SteadyNs() {
 
 bool SameDomain(const dds::DdsConfig& a, const dds::DdsConfig& b) {
   return a.domain_id == b.domain_id && a.interface == b.interface && a.tag == b.tag &&
-         a.extra_xml == b.extra_xml && a.max_participant_index == b.max_participant_index;
+         a.extra_xml == b.extra_xml && a.max_participant_index == b.max_participant_index &&
+         a.topic_prefix == b.topic_prefix;
 }
 
 // The p-th percentile (0..100) of `v` (copied), 0 when empty.
@@ -48,6 +49,9 @@ bool ShouldLog(int64_t bad_count) { return bad_count <= 3 || bad_count % 100 == 
 
 struct Cell::Impl {
   explicit Impl(CellConfig c);
+  // The client first: its destructor completes pending requests through OnReward, which uses
+  // the publishers and the shared counters below.
+  ~Impl() { client.reset(); }
 
   void Run(const std::atomic<bool>& stop);
   json Status() const;
@@ -86,7 +90,8 @@ struct Cell::Impl {
   std::optional<uint64_t> episode;
   uint32_t step = 0;
   int64_t episode_started_ns = 0;
-  int64_t pending_task_episode = 0;  // tevir_task mode: a Task's episode, waiting for a set
+  std::optional<uint64_t> pending_task_episode;  // tevir_task mode: waiting for a set
+  std::optional<uint64_t> last_task_episode;     // tevir_task mode: the last one started
 
   // Camera liveness (run-loop thread).
   std::vector<int64_t> last_frame_ns;
@@ -226,9 +231,9 @@ void Cell::Impl::TakeControl() {
     tasks->Take(&got);
     for (const msg::Task& t : got) {
       if (t.source != config.source) continue;
-      if (episode && *episode == t.episode) continue;
+      if (last_task_episode && *last_task_episode == t.episode) continue;  // running or ended
       if (episode) EndEpisode("new task");
-      pending_task_episode = static_cast<int64_t>(t.episode);
+      pending_task_episode = t.episode;
       text = t.text;
     }
   }
@@ -296,8 +301,9 @@ void Cell::Impl::CheckCameras(int64_t now) {
 
 void Cell::Impl::StartEpisode(int64_t now) {
   if (config.episode.start == EpisodeStart::kTevirTask) {
-    episode = static_cast<uint64_t>(pending_task_episode);
-    pending_task_episode = 0;
+    episode = *pending_task_episode;
+    last_task_episode = episode;
+    pending_task_episode.reset();
   } else {
     clients::EpisodeSpec spec;
     spec.task_name = config.task;
@@ -318,7 +324,14 @@ void Cell::Impl::StartEpisode(int64_t now) {
 
 void Cell::Impl::EndEpisode(const char* why) {
   spdlog::info("cell '{}': episode {} ends after {} sets ({})", config.source, *episode, step, why);
-  if (config.episode.start != EpisodeStart::kTevirTask) client->EndEpisode(*episode);
+  if (config.episode.start != EpisodeStart::kTevirTask) {
+    try {
+      client->EndEpisode(*episode);
+    } catch (const std::exception& e) {
+      spdlog::warn("cell '{}': the Task of episode {} was not disposed: {}", config.source,
+                   *episode, e.what());
+    }
+  }
   episode.reset();  // frames waiting in the synchroniser go to the next episode
   std::lock_guard<std::mutex> lock(mu);
   episode_copy.reset();
@@ -334,9 +347,17 @@ void Cell::Impl::OnSet(FrameSet&& set) {
     const bool can_start = config.episode.start == EpisodeStart::kFirstSet ? !text.empty()
                            : config.episode.start == EpisodeStart::kOperator
                                ? want_start && !text.empty()
-                               : pending_task_episode != 0;
+                               : pending_task_episode.has_value();
     if (!can_start) return;
-    StartEpisode(now);
+    try {
+      StartEpisode(now);
+    } catch (const std::exception& e) {
+      spdlog::warn("cell '{}': episode not started ({}); the set is skipped", config.source,
+                   e.what());
+      std::lock_guard<std::mutex> lock(mu);
+      ++send_failures;
+      return;
+    }
   }
   std::vector<std::string> names;
   for (const CameraConfig& cam : config.cameras) names.push_back(cam.view);
@@ -390,10 +411,15 @@ void Cell::Impl::OnReward(const ros2::Header& header, uint64_t episode_id, uint3
       out.status = static_cast<uint8_t>(e.status());
       out.message = e.what();
       error_name = msg::StatusName(e.status());
-    } catch (const std::exception& e) {
+    } catch (const clients::TimeoutError& e) {
+      // No reward came: published as INTERNAL, counted as TIMEOUT.
       out.status = static_cast<uint8_t>(msg::Status::kInternal);
       out.message = e.what();
       error_name = "TIMEOUT";
+    } catch (const std::exception& e) {
+      out.status = static_cast<uint8_t>(msg::Status::kInternal);
+      out.message = e.what();
+      error_name = "INTERNAL";
     }
   }
   try {

@@ -17,7 +17,7 @@ namespace tevir::cell {
 /// The live cell. Construction joins DDS and creates every topic (throws DdsError or
 /// InvalidArgument); Run() serves until `stop` is set. Bad camera data is logged, counted in
 /// the status and never stops the cell; a camera silent for camera_timeout_s is reported
-/// stopped (log and status) at the next check, every 0.1 s.
+/// stopped (log and status) at the next check, at least every 20 ms.
 class Cell {
  public:
   explicit Cell(CellConfig config);

@@ -120,7 +120,8 @@ CellConfig ParseCellConfig(const std::string& yaml_text) {
     }
     TEVIR_THROW_UNLESS(!cam.topic.empty(), w, " needs a topic");
     ros2::DdsTopicName(cam.topic);  // throws for a name that is not a ROS topic
-    TEVIR_THROW_UNLESS(cam.min_gap_s >= 0.0, w, ".min_gap_s must be >= 0");
+    TEVIR_THROW_UNLESS(std::isfinite(cam.min_gap_s) && cam.min_gap_s >= 0.0 && cam.min_gap_s <= 1e6,
+                       w, ".min_gap_s must be in [0, 1e6], got ", cam.min_gap_s);
     for (const CameraConfig& other : c.cameras) {
       TEVIR_THROW_UNLESS(other.topic != cam.topic, "views '", other.view, "' and '", cam.view,
                          "' name the same topic ", cam.topic);
@@ -136,7 +137,9 @@ CellConfig ParseCellConfig(const std::string& yaml_text) {
     ReadYaml(sync, "age_penalty", &c.sync.age_penalty, "sync");
   }
   TEVIR_THROW_UNLESS(c.sync.queue_size >= 1, "sync.queue_size must be >= 1");
-  TEVIR_THROW_UNLESS(max_interval_s >= 0.0, "sync.max_interval_s must be >= 0");
+  TEVIR_THROW_UNLESS(
+      std::isfinite(max_interval_s) && max_interval_s >= 0.0 && max_interval_s <= 1e6,
+      "sync.max_interval_s must be in [0, 1e6], got ", max_interval_s);
   TEVIR_THROW_UNLESS(c.sync.age_penalty >= 0.0, "sync.age_penalty must be >= 0");
   c.sync.max_interval_ns = static_cast<int64_t>(std::llround(max_interval_s * 1e9));
   c.sync.min_gap_ns.clear();
@@ -199,9 +202,16 @@ CellConfig ParseCellConfig(const std::string& yaml_text) {
   TEVIR_THROW_UNLESS(c.episode.start == EpisodeStart::kTevirTask || !c.text.empty() ||
                          !c.instruction_topic.empty(),
                      "the cell config needs 'text' or 'instruction_topic'");
-  TEVIR_THROW_UNLESS(c.camera_timeout_s > 0.0, "camera_timeout_s must be > 0");
-  TEVIR_THROW_UNLESS(c.status_period_s > 0.0, "status_period_s must be > 0");
-  TEVIR_THROW_UNLESS(c.reward_timeout_s > 0.0, "reward_timeout_s must be > 0");
+  // Seconds are bounded so that their nanoseconds fit 64 bits with room to add.
+  auto seconds = [](double v, double low, const char* name) {
+    TEVIR_THROW_UNLESS(std::isfinite(v) && v >= low && v <= 1e6, name, " must be in [", low,
+                       ", 1e6] s, got ", v);
+  };
+  seconds(c.camera_timeout_s, 1e-3, "camera_timeout_s");
+  seconds(c.status_period_s, 1e-3, "status_period_s");
+  seconds(c.reward_timeout_s, 1e-3, "reward_timeout_s");
+  seconds(c.server_wait_s, 0.0, "server_wait_s");
+  seconds(c.episode.timeout_s, 0.0, "episode.timeout_s");
   return c;
 }
 

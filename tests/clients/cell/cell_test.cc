@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -538,6 +539,57 @@ TEST_F(CellTest, RelabelsRosbag2SqliteAndMcapRecordingsOfTheCell) {
   bag::rosbag2::Rosbag2Reader mcap_out(out_mcap + "/bag");
   EXPECT_EQ(mcap_out.storage_identifier(), "mcap");
   EXPECT_GE(mcap_out.TopicIndex("/tevir/reward"), 0);
+}
+
+TEST_F(CellTest, ATevirTaskFromAnOrchestratorStartsEachEpisode) {
+  CellConfig config = Config("cell-d");
+  config.text.clear();
+  config.episode.start = EpisodeStart::kTevirTask;
+  Cell cell(config);
+  std::atomic<bool> stop{false};
+  std::thread run = Start(cell, stop);
+  ros2::Subscription<ros2::TevirReward> rewards(*participant_, "/tevir/reward",
+                                                ros2::Qos::kDefault);
+  dds::Writer<msg::Task> tasks(*participant_, dds::kTaskTopic, dds::QosProfile::kTask);
+  ASSERT_TRUE(rewards.WaitForPublishers(1, 10s));
+  ASSERT_TRUE(tasks.WaitForReaders(2, 10s));  // the cell's and the server's
+  CameraPlayer player(*participant_, Cameras(), *episode_, kStepHz);
+  ASSERT_TRUE(player.WaitForSubscribers(1, 10s));
+  std::vector<ros2::TevirReward> got;
+  std::atomic<bool> listening{true};
+  std::thread listener([&] {
+    while (listening) {
+      if (rewards.Take(&got) == 0) std::this_thread::sleep_for(1ms);
+    }
+  });
+  auto settle = [&] {
+    std::this_thread::sleep_for(300ms);
+    return cell.Status()["rewards_ok"].get<int64_t>();
+  };
+  player.Play(kT0, 0.5);
+  EXPECT_EQ(settle(), 0) << "no episode before a Task";
+  tasks.Write(msg::Task{"cell-d", 77, "drawer-open", "Open a drawer.", {}, msg::NowNs()});
+  std::this_thread::sleep_for(200ms);
+  player.Play(kT0 + 600'000'000, 1.0);
+  const int64_t first = settle();
+  EXPECT_GE(first, 10);
+  tasks.Write(msg::Task{"cell-d", 78, "drawer-open", "Open a drawer.", {}, msg::NowNs()});
+  std::this_thread::sleep_for(200ms);
+  player.Play(kT0 + 1'700'000'000, 1.0);
+  EXPECT_GE(settle(), first + 10);
+  listening = false;
+  listener.join();
+  stop = true;
+  run.join();
+  std::map<uint64_t, int> by_episode;
+  for (const auto& r : got) {
+    EXPECT_EQ(r.status, 0) << r.message;
+    ++by_episode[r.episode];
+  }
+  EXPECT_EQ(by_episode.size(), 2u);
+  EXPECT_GE(by_episode[77], 10);
+  EXPECT_GE(by_episode[78], 10);
+  EXPECT_EQ(cell.Status()["episodes"].get<int64_t>(), 2);
 }
 
 }  // namespace
