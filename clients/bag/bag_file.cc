@@ -6,29 +6,14 @@
 #include <filesystem>
 #include <fstream>
 
+#include "clients/bag/sqlite_util.h"
+
 namespace tevir::bag {
 namespace {
 
-// The one place where SQLite errors become BagError.
-void Check(int rc, sqlite3* db, const std::string& what) {
-  if (rc == SQLITE_OK || rc == SQLITE_DONE || rc == SQLITE_ROW) return;
-  throw BagError(what + ": " + (db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc)));
-}
-
-struct Statement {
-  Statement(sqlite3* db, const std::string& sql) {
-    Check(sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt, nullptr), db, "prepare '" + sql + "'");
-  }
-  ~Statement() { sqlite3_finalize(stmt); }
-  Statement(const Statement&) = delete;
-  Statement& operator=(const Statement&) = delete;
-  sqlite3_stmt* stmt = nullptr;
-};
-
-std::string Text(sqlite3_stmt* s, int col) {
-  const unsigned char* t = sqlite3_column_text(s, col);
-  return t == nullptr ? std::string() : reinterpret_cast<const char*>(t);
-}
+using sqlite::Check;
+using sqlite::Statement;
+using sqlite::Text;
 
 BagMessage ReadMessage(sqlite3_stmt* s) {
   BagMessage m;

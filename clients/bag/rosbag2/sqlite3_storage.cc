@@ -9,37 +9,16 @@
 #include <set>
 
 #include "clients/bag/bag_file.h"
+#include "clients/bag/sqlite_util.h"
 
 namespace tevir::bag::rosbag2 {
 namespace {
 
 namespace fs = std::filesystem;
 
-// The one place where SQLite errors become BagError; damage is named as such.
-void Check(int rc, sqlite3* db, const std::string& what) {
-  if (rc == SQLITE_OK || rc == SQLITE_DONE || rc == SQLITE_ROW) return;
-  const std::string message = db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
-  const int primary = rc & 0xFF;
-  if (primary == SQLITE_CORRUPT || primary == SQLITE_NOTADB) {
-    throw BagError(what + ": the database is damaged (" + message + ")");
-  }
-  throw BagError(what + ": " + message);
-}
-
-struct Statement {
-  Statement(sqlite3* db, const std::string& sql) {
-    Check(sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt, nullptr), db, "prepare '" + sql + "'");
-  }
-  ~Statement() { sqlite3_finalize(stmt); }
-  Statement(const Statement&) = delete;
-  Statement& operator=(const Statement&) = delete;
-  sqlite3_stmt* stmt = nullptr;
-};
-
-std::string Text(sqlite3_stmt* s, int col) {
-  const unsigned char* t = sqlite3_column_text(s, col);
-  return t == nullptr ? std::string() : reinterpret_cast<const char*>(t);
-}
+using sqlite::Check;
+using sqlite::Statement;
+using sqlite::Text;
 
 uint32_t BigEndian32(const unsigned char* p) {
   return static_cast<uint32_t>(p[0]) << 24 | static_cast<uint32_t>(p[1]) << 16 |
