@@ -2,6 +2,7 @@ add_subdirectory(core)
 add_subdirectory(model)
 
 add_library(tevir_service STATIC
+  service/episode_store.cc
   service/observation_decoder.cc
   service/reward_service.cc
   service/score.cc

@@ -49,6 +49,8 @@ class EpisodeReward {
 
   int horizon() const { return static_cast<int>(plan_.size()); }
   int m() const { return m_; }
+  /// Sets M, e.g. to the value a server saved before a restart; clamped to [1, H].
+  void RestorePointer(int m) { m_ = m < 1 ? 1 : (m > horizon() ? horizon() : m); }
   const ViewSet& views() const { return views_; }
   const RewardParams& params() const { return params_; }
   const std::vector<MultiViewLatent>& plan() const { return plan_; }

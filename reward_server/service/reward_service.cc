@@ -59,6 +59,7 @@ struct RewardService::Episode {
   double plan_s = 0.0;
   int64_t last_step = -1;
   bool ended = false;
+  bool restore_tried = false;  // state.dir looked up once, at the first observation
 };
 
 RewardService::RewardService(ServerConfig config, const ImageEncoder& encoder,
@@ -71,6 +72,7 @@ RewardService::RewardService(ServerConfig config, const ImageEncoder& encoder,
       sinks_(std::move(sinks)),
       clock_(std::move(clock)) {
   config_.Validate();
+  if (!config_.state_dir.empty()) store_ = std::make_unique<EpisodeStore>(config_.state_dir);
   if (exploration_ == nullptr) {
     // No silent zero: β > 0 needs the exploration term.
     TEVIR_THROW_UNLESS(config_.defaults.params.beta == 0.0, "beta ", config_.defaults.params.beta,
@@ -380,6 +382,8 @@ void RewardService::Resume(const std::shared_ptr<Episode>& episode) {
               : nullptr;
       ep.reward = std::make_unique<EpisodeReward>(ep.plan_result->latents, ep.views, ep.params,
                                                   exploration);
+      if (store_)
+        store_->Save(ep.key, SavedEpisode{ep.reward->plan(), ep.reward->m(), ep.last_step});
       ++plans_made_;
       PublishPlan(ep, *ep.plan_result, ep.plan_s);
     } catch (const std::exception& e) {
@@ -474,6 +478,29 @@ std::optional<msg::Reward> RewardService::ComputeReward(const std::shared_ptr<Ep
   for (const RgbImage& im : images) ptrs.push_back(&im);
   const MultiViewLatent z = encoder_.EncodeViews(ptrs);
 
+  // After a restart, the episode's saved plan and pointer (state.dir), if any.
+  if (!ep.reward && store_ && !ep.restore_tried) {
+    ep.restore_tried = true;
+    if (std::optional<SavedEpisode> saved = store_->Load(ep.key)) {
+      try {
+        ExplorationTerm* exploration =
+            ep.params.beta > 0.0 && exploration_ != nullptr
+                ? exploration_->ForTask(ep.task.task_name, static_cast<int>(ep.views.names.size()) *
+                                                               encoder_.latent_dim())
+                : nullptr;
+        ep.reward = std::make_unique<EpisodeReward>(std::move(saved->plan), ep.views, ep.params,
+                                                    exploration);
+        ep.reward->CheckLatent(z);
+        ep.reward->RestorePointer(saved->m);
+        spdlog::info("episode {} restored from {}: its plan, M = {} (set at step {})",
+                     ep.key.ToString(), store_->dir(), ep.reward->m(), saved->last_step);
+      } catch (const std::exception& e) {
+        ep.reward.reset();
+        spdlog::warn("episode {}: saved state not usable ({}); a new plan is made",
+                     ep.key.ToString(), e.what());
+      }
+    }
+  }
   // The first usable observation of the episode asks the plan pool for the plan and waits.
   if (!ep.reward) {
     ep.planning = true;
@@ -492,7 +519,12 @@ std::optional<msg::Reward> RewardService::ComputeReward(const std::shared_ptr<Ep
   if (obs.has_sparse) sparse = obs.sparse_reward;
   RewardComponents r;
   try {
+    const int m_before = ep.reward->m();
     r = ep.reward->Step(z, sparse);
+    if (store_ && ep.reward->m() != m_before) {
+      store_->Save(ep.key,
+                   SavedEpisode{ep.reward->plan(), ep.reward->m(), static_cast<int64_t>(obs.step)});
+    }
   } catch (const InvalidArgument& e) {
     return Error(obs, msg::Status::kBadValue, e.what());
   }
@@ -569,6 +601,7 @@ void RewardService::Publish(msg::Reward reward) {
 
 void RewardService::EndEpisode(const std::shared_ptr<Episode>& episode, const std::string& reason) {
   episode->ended = true;
+  if (store_) store_->Remove(episode->key);
   episode->reward.reset();  // the plan is no longer needed
   {
     std::lock_guard<std::mutex> lock(mutex_);

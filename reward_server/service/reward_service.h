@@ -20,6 +20,7 @@
 #include "reward_server/model/plan_source.h"
 #include "reward_server/model/rgb_image.h"
 #include "reward_server/service/episode_key.h"
+#include "reward_server/service/episode_store.h"
 #include "reward_server/service/exploration_source.h"
 #include "reward_server/service/server_config.h"
 
@@ -144,6 +145,7 @@ class RewardService {
   const ImageEncoder& encoder_;
   const PlanSource& plans_;
   ExplorationSource* exploration_;
+  std::unique_ptr<EpisodeStore> store_;  // null without state_dir
   Sinks sinks_;
   Clock clock_;
 

@@ -149,11 +149,11 @@ ServerConfig LoadServerConfig(const std::string& path) {
   }
   const std::string where = "'" + path + "'";
   try {
-    CheckYamlKeys(
-        root,
-        {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle", "workers",
-         "plan_workers", "rnd", "shard", "limits", "heartbeat_s", "log_level", "defaults", "tasks"},
-        where);
+    CheckYamlKeys(root,
+                  {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle",
+                   "workers", "plan_workers", "rnd", "state", "shard", "limits", "heartbeat_s",
+                   "log_level", "defaults", "tasks"},
+                  where);
     ReadYaml(root, "server_id", &c.server_id, where);
     ReadYaml(root, "heartbeat_s", &c.heartbeat_s, where);
     ReadYaml(root, "log_level", &c.log_level, where);
@@ -211,6 +211,14 @@ ServerConfig LoadServerConfig(const std::string& path) {
       ReadYaml(rnd, "hidden", &c.rnd_hidden, "rnd");
       ReadYaml(rnd, "output_dim", &c.rnd_output_dim, "rnd");
       ReadYaml(rnd, "learning_rate", &c.rnd_learning_rate, "rnd");
+    }
+    if (const YAML::Node state = root["state"]) {
+      CheckYamlKeys(state, {"dir"}, "state");
+      if (state["dir"]) {
+        fs::path dir = state["dir"].as<std::string>();
+        if (dir.is_relative()) dir = fs::absolute(path).parent_path() / dir;
+        c.state_dir = dir.lexically_normal().string();
+      }
     }
     if (const YAML::Node bundle = root["bundle"]) {
       fs::path dir = bundle.as<std::string>();

@@ -49,6 +49,9 @@ struct ServerConfig {
   /// The RND exploration term (β > 0): its sizes, and the folder its per-task state is saved
   /// to every rnd_save_every_s and at shutdown, and restored from at start ("" keeps nothing).
   std::string rnd_dir;
+  /// Where each episode's plan latents and progress pointer are saved, so that a restarted
+  /// server goes on with them (`state.dir`; "" keeps nothing: a restart makes a new plan).
+  std::string state_dir;
   double rnd_save_every_s = 60.0;
   int rnd_hidden = 256;
   int rnd_output_dim = 64;

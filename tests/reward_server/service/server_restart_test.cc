@@ -138,5 +138,76 @@ TEST(ServerRestartTest, DurableTaskNewEpisodesAndRndSurviveKill9) {
   fs::remove_all(dir);
 }
 
+// With state.dir, an episode goes on after kill -9 with its own plan and progress pointer (the
+// restarted server does not plan again, and M does not fall back to 1).
+TEST(ServerRestartTest, AnEpisodeKeepsItsPlanAndPointerAcrossKill9) {
+  const fs::path dir = fs::temp_directory_path() / ("tevir_restart2_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  SaveDemonstration((dir / "demo").string(), SyntheticScene(9).ExpertDemo(12));
+  const std::string tag = "tevir-rs2-" + std::to_string(::getpid());
+  std::ofstream(dir / "server.yaml") << "dds: {domain_id: " << kDomain + 1 << ", tag: " << tag
+                                     << "}\n"
+                                     << "plan_source: {kind: demo, horizon: 8, demos: "
+                                        "{default: demo}}\n"
+                                     << "state: {dir: state}\nlog_level: info\n";
+  const std::vector<std::string> args = {TEVIR_SERVER_BIN, "serve", "--config",
+                                         (dir / "server.yaml").string()};
+  auto server = std::make_unique<testing::ChildProcess>(args, (dir / "first.log").string());
+  dds::DdsConfig config = dds::TestConfig(kDomain + 1);
+  config.tag = tag;
+  dds::Participant p(config);
+  dds::Writer<msg::Task> tasks(p, dds::kTaskTopic, dds::QosProfile::kTask);
+  dds::Writer<msg::Observation> obs(p, dds::kObservationTopic, dds::QosProfile::kObservation);
+  dds::Reader<msg::Reward> rewards(p, dds::kRewardTopic, dds::QosProfile::kReward);
+  dds::Reader<msg::ServerStatus> status(p, dds::kServerStatusTopic, dds::QosProfile::kStatus);
+  ASSERT_TRUE(obs.WaitForReaders(1, 20s)) << server->Log();
+  ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << server->Log();
+  msg::Task t;
+  t.source = "rs";
+  t.episode = 1;
+  t.task_name = "drawer-open";
+  t.text = "Open a drawer.";
+  tasks.Write(t);
+  // The expert follows the plan (its own demonstration): M rises.
+  for (uint32_t s = 0; s < 6; ++s) obs.Write(Frame(1, s));
+  const auto before = Collect(rewards, 6);
+  ASSERT_EQ(before.size(), 6u) << server->Log();
+  const uint32_t m_before = before.back().m;
+  ASSERT_GT(m_before, 1u) << "the pointer must have moved for the test to mean anything";
+  std::this_thread::sleep_for(200ms);
+  ASSERT_TRUE(server->Signal(SIGKILL, 5s).has_value());
+  ASSERT_FALSE(fs::is_empty(dir / "state"));
+
+  server = std::make_unique<testing::ChildProcess>(args, (dir / "second.log").string());
+  std::vector<msg::ServerStatus> statuses;
+  status.Take(&statuses);
+  bool fresh = false;
+  const auto up = std::chrono::steady_clock::now() + 20s;
+  while (!fresh && std::chrono::steady_clock::now() < up) {
+    statuses.clear();
+    status.Take(&statuses);
+    for (const msg::ServerStatus& st : statuses) fresh = fresh || st.uptime_s < 5.0;
+    if (!fresh) std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_TRUE(fresh) << server->Log();
+  for (uint32_t s = 6; s < 9; ++s) obs.Write(Frame(1, s));
+  const auto after = Collect(rewards, 3);
+  ASSERT_EQ(after.size(), 3u) << server->Log();
+  for (const msg::Reward& r : after) EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
+  EXPECT_GE(after.front().m, m_before) << "M fell back after the restart";
+  const std::string log = server->Log();
+  EXPECT_NE(log.find("restored from"), std::string::npos) << log;
+  // The last step ends the episode, and its saved state goes with it.
+  msg::Observation last = Frame(1, 9);
+  last.last = true;
+  obs.Write(last);
+  ASSERT_EQ(Collect(rewards, 1).size(), 1u);
+  std::this_thread::sleep_for(200ms);
+  EXPECT_TRUE(fs::is_empty(dir / "state"));
+  server.reset();
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace tevir
