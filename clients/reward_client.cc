@@ -82,6 +82,8 @@ struct RewardClient::Impl {
     Clock::time_point deadline;
     Callback callback;
     uint64_t id = 0;
+    std::shared_ptr<const msg::Observation> observation;  // Send's, to resend; null for Expect
+    int64_t sent_ns = 0;                                  // system clock
   };
 
   Impl(const dds::Participant& p, std::string src, uint64_t first_episode)
@@ -122,8 +124,8 @@ struct RewardClient::Impl {
 
   // Registers a request; returns false when its Reward had already arrived (then `callback`
   // has been called). `id` identifies the request for Withdraw.
-  bool Register(const Key& key, std::chrono::milliseconds timeout, Callback callback,
-                uint64_t* id) {
+  bool Register(const Key& key, std::chrono::milliseconds timeout, Callback callback, uint64_t* id,
+                std::shared_ptr<const msg::Observation> observation = nullptr) {
     std::optional<msg::Reward> early;
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -133,7 +135,8 @@ struct RewardClient::Impl {
         early_rewards.erase(it);
       } else {
         *id = ++next_id;
-        pending.emplace(key, Pending{Clock::now() + timeout, std::move(callback), *id});
+        pending.emplace(key, Pending{Clock::now() + timeout, std::move(callback), *id,
+                                     std::move(observation), msg::NowNs()});
       }
     }
     if (early) {
@@ -223,12 +226,45 @@ struct RewardClient::Impl {
           }
         }
         for (msg::ServerStatus& s : statuses) {
+          // A server instance is known by its id and start time. A restarted one, or a new one
+          // after none was heard for kStatusFresh, never saw what was sent before it started:
+          // those observations are sent again (the server answers each step once).
+          const int64_t start = s.stamp_ns - static_cast<int64_t>(s.uptime_s * 1e9);
+          auto known = server_starts.find(s.server_id);
+          const bool restarted =
+              known != server_starts.end() && start - known->second > 500'000'000;
+          const bool replaced =
+              known == server_starts.end() && (!status || now - status_seen > kStatusFresh);
+          if (known == server_starts.end() || restarted) server_starts[s.server_id] = start;
+          if (restarted || replaced) {
+            // Everything sent before its first heartbeat reached us: its readers may have
+            // matched ours only now (a copy it did get is answered STEP_OUT_OF_ORDER, and the
+            // request keeps the first answer).
+            const int64_t cutoff = msg::NowNs();
+            for (const auto& [key, p] : pending) {
+              if (p.observation && p.sent_ns < cutoff) resend.push_back(p.observation);
+            }
+          }
           status = std::move(s);
           status_seen = now;
         }
       }
       if (!plans.empty() || !statuses.empty()) changed.notify_all();
       for (auto& [callback, result] : due) Call(callback, result);
+      if (!resend.empty()) {
+        spdlog::info(
+            "RewardClient '{}': a new server is up; sending {} unanswered observations "
+            "again",
+            source, resend.size());
+        for (const auto& o : resend) {
+          try {
+            obs_writer.Write(*o);
+          } catch (const std::exception& e) {
+            spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
+          }
+        }
+        resend.clear();
+      }
     }
   }
 
@@ -250,6 +286,8 @@ struct RewardClient::Impl {
   std::deque<std::pair<std::string, uint64_t>> plan_order;
   std::optional<msg::ServerStatus> status;
   Clock::time_point status_seen;
+  std::map<std::string, int64_t> server_starts;  // server id -> start (system ns); Loop only
+  std::vector<std::shared_ptr<const msg::Observation>> resend;  // Loop only
   std::mutex task_mutex;  // serialises episode numbering and Task writes
   uint64_t episode = 0;   // the last episode started (first_episode - 1 before any)
   uint64_t next_id = 0;
@@ -315,7 +353,8 @@ void RewardClient::Send(const msg::Observation& obs, std::chrono::milliseconds t
                      "' sent by the client of '", impl_->source, "'");
   const Key key{obs.source, obs.episode, obs.step};
   uint64_t id = 0;
-  if (!impl_->Register(key, timeout, std::move(callback), &id)) return;  // answered already
+  auto copy = std::make_shared<const msg::Observation>(obs);  // kept to resend to a new server
+  if (!impl_->Register(key, timeout, std::move(callback), &id, copy)) return;  // answered already
   try {
     impl_->obs_writer.Write(obs);
   } catch (...) {

@@ -38,6 +38,9 @@ struct RewardResult {
 ///    returns the Reward by future or callback;
 ///  - someone else publishes (the sim bridge writes the Task and the Observations, as
 ///    SimClient drives it): Expect() waits for the Reward of a given step.
+/// A request sent with Send() that is still unanswered when a new server appears (a restart of a
+/// known server id, or a server after none was heard for 3 s) is sent again, once per new
+/// server; the server answers each step once.
 /// Every request ends in exactly one outcome: the Reward, a StatusError carrying the server's
 /// status (BAD_IMAGE, PLAN_FAILED, BUSY, ...), or a TimeoutError when nothing arrived in time.
 /// Rewards that arrive before Expect() is called are kept (up to 4096, for 60 s).

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -215,6 +216,31 @@ TEST_F(RewardClientTest, ARestartedClientDoesNotReuseAnEndedEpisode) {
   } catch (const StatusError& e) {
     EXPECT_EQ(e.status(), msg::Status::kEpisodeEnded);
   }
+}
+
+TEST_F(RewardClientTest, UnansweredObservationsAreSentAgainToARestartedServer) {
+  RewardClient client(*participant_, "cell-k");
+  client.WaitForServer(20s);
+  const uint64_t ep = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  for (uint32_t s = 0; s < 3; ++s)
+    EXPECT_EQ(client.Score(Frame("cell-k", ep, s), 10s).status, msg::Status::kOk);
+  // kill -9: the observations sent now reach no server.
+  ASSERT_TRUE(server_->Signal(SIGKILL, 5s).has_value());
+  std::vector<std::future<msg::Reward>> waiting;
+  for (uint32_t s = 3; s < 6; ++s) waiting.push_back(client.Send(Frame("cell-k", ep, s), 30s));
+  std::this_thread::sleep_for(500ms);
+  server_ = std::make_unique<testing::ChildProcess>(
+      std::vector<std::string>{TEVIR_SERVER_BIN, "serve", "--config",
+                               (dir_ / "server.yaml").string()},
+      (dir_ / "server2.log").string());
+  // The new server (same id, later start) gets them again from the client, and the durable Task:
+  // each is answered once, in order.
+  for (uint32_t i = 0; i < waiting.size(); ++i) {
+    const msg::Reward r = waiting[i].get();
+    EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
+    EXPECT_EQ(r.step, 3 + i);
+  }
+  EXPECT_EQ(client.Score(Frame("cell-k", ep, 6), 10s).status, msg::Status::kOk);
 }
 
 TEST_F(RewardClientTest, ACallbackThatThrowsDoesNotStopTheClient) {
