@@ -14,6 +14,16 @@ endif()
 option(TEVIR_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(TEVIR_SANITIZE "Build with address,undefined sanitizers (targets without libtorch)" OFF)
 option(TEVIR_BUILD_TESTS "Build the tests" ON)
+option(TEVIR_FUZZ "Build the libFuzzer targets (clang; docs/fuzzing.md)" OFF)
+if(TEVIR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TEVIR_FUZZ needs clang (scripts/fuzz sets CC=clang CXX=clang++)")
+  endif()
+  # Every library the targets link is instrumented for coverage, with address and
+  # undefined-behaviour checks.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)

@@ -1,5 +1,9 @@
 include(GoogleTest)
 
+if(TEVIR_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # tevir_test(<name> SOURCES ... LIBS ... [LABELS ...]): one test binary; each GoogleTest case
 # becomes a ctest test carrying the labels (dds, egl, slow).
 function(tevir_test name)
