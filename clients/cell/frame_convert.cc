@@ -114,9 +114,18 @@ int MaxReduction(int w, int h, int width, int height, ResizePolicy policy) {
 
 RgbImage CompressedToRgb(const ros2::CompressedImage& image, int reduction) {
   if (image.data.empty()) throw FrameError(FrameProblem::kUndecodable, "no bytes");
-  // The header's size before decoding: a small file may declare a huge image.
-  if (const std::optional<ImageSize> size = CompressedImageSize(image.data);
-      size && (size->width > 16384 || size->height > 16384)) {
+  // Only PNG and JPEG with a readable header reach the decoder: OpenCV's imdecode tries every
+  // format it knows on other bytes (a fuzzed input crashed inside its DICOM reader). The
+  // header's size comes before decoding: a small file may declare a huge image.
+  const std::optional<ImageSize> size = CompressedImageSize(image.data);
+  if (!size) {
+    throw FrameError(FrameProblem::kUndecodable,
+                     internal::Concat(image.data.size(),
+                                      " bytes that are not a PNG or JPEG with a "
+                                      "readable header (format '",
+                                      image.format, "')"));
+  }
+  if (size->width > 16384 || size->height > 16384) {
     throw FrameError(FrameProblem::kLayout, internal::Concat("the header says ", size->width, "x",
                                                              size->height, " (not decoded)"));
   }

@@ -80,6 +80,10 @@ std::optional<ImageSize> CompressedImageSize(const std::vector<uint8_t>& b) {
 
 RgbImage DecodeCompressed(const std::vector<uint8_t>& bytes) {
   TEVIR_THROW_UNLESS(!bytes.empty(), "compressed image has no bytes");
+  // OpenCV's imdecode picks a decoder by signature, trying every format it has (DICOM, TIFF,
+  // ...) on bytes that are not PNG or JPEG; only those two are let through.
+  TEVIR_THROW_UNLESS(CompressedImageSize(bytes).has_value(), "bytes are not a PNG or JPEG image (",
+                     bytes.size(), " bytes)");
   const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
                        const_cast<uint8_t*>(bytes.data()));
   const cv::Mat bgr = cv::imdecode(buffer, cv::IMREAD_COLOR);

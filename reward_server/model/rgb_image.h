@@ -28,7 +28,7 @@ struct ImageSize {
 /// when `bytes` starts with neither or the header is cut. Reads at most the header segments.
 std::optional<ImageSize> CompressedImageSize(const std::vector<uint8_t>& bytes);
 
-/// Decodes PNG or JPEG bytes to RGB. Throws InvalidArgument if the bytes are not an image.
+/// Decodes PNG or JPEG bytes to RGB; other formats are refused before any decoder sees them. Throws InvalidArgument if the bytes are not an image.
 RgbImage DecodeCompressed(const std::vector<uint8_t>& bytes);
 
 /// Reads an image file (PNG, JPEG, ...) as RGB. Throws InvalidArgument if it cannot be read.

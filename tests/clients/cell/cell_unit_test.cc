@@ -241,6 +241,22 @@ TEST(FrameConvertTest, BadFramesNameTheirProblem) {
   }
 }
 
+// Found by fuzz_image_view: bytes with "DICM" at offset 128 sent OpenCV's imdecode into its
+// DICOM reader, which crashed. Only PNG and JPEG with a header reach the decoder now.
+TEST(FrameConvertTest, OtherFormatsNeverReachTheDecoder) {
+  ros2::CompressedImage dicom;
+  dicom.format = "jpeg";
+  dicom.data.assign(200, 0xf2);
+  dicom.data[128] = 'D', dicom.data[129] = 'I', dicom.data[130] = 'C', dicom.data[131] = 'M';
+  try {
+    CompressedToRgb(dicom);
+    ADD_FAILURE() << "decoded";
+  } catch (const FrameError& e) {
+    EXPECT_EQ(e.problem(), FrameProblem::kUndecodable);
+  }
+  EXPECT_THROW(DecodeCompressed(dicom.data), InvalidArgument);
+}
+
 TEST(FrameConvertTest, JpegAndPngDecode) {
   const RgbImage img = TestImage();
   cv::Mat bgr(img.height, img.width, CV_8UC3);
