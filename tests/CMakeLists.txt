@@ -134,7 +134,8 @@ tevir_test(bag_file_test
 tevir_test(rosbag2_test
   SOURCES clients/bag/rosbag2_test.cc
   LIBS tevir_bag yaml-cpp nlohmann_json::nlohmann_json)
-target_compile_definitions(rosbag2_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>")
+target_compile_definitions(rosbag2_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>"
+  TEVIR_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(rosbag2_test tevir-bag)
 
 tevir_test(bag_dds_test

@@ -80,6 +80,23 @@ class Rosbag2Test : public ::testing::Test {
 // CRC-32
 
 // zlib's check values.
+// Found by fuzz_bag_files: a chunk whose uncompressed_size says 4 GiB was allocated before it
+// was decompressed. The size is now checked first.
+TEST(McapTest, AChunkClaimingAHugeSizeIsRefusedBeforeAllocating) {
+  try {
+    McapReader reader(TEVIR_TEST_DATA "/mcap_chunk_bomb.mcap");
+    reader.Scan();
+    McapReader::Cursor cursor = reader.Messages({});
+    McapMessage m;
+    while (cursor.Next(&m)) {
+    }
+    ADD_FAILURE() << "the bomb was read";
+  } catch (const BagError& e) {
+    EXPECT_NE(std::string(e.what()).find("says uncompressed_size 4294967296"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Crc32Test, MatchesZlibCheckValues) {
   EXPECT_EQ(ComputeCrc32("123456789", 9), 0xCBF43926u);
   EXPECT_EQ(ComputeCrc32("", 0), 0u);
