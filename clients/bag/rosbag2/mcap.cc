@@ -206,16 +206,16 @@ std::vector<uint8_t> Decompress(const std::string& compression, const uint8_t* s
   const std::string where = place.Describe();
   // uncompressed_size comes from the file, and is checked before anything is allocated (a
   // fuzzed file asked for 4 GiB): an uncompressed chunk is its own size, a compressed one at
-  // most kMaxChunkBytes and kMaxChunkRatio times its compressed size (rosbag2 writes chunks of
-  // about 1 MiB; camera data compresses far less than 4096:1).
-  constexpr uint64_t kMaxChunkBytes = 256ull << 20;
+  // most kMaxDecompressedChunk and kMaxChunkRatio times its compressed size (rosbag2 writes chunks
+  // of about 1 MiB; camera data compresses far less than 4096:1).
+  constexpr uint64_t kMaxDecompressedChunk = 256ull << 20;
   constexpr uint64_t kMaxChunkRatio = 4096;
   if (compression.empty()) {
     if (n != size) {
       throw BagError(where + ": an uncompressed chunk of " + std::to_string(n) +
                      " bytes says uncompressed_size " + std::to_string(size));
     }
-  } else if (size > kMaxChunkBytes || size > n * kMaxChunkRatio + 65536) {
+  } else if (size > kMaxDecompressedChunk || size > n * kMaxChunkRatio + 65536) {
     throw BagError(where + ": a " + compression + " chunk of " + std::to_string(n) +
                    " bytes says uncompressed_size " + std::to_string(size) +
                    ", beyond tevir's limit (256 MiB, and 4096 times the compressed size)");
