@@ -74,18 +74,21 @@ tevir_warnings(tevir-eval)
 
 # tevir-rl, the RL worker (docs/rl.md): SAC in libtorch (sac_agent.cc is its only torch
 # source), the DDS environment, the training loop, the study.
+# Its config and reward modes are torch-free, so that the fuzz and sanitizer builds check them.
+add_library(tevir_rl_config STATIC rl/reward_mode.cc rl/rl_config.cc)
+target_link_libraries(tevir_rl_config PUBLIC tevir_dds PRIVATE yaml-cpp)
+tevir_warnings(tevir_rl_config)
+
 find_package(Torch REQUIRED)
 add_library(tevir_rl STATIC
   rl/dds_environment.cc
   rl/policy.cc
   rl/replay_buffer.cc
-  rl/reward_mode.cc
-  rl/rl_config.cc
   rl/run_report.cc
   rl/sac_agent.cc
   rl/study.cc
   rl/trainer.cc)
-target_link_libraries(tevir_rl PUBLIC tevir_clients tevir_eval tevir_sim_physics
+target_link_libraries(tevir_rl PUBLIC tevir_rl_config tevir_clients tevir_eval tevir_sim_physics
   PRIVATE ${TORCH_LIBRARIES} yaml-cpp nlohmann_json::nlohmann_json opencv_imgcodecs
   opencv_imgproc spdlog::spdlog)
 tevir_warnings(tevir_rl)

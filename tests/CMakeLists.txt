@@ -1,8 +1,6 @@
 include(GoogleTest)
 
-if(TEVIR_FUZZ)
-  add_subdirectory(fuzz)
-endif()
+add_subdirectory(fuzz)
 
 # tevir_test(<name> SOURCES ... LIBS ... [LABELS ...]): one test binary; each GoogleTest case
 # becomes a ctest test carrying the labels (dds, egl, slow).

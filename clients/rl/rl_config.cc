@@ -9,6 +9,21 @@
 
 namespace tevir::rl {
 
+// SacConfig's checks live here, not in sac_agent.cc, so that they build without libtorch.
+void SacConfig::Validate() const {
+  TEVIR_THROW_UNLESS(hidden >= 1 && hidden <= 16384 && layers >= 1 && layers <= 32,
+                     "sac.hidden must be in 1..16384 and sac.layers in 1..32 (", hidden, ", ",
+                     layers, ")");
+  for (double lr : {actor_lr, critic_lr, alpha_lr}) {
+    TEVIR_THROW_UNLESS(std::isfinite(lr) && lr > 0, "sac learning rates must be > 0, got ", lr);
+  }
+  TEVIR_THROW_UNLESS(gamma >= 0 && gamma < 1, "sac.gamma must be in [0, 1), got ", gamma);
+  TEVIR_THROW_UNLESS(tau > 0 && tau <= 1, "sac.tau must be in (0, 1], got ", tau);
+  TEVIR_THROW_UNLESS(std::isfinite(init_alpha) && init_alpha > 0, "sac.init_alpha must be > 0");
+  TEVIR_THROW_UNLESS(actor_update_every >= 1, "sac.actor_update_every must be >= 1");
+  TEVIR_THROW_UNLESS(log_std_min < log_std_max, "sac.log_std_min must be below log_std_max");
+}
+
 void RlConfig::Validate() const {
   TEVIR_THROW_UNLESS(!task.empty(), "run.task must not be empty");
   TEVIR_THROW_UNLESS(horizon >= 1, "run.horizon must be >= 1, got ", horizon);

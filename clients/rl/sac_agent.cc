@@ -55,19 +55,6 @@ void LoadModule(torch::serialize::InputArchive& archive, const std::string& key,
 
 }  // namespace
 
-void SacConfig::Validate() const {
-  TEVIR_THROW_UNLESS(hidden >= 1 && layers >= 1, "sac.hidden and sac.layers must be >= 1 (", hidden,
-                     ", ", layers, ")");
-  for (double lr : {actor_lr, critic_lr, alpha_lr}) {
-    TEVIR_THROW_UNLESS(std::isfinite(lr) && lr > 0, "sac learning rates must be > 0, got ", lr);
-  }
-  TEVIR_THROW_UNLESS(gamma >= 0 && gamma < 1, "sac.gamma must be in [0, 1), got ", gamma);
-  TEVIR_THROW_UNLESS(tau > 0 && tau <= 1, "sac.tau must be in (0, 1], got ", tau);
-  TEVIR_THROW_UNLESS(std::isfinite(init_alpha) && init_alpha > 0, "sac.init_alpha must be > 0");
-  TEVIR_THROW_UNLESS(actor_update_every >= 1, "sac.actor_update_every must be >= 1");
-  TEVIR_THROW_UNLESS(log_std_min < log_std_max, "sac.log_std_min must be below log_std_max");
-}
-
 struct SacAgent::Impl {
   Impl(const SacConfig& c, int n_state, int n_action)
       : device(c.device),
