@@ -82,7 +82,7 @@ struct RewardClient::Impl {
     Clock::time_point deadline;
     Callback callback;
     uint64_t id = 0;
-    std::shared_ptr<const msg::Observation> observation;  // Send's, to resend; null for Expect
+    std::shared_ptr<const msg::Observation> observation;  // to resend; null for Expect by key
     int64_t sent_ns = 0;                                  // system clock
   };
 
@@ -379,6 +379,13 @@ void RewardClient::Expect(const std::string& source, uint64_t episode, uint32_t 
                           std::function<void(const RewardResult&)> callback) {
   uint64_t id = 0;
   impl_->Register({source, episode, step}, timeout, std::move(callback), &id);
+}
+
+void RewardClient::Expect(const msg::Observation& obs, std::chrono::milliseconds timeout,
+                          std::function<void(const RewardResult&)> callback) {
+  uint64_t id = 0;
+  impl_->Register({obs.source, obs.episode, obs.step}, timeout, std::move(callback), &id,
+                  std::make_shared<const msg::Observation>(obs));
 }
 
 std::future<msg::Reward> RewardClient::Expect(const std::string& source, uint64_t episode,

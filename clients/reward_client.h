@@ -38,9 +38,9 @@ struct RewardResult {
 ///    returns the Reward by future or callback;
 ///  - someone else publishes (the sim bridge writes the Task and the Observations, as
 ///    SimClient drives it): Expect() waits for the Reward of a given step.
-/// A request sent with Send() that is still unanswered when a new server appears (a restart of a
-/// known server id, or a server after none was heard for 3 s) is sent again, once per new
-/// server; the server answers each step once.
+/// A request sent with Send() (or watched with Expect(obs)) that is still unanswered when a new
+/// server appears (a restart of a known server id, or a server after none was heard for 3 s) is
+/// sent again, once per new server; the server answers each step once.
 /// Every request ends in exactly one outcome: the Reward, a StatusError carrying the server's
 /// status (BAD_IMAGE, PLAN_FAILED, BUSY, ...), or a TimeoutError when nothing arrived in time.
 /// Rewards that arrive before Expect() is called are kept (up to 4096, for 60 s).
@@ -93,6 +93,11 @@ class RewardClient {
                                   std::chrono::milliseconds timeout);
   void Expect(const std::string& source, uint64_t episode, uint32_t step,
               std::chrono::milliseconds timeout, std::function<void(const RewardResult&)> callback);
+  /// The same for an Observation another peer published (the sim bridge's, as SimClient returns
+  /// it): a copy is kept, and sent again, like Send's, if a new server appears before the Reward
+  /// arrives. The server answers each step once, so the resend never doubles an answer.
+  void Expect(const msg::Observation& obs, std::chrono::milliseconds timeout,
+              std::function<void(const RewardResult&)> callback);
 
   /// Waits for the Plan of (`source`, `episode`); the server publishes it once the plan is
   /// made (the first observation of the episode asks for it). Throws TimeoutError.

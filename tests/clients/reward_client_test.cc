@@ -243,6 +243,43 @@ TEST_F(RewardClientTest, UnansweredObservationsAreSentAgainToARestartedServer) {
   EXPECT_EQ(client.Score(Frame("cell-k", ep, 6), 10s).status, msg::Status::kOk);
 }
 
+// The sim bridge's path: another peer publishes the Task and the Observations, and a worker
+// watches them with Expect(obs). Those unanswered at a kill -9 are sent again by the watcher.
+TEST_F(RewardClientTest, WatchedObservationsOfAnotherPeerAreSentAgainToARestartedServer) {
+  RewardClient publisher(*participant_, "bridge-k");  // stands in for the sim bridge
+  RewardClient watcher(*participant_, "bridge-k");
+  watcher.WaitForServer(20s);
+  const uint64_t ep = publisher.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  EXPECT_EQ(publisher.Score(Frame("bridge-k", ep, 0), 10s).status, msg::Status::kOk);
+  ASSERT_TRUE(server_->Signal(SIGKILL, 5s).has_value());
+  dds::Writer<msg::Observation> bridge(*participant_, dds::kObservationTopic,
+                                       dds::QosProfile::kObservation);
+  std::vector<std::future<msg::Reward>> waiting;
+  for (uint32_t s = 1; s < 4; ++s) {
+    const msg::Observation obs = Frame("bridge-k", ep, s);
+    bridge.Write(obs);  // reaches no server
+    auto promise = std::make_shared<std::promise<msg::Reward>>();
+    waiting.push_back(promise->get_future());
+    watcher.Expect(obs, 30s, [promise](const RewardResult& r) {
+      if (r.reward) {
+        promise->set_value(*r.reward);
+      } else {
+        promise->set_exception(r.error);
+      }
+    });
+  }
+  std::this_thread::sleep_for(500ms);
+  server_ = std::make_unique<testing::ChildProcess>(
+      std::vector<std::string>{TEVIR_SERVER_BIN, "serve", "--config",
+                               (dir_ / "server.yaml").string()},
+      (dir_ / "server2.log").string());
+  for (uint32_t i = 0; i < waiting.size(); ++i) {
+    const msg::Reward r = waiting[i].get();
+    EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
+    EXPECT_EQ(r.step, 1 + i);
+  }
+}
+
 TEST_F(RewardClientTest, ACallbackThatThrowsDoesNotStopTheClient) {
   RewardClient client(*participant_, "cell-t");
   client.WaitForServer(20s);
