@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -213,6 +214,42 @@ TEST_F(HostileInputTest, AFullTableAnswersBusyWithItsReason) {
   EXPECT_LT(seconds, 2.0) << "answered after task_wait_s, not at once";
   // An accepted one is served.
   EXPECT_EQ(Answer(Frame("flood", 1, 0)).first.status, Status::kOk);
+}
+
+// The server's resident memory (MB), from /proc.
+double RssMb(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0.0;
+}
+
+// Ended episodes keep only their keys: episodes with the longest text allowed, each planned
+// (8 frames x 3 views, 288 KiB) and ended, leave the server's memory flat. Kept whole, 160 of
+// them would hold 46 MB of plans alone.
+TEST_F(HostileInputTest, EndedEpisodesKeepOnlyTheirKeys) {
+  const auto run_episodes = [&](int from, int to) {
+    for (int e = from; e < to; ++e) {
+      msg::Task t = Task("ended-" + std::to_string(e), 1);
+      t.text.assign(4000, 't');
+      tasks_->Write(t);
+      msg::Observation o = Frame(t.source, 1, 0);
+      o.last = true;  // ends the episode
+      ASSERT_EQ(Answer(o).first.status, Status::kOk);
+      tasks_->Dispose(t);
+    }
+  };
+  run_episodes(0, 40);  // warm: allocator pools, DDS history, the plan cache
+  const double before = RssMb(server_->pid());
+  run_episodes(40, 200);
+  const double after = RssMb(server_->pid());
+  ASSERT_GT(before, 0.0);
+  std::printf("server RSS after 40 episodes %.1f MB, after 200 %.1f MB\n", before, after);
+  EXPECT_LT(after - before, 15.0) << "RSS " << before << " MB -> " << after << " MB";
+  // Each ended episode is still known: a late observation is EPISODE_ENDED, not a new episode.
+  EXPECT_EQ(Answer(Frame("ended-7", 1, 1)).first.status, Status::kEpisodeEnded);
 }
 
 }  // namespace
