@@ -1,7 +1,5 @@
 #include "clients/bag/cell_relabeler.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -178,10 +176,7 @@ CellRelabelSummary RelabelCell(const CellRelabelOptions& options,
   loop_options.timeout_s = options.timeout_s;
   loop_options.server_wait_s = options.server_wait_s;
   loop_options.parallel = 1;  // one cell: its episodes in order
-  char host[64] = {};
-  ::gethostname(host, sizeof(host) - 1);
-  loop_options.source_prefix =
-      std::string("relabel-cell-") + host + "-" + std::to_string(::getpid());
+  loop_options.source_prefix = RelabelSourcePrefix("relabel-cell");
   ClosedLoop loop(participant, loop_options, [&] { server.RestartIfExited(); });
   const msg::ServerStatus status = loop.WaitForServer(0, stop);
   summary.model_id = status.model_id;

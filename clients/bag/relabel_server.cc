@@ -49,4 +49,10 @@ void RelabelServer::RestartIfExited() {
   Start();
 }
 
+std::string RelabelSourcePrefix(const std::string& kind) {
+  char host[64] = {};
+  ::gethostname(host, sizeof(host) - 1);
+  return kind + "-" + host + "-" + std::to_string(::getpid());
+}
+
 }  // namespace tevir::bag

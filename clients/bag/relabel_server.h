@@ -50,4 +50,8 @@ class RelabelServer {
   int starts_ = 0;
 };
 
+/// The source prefix of a relabel run's lanes, unique on a shared domain:
+/// "<kind>-<host>-<pid>" (kind: "relabel", "relabel-cell").
+std::string RelabelSourcePrefix(const std::string& kind);
+
 }  // namespace tevir::bag

@@ -1,7 +1,5 @@
 #include "clients/bag/relabeler.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -122,9 +120,7 @@ RelabelSummary Relabel(const RelabelOptions& options,
   loop_options.window = options.window;
   loop_options.timeout_s = options.timeout_s;
   loop_options.server_wait_s = options.server_wait_s;
-  char host[64] = {};
-  ::gethostname(host, sizeof(host) - 1);
-  loop_options.source_prefix = std::string("relabel-") + host + "-" + std::to_string(::getpid());
+  loop_options.source_prefix = RelabelSourcePrefix("relabel");
   ClosedLoop loop(participant, loop_options, [&] { server.RestartIfExited(); });
   const msg::ServerStatus status = loop.WaitForServer(0, stop);
   summary.model_id = status.model_id;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <thread>
 
 #include <opencv2/imgcodecs.hpp>
@@ -11,6 +10,7 @@
 
 #include "base/check.h"
 #include "idl/ros2/ros2_topic.h"
+#include "reward_server/model/rgb_image_cv.h"
 
 namespace tevir::cell {
 namespace {
@@ -30,7 +30,7 @@ bool IsCompressedEncoding(const std::string& encoding) {
 
 ros2::Image RawFrame(const RgbImage& view, const PlayedCamera& cam) {
   const RgbImage frame = EmbedView(view, cam.width, cam.height);
-  const cv::Mat rgb(frame.height, frame.width, CV_8UC3, const_cast<uint8_t*>(frame.pixels.data()));
+  const cv::Mat rgb = RgbMatView(frame);
   cv::Mat out;
   int channels = 3;
   if (cam.encoding == "rgb8") {
@@ -59,9 +59,7 @@ ros2::CompressedImage CompressedFrame(const RgbImage& view, const PlayedCamera& 
   TEVIR_THROW_UNLESS(IsCompressedEncoding(cam.encoding),
                      "not a compressed encoding: ", cam.encoding);
   const RgbImage frame = EmbedView(view, cam.width, cam.height);
-  const cv::Mat rgb(frame.height, frame.width, CV_8UC3, const_cast<uint8_t*>(frame.pixels.data()));
-  cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  const cv::Mat bgr = ToBgr(frame);
   ros2::CompressedImage m;
   std::vector<int> params;
   if (cam.encoding == "jpeg") params = {cv::IMWRITE_JPEG_QUALITY, cam.jpeg_quality};
@@ -76,14 +74,11 @@ RgbImage EmbedView(const RgbImage& view, int width, int height) {
       std::min(static_cast<double>(width) / view.width, static_cast<double>(height) / view.height);
   const int sw = static_cast<int>(std::lround(view.width * s));
   const int sh = static_cast<int>(std::lround(view.height * s));
-  cv::Mat in(view.height, view.width, CV_8UC3, const_cast<uint8_t*>(view.pixels.data()));
   cv::Mat scaled;
-  cv::resize(in, scaled, cv::Size(sw, sh), 0, 0, cv::INTER_LINEAR);
+  cv::resize(RgbMatView(view), scaled, cv::Size(sw, sh), 0, 0, cv::INTER_LINEAR);
   cv::Mat out(height, width, CV_8UC3, cv::Scalar(128, 128, 128));
   scaled.copyTo(out(cv::Rect((width - sw) / 2, (height - sh) / 2, sw, sh)));
-  RgbImage image(width, height);
-  std::memcpy(image.pixels.data(), out.data, image.pixels.size());
-  return image;
+  return RgbFromMat(out);
 }
 
 struct CameraPlayer::Impl {

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "base/check.h"
+#include "base/stats.h"
 #include "clients/cell/camera_player.h"
 #include "clients/cell/cell.h"
 #include "clients/child_peer.h"
@@ -24,18 +25,6 @@ namespace tevir::cell {
 namespace {
 
 using nlohmann::json;
-
-int64_t SteadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p / 100.0 * (v.size() - 1) + 0.5))];
-}
 
 }  // namespace
 
@@ -143,7 +132,7 @@ int RunBench(const BenchOptions& o) {
     while (playing) {
       batch.clear();
       rewards.Take(&batch);
-      const int64_t now = SteadyNs();
+      const int64_t now = msg::SteadyNs();
       for (auto& r : batch) got.push_back(std::move(r)), got_ns.push_back(now);
       if (batch.empty()) std::this_thread::sleep_for(std::chrono::microseconds(500));
     }

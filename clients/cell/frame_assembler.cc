@@ -92,15 +92,11 @@ bool FrameAssembler::Add(int camera, const ros2::Image& image, int64_t received_
 bool FrameAssembler::Add(int camera, const ros2::CompressedImage& image, int64_t received_ns,
                          std::string* error) {
   return AddDecoded(camera, image, received_ns, error, [this](const ros2::CompressedImage& m) {
-    int reduction = 1;
     const bool jpeg = m.data.size() >= 2 && m.data[0] == 0xff && m.data[1] == 0xd8;
-    if (config_.jpeg_reduced_decode && jpeg) {
-      if (const std::optional<ImageSize> size = CompressedImageSize(m.data)) {
-        reduction =
-            MaxReduction(size->width, size->height, config_.width, config_.height, config_.resize);
-      }
-    }
-    return CompressedToRgb(m, reduction);
+    return CompressedToRgb(m, [this, jpeg](const ImageSize& size) {
+      if (!config_.jpeg_reduced_decode || !jpeg) return 1;
+      return MaxReduction(size.width, size.height, config_.width, config_.height, config_.resize);
+    });
   });
 }
 

@@ -1,13 +1,13 @@
 #include "clients/cell/frame_convert.h"
 
 #include <algorithm>
-#include <cstring>
 #include <optional>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "base/check.h"
+#include "reward_server/model/rgb_image_cv.h"
 
 namespace tevir::cell {
 namespace {
@@ -24,19 +24,6 @@ int CvInterpolation(Interpolation interpolation) {
       return cv::INTER_CUBIC;
   }
   return cv::INTER_AREA;
-}
-
-RgbImage FromMat(const cv::Mat& rgb) {
-  RgbImage out(rgb.cols, rgb.rows);
-  for (int y = 0; y < rgb.rows; ++y) {
-    std::memcpy(out.pixels.data() + static_cast<size_t>(y) * rgb.cols * 3, rgb.ptr(y),
-                static_cast<size_t>(rgb.cols) * 3);
-  }
-  return out;
-}
-
-cv::Mat ToMat(const RgbImage& image) {
-  return cv::Mat(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.pixels.data()));
 }
 
 }  // namespace
@@ -87,10 +74,10 @@ RgbImage ImageToRgb(const ros2::Image& image) {
   }
   const cv::Mat in(static_cast<int>(h), static_cast<int>(w), CV_8UC(channels),
                    const_cast<uint8_t*>(image.data.data()), image.step);
-  if (code < 0) return FromMat(in);
+  if (code < 0) return RgbFromMat(in);
   cv::Mat rgb;
   cv::cvtColor(in, rgb, code);
-  return FromMat(rgb);
+  return RgbFromMat(rgb);
 }
 
 int MaxReduction(int w, int h, int width, int height, ResizePolicy policy) {
@@ -113,6 +100,11 @@ int MaxReduction(int w, int h, int width, int height, ResizePolicy policy) {
 }
 
 RgbImage CompressedToRgb(const ros2::CompressedImage& image, int reduction) {
+  return CompressedToRgb(image, [reduction](const ImageSize&) { return reduction; });
+}
+
+RgbImage CompressedToRgb(const ros2::CompressedImage& image,
+                         const std::function<int(const ImageSize&)>& reduction_for) {
   if (image.data.empty()) throw FrameError(FrameProblem::kUndecodable, "no bytes");
   // Only PNG and JPEG with a readable header reach the decoder: OpenCV's imdecode tries every
   // format it knows on other bytes (a fuzzed input crashed inside its DICOM reader). The
@@ -129,6 +121,7 @@ RgbImage CompressedToRgb(const ros2::CompressedImage& image, int reduction) {
     throw FrameError(FrameProblem::kLayout, internal::Concat("the header says ", size->width, "x",
                                                              size->height, " (not decoded)"));
   }
+  const int reduction = reduction_for(*size);
   int flags = cv::IMREAD_COLOR;
   if (reduction == 2) flags = cv::IMREAD_REDUCED_COLOR_2;
   if (reduction == 4) flags = cv::IMREAD_REDUCED_COLOR_4;
@@ -147,14 +140,14 @@ RgbImage CompressedToRgb(const ros2::CompressedImage& image, int reduction) {
   }
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  return FromMat(rgb);
+  return RgbFromMat(rgb);
 }
 
 RgbImage FitImage(const RgbImage& image, int width, int height, ResizePolicy policy,
                   Interpolation interpolation) {
   TEVIR_THROW_UNLESS(width > 0 && height > 0 && !image.empty(), "FitImage: empty image or size");
   if (image.width == width && image.height == height) return image;
-  const cv::Mat in = ToMat(image);
+  const cv::Mat in = RgbMatView(image);
   const int interp = CvInterpolation(interpolation);
   cv::Mat out;
   switch (policy) {
@@ -186,7 +179,7 @@ RgbImage FitImage(const RgbImage& image, int width, int height, ResizePolicy pol
       break;
     }
   }
-  return FromMat(out);
+  return RgbFromMat(out);
 }
 
 }  // namespace tevir::cell

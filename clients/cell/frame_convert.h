@@ -4,6 +4,7 @@
 // row step) or CompressedImage (JPEG, PNG) to RGB, then to the model's size by the cell's
 // resize policy (docs/robot-cell.md, "Frames").
 
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -40,6 +41,9 @@ RgbImage ImageToRgb(const ros2::Image& image);
 /// decide). A JPEG may be decoded at 1/`reduction` scale (2, 4 or 8: libjpeg's DCT scaling,
 /// much cheaper than a full decode). Throws FrameError.
 RgbImage CompressedToRgb(const ros2::CompressedImage& image, int reduction = 1);
+/// The same, with the reduction chosen from the size the header declares (read once).
+RgbImage CompressedToRgb(const ros2::CompressedImage& image,
+                         const std::function<int(const ImageSize&)>& reduction_for);
 
 /// The largest JPEG reduction (1, 2, 4 or 8) that leaves at least width x height pixels in the
 /// region of a w x h frame that `policy` scales to the model's size.

@@ -8,14 +8,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "base/check.h"
+#include "reward_server/model/rgb_image_cv.h"
 
 namespace tevir {
-namespace {
 
-// OpenCV stores BGR; tevir stores RGB.
-RgbImage FromBgr(const cv::Mat& bgr) {
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+cv::Mat RgbMatView(const RgbImage& image) {
+  return cv::Mat(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.pixels.data()));
+}
+
+RgbImage RgbFromMat(const cv::Mat& rgb) {
   RgbImage out(rgb.cols, rgb.rows);
   for (int r = 0; r < rgb.rows; ++r) {
     std::memcpy(out.pixels.data() + static_cast<size_t>(r) * rgb.cols * 3, rgb.ptr(r),
@@ -24,17 +25,21 @@ RgbImage FromBgr(const cv::Mat& bgr) {
   return out;
 }
 
+// OpenCV stores BGR; tevir stores RGB.
+RgbImage FromBgr(const cv::Mat& bgr) {
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return RgbFromMat(rgb);
+}
+
 cv::Mat ToBgr(const RgbImage& image) {
   TEVIR_THROW_UNLESS(image.pixels.size() == static_cast<size_t>(image.width) * image.height * 3,
                      "image buffer has ", image.pixels.size(), " bytes, expected ", image.width,
                      "x", image.height, "x3");
-  const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.pixels.data()));
   cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  cv::cvtColor(RgbMatView(image), bgr, cv::COLOR_RGB2BGR);
   return bgr;
 }
-
-}  // namespace
 
 std::optional<ImageSize> CompressedImageSize(const std::vector<uint8_t>& b) {
   static const uint8_t kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
@@ -111,16 +116,10 @@ std::vector<uint8_t> EncodePng(const RgbImage& image) {
 RgbImage Resize(const RgbImage& image, int width, int height) {
   TEVIR_THROW_UNLESS(width > 0 && height > 0, "resize to ", width, "x", height);
   if (image.width == width && image.height == height) return image;
-  const cv::Mat src(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.pixels.data()));
   cv::Mat dst;
   const int interp = (width < image.width) ? cv::INTER_AREA : cv::INTER_LINEAR;
-  cv::resize(src, dst, cv::Size(width, height), 0, 0, interp);
-  RgbImage out(width, height);
-  for (int r = 0; r < height; ++r) {
-    std::memcpy(out.pixels.data() + static_cast<size_t>(r) * width * 3, dst.ptr(r),
-                static_cast<size_t>(width) * 3);
-  }
-  return out;
+  cv::resize(RgbMatView(image), dst, cv::Size(width, height), 0, 0, interp);
+  return RgbFromMat(dst);
 }
 
 }  // namespace tevir

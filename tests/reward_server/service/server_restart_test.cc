@@ -45,6 +45,23 @@ std::vector<msg::Reward> Collect(dds::Reader<msg::Reward>& reader, size_t count)
   return got;
 }
 
+// Called just after a restart: drops the heartbeats already queued (the killed server's), then
+// waits up to 20 s for one of a server that started less than 5 s ago; false if none came.
+bool WaitForFreshHeartbeat(dds::Reader<msg::ServerStatus>& status) {
+  std::vector<msg::ServerStatus> statuses;
+  status.Take(&statuses);
+  const auto up = std::chrono::steady_clock::now() + 20s;
+  while (std::chrono::steady_clock::now() < up) {
+    statuses.clear();
+    status.Take(&statuses);
+    for (const msg::ServerStatus& st : statuses) {
+      if (st.uptime_s < 5.0) return true;
+    }
+    std::this_thread::sleep_for(20ms);
+  }
+  return false;
+}
+
 TEST(ServerRestartTest, DurableTaskNewEpisodesAndRndSurviveKill9) {
   const fs::path dir = fs::temp_directory_path() / ("tevir_restart_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -103,17 +120,7 @@ TEST(ServerRestartTest, DurableTaskNewEpisodesAndRndSurviveKill9) {
   // The killed server's reader stays matched until its lease runs out, so a matched reader
   // proves nothing: wait for the new server's first heartbeat (by then its endpoints are
   // discovered too).
-  std::vector<msg::ServerStatus> statuses;
-  status.Take(&statuses);  // the first server's
-  bool fresh = false;
-  const auto up = std::chrono::steady_clock::now() + 20s;
-  while (!fresh && std::chrono::steady_clock::now() < up) {
-    statuses.clear();
-    status.Take(&statuses);
-    for (const msg::ServerStatus& st : statuses) fresh = fresh || st.uptime_s < 5.0;
-    if (!fresh) std::this_thread::sleep_for(20ms);
-  }
-  ASSERT_TRUE(fresh) << server->Log();
+  ASSERT_TRUE(WaitForFreshHeartbeat(status)) << server->Log();
   ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << server->Log();
 
   // Episode 1 goes on without re-sending its Task: the durable Task reaches the new server.
@@ -180,17 +187,7 @@ TEST(ServerRestartTest, AnEpisodeKeepsItsPlanAndPointerAcrossKill9) {
   ASSERT_FALSE(fs::is_empty(dir / "state"));
 
   server = std::make_unique<testing::ChildProcess>(args, (dir / "second.log").string());
-  std::vector<msg::ServerStatus> statuses;
-  status.Take(&statuses);
-  bool fresh = false;
-  const auto up = std::chrono::steady_clock::now() + 20s;
-  while (!fresh && std::chrono::steady_clock::now() < up) {
-    statuses.clear();
-    status.Take(&statuses);
-    for (const msg::ServerStatus& st : statuses) fresh = fresh || st.uptime_s < 5.0;
-    if (!fresh) std::this_thread::sleep_for(20ms);
-  }
-  ASSERT_TRUE(fresh) << server->Log();
+  ASSERT_TRUE(WaitForFreshHeartbeat(status)) << server->Log();
   for (uint32_t s = 6; s < 9; ++s) obs.Write(Frame(1, s));
   const auto after = Collect(rewards, 3);
   ASSERT_EQ(after.size(), 3u) << server->Log();
