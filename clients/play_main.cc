@@ -25,6 +25,8 @@ using namespace tevir;
 struct RunOptions {
   uint32_t domain = 0;
   std::string tag;
+  std::string keystore;  // DDS Security (docs/security.md)
+  std::string enclave;
   std::string source = "tevir-play";
   uint64_t episode = 1;
   std::string task = "drawer-open";
@@ -73,6 +75,8 @@ int Run(const RunOptions& o) {
   dds::DdsConfig config;
   config.domain_id = o.domain;
   config.tag = o.tag;
+  config.keystore = o.keystore;
+  config.enclave = o.enclave;
   dds::Participant participant(config);
   dds::Writer<msg::Task> task_writer(participant, dds::kTaskTopic, dds::QosProfile::kTask);
   dds::Writer<msg::Observation> obs_writer(participant, dds::kObservationTopic,
@@ -179,6 +183,8 @@ int main(int argc, char** argv) {
   CLI::App* run = app.add_subcommand("run", "play an episode and print the rewards");
   run->add_option("--domain", o.domain, "DDS domain id");
   run->add_option("--tag", o.tag, "DDS discovery tag (must match the server's)");
+  run->add_option("--keystore", o.keystore, "DDS Security keystore (docs/security.md)");
+  run->add_option("--enclave", o.enclave, "this client's enclave in the keystore");
   run->add_option("--source", o.source, "episode source name");
   run->add_option("--episode", o.episode, "episode number");
   run->add_option("--task", o.task, "task name");

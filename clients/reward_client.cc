@@ -23,7 +23,9 @@ using Clock = std::chrono::steady_clock;
 
 constexpr size_t kMaxEarlyRewards = 4096;
 constexpr auto kEarlyRewardLife = std::chrono::seconds(60);
-constexpr size_t kMaxPlans = 256;
+// Every client reads every source's Plans (WaitForPlan may watch any source), and a plan of
+// 8 frames x 3 views of 64x64 is 288 KiB: 256 kept plans made each soak worker 90 MB.
+constexpr size_t kMaxPlans = 32;
 constexpr auto kStatusFresh = std::chrono::seconds(3);
 constexpr int64_t kWakeToken = 1;
 constexpr int64_t kDataToken = 2;
@@ -84,6 +86,8 @@ struct RewardClient::Impl {
     uint64_t id = 0;
     std::shared_ptr<const msg::Observation> observation;  // to resend; null for Expect by key
     int64_t sent_ns = 0;                                  // system clock
+    Clock::time_point sent_at;                            // for the resend after a delay
+    bool resent_late = false;                             // sent again after resend_after
   };
 
   Impl(const dds::Participant& p, std::string src, uint64_t first_episode)
@@ -135,8 +139,9 @@ struct RewardClient::Impl {
         early_rewards.erase(it);
       } else {
         *id = ++next_id;
-        pending.emplace(key, Pending{Clock::now() + timeout, std::move(callback), *id,
-                                     std::move(observation), msg::NowNs()});
+        const Clock::time_point now = Clock::now();
+        pending.emplace(key, Pending{now + timeout, std::move(callback), *id,
+                                     std::move(observation), msg::NowNs(), now, false});
       }
     }
     if (early) {
@@ -180,6 +185,7 @@ struct RewardClient::Impl {
       }
       std::vector<std::pair<Callback, RewardResult>> due;
       const Clock::time_point now = Clock::now();
+      long long late_after_ms = 0;
       {
         std::lock_guard<std::mutex> lock(mutex);
         for (const msg::Reward& r : rewards) {
@@ -195,6 +201,17 @@ struct RewardClient::Impl {
           // One Reward answers one request: a step sent twice gets its two answers in order.
           due.emplace_back(std::move(first->second.callback), Outcome(r));
           pending.erase(first);
+        }
+        // Unanswered for resend_after while a server is heard: the server may never have had
+        // it (its publisher died before a lost packet was repeated). Sent once more; the
+        // server answers each step once.
+        const bool server_heard = status && now - status_seen <= kStatusFresh;
+        late_after_ms = resend_after.count();
+        for (auto& [key, p] : pending) {
+          if (server_heard && p.observation && !p.resent_late && now - p.sent_at >= resend_after) {
+            p.resent_late = true;
+            late.push_back(p.observation);
+          }
         }
         for (auto it = pending.begin(); it != pending.end();) {
           if (it->second.deadline <= now) {
@@ -251,6 +268,18 @@ struct RewardClient::Impl {
       }
       if (!plans.empty() || !statuses.empty()) changed.notify_all();
       for (auto& [callback, result] : due) Call(callback, result);
+      if (!late.empty()) {
+        spdlog::info("RewardClient '{}': {} observations unanswered after {} ms; sent again",
+                     source, late.size(), late_after_ms);
+        for (const auto& o : late) {
+          try {
+            obs_writer.Write(*o);
+          } catch (const std::exception& e) {
+            spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
+          }
+        }
+        late.clear();
+      }
       if (!resend.empty()) {
         spdlog::info(
             "RewardClient '{}': a new server is up; sending {} unanswered observations "
@@ -288,6 +317,8 @@ struct RewardClient::Impl {
   Clock::time_point status_seen;
   std::map<std::string, int64_t> server_starts;  // server id -> start (system ns); Loop only
   std::vector<std::shared_ptr<const msg::Observation>> resend;  // Loop only
+  std::vector<std::shared_ptr<const msg::Observation>> late;    // Loop only
+  std::chrono::milliseconds resend_after{10000};                // under mutex
   std::mutex task_mutex;  // serialises episode numbering and Task writes
   uint64_t episode = 0;   // the last episode started (first_episode - 1 before any)
   uint64_t next_id = 0;
@@ -337,6 +368,12 @@ uint64_t RewardClient::StartEpisode(const EpisodeSpec& spec) {
   impl_->task_writer.Write(task);
   impl_->task = task;
   return task.episode;
+}
+
+void RewardClient::SetResendAfter(std::chrono::milliseconds delay) {
+  TEVIR_THROW_UNLESS(delay.count() > 0, "the resend delay must be > 0 ms");
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->resend_after = delay;
 }
 
 void RewardClient::EndEpisode(uint64_t episode) {

@@ -40,7 +40,9 @@ struct RewardResult {
 ///    SimClient drives it): Expect() waits for the Reward of a given step.
 /// A request sent with Send() (or watched with Expect(obs)) that is still unanswered when a new
 /// server appears (a restart of a known server id, or a server after none was heard for 3 s) is
-/// sent again, once per new server; the server answers each step once.
+/// sent again, once per new server. One still unanswered 10 s after it was sent, while a server
+/// is heard, is sent again once (its publisher may have died before the server had it; see
+/// SetResendAfter). The server answers each step once, so a resend never doubles an answer.
 /// Every request ends in exactly one outcome: the Reward, a StatusError carrying the server's
 /// status (BAD_IMAGE, PLAN_FAILED, BUSY, ...), or a TimeoutError when nothing arrived in time.
 /// Rewards that arrive before Expect() is called are kept (up to 4096, for 60 s).
@@ -62,6 +64,10 @@ class RewardClient {
   RewardClient& operator=(const RewardClient&) = delete;
 
   const std::string& source() const;
+
+  /// How long a request with an observation waits for its Reward before it is sent again, once
+  /// (default 10 s: longer than a loaded server's first step, which waits for its plan).
+  void SetResendAfter(std::chrono::milliseconds delay);
 
   /// Waits until a server's heartbeat (ServerStatus) arrives and returns it. Wait for this
   /// rather than for matched readers: a killed server's readers stay matched until their lease

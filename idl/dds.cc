@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -409,9 +410,82 @@ Entity::~Entity() {
   if (handle_ > 0) dds_delete(handle_);
 }
 
+namespace {
+
+// Cyclone's log lines while a secure participant is created: its only account of why the
+// security plugins refused an identity (reference/dds-security.md).
+struct LogCapture {
+  std::mutex mutex;
+  std::string lines;
+};
+
+void CaptureLog(void* ptr, const dds_log_data_t* data) {
+  auto* capture = static_cast<LogCapture*>(ptr);
+  std::lock_guard<std::mutex> lock(capture->mutex);
+  if (capture->lines.size() < 4096) capture->lines.append(data->message, data->size);
+}
+
+// The 15 properties of a participant with DDS Security (all are required once one is set),
+// for an enclave folder of scripts/make-keystore. Throws InvalidArgument for a missing file.
+std::vector<std::pair<std::string, std::string>> SecurityProperties(const std::string& dir) {
+  namespace fs = std::filesystem;
+  TEVIR_THROW_UNLESS(fs::is_directory(dir), "DDS security: no enclave folder '", dir,
+                     "' (make one with scripts/make-keystore)");
+  const std::string abs = fs::absolute(dir).lexically_normal().string();
+  auto file = [&abs](const char* name) {
+    const std::string path = abs + "/" + name;
+    TEVIR_THROW_UNLESS(fs::is_regular_file(path), "DDS security: the enclave '", abs, "' has no ",
+                       name);
+    return "file:" + path;
+  };
+  return {
+      {"dds.sec.auth.library.path", "dds_security_auth"},
+      {"dds.sec.auth.library.init", "init_authentication"},
+      {"dds.sec.auth.library.finalize", "finalize_authentication"},
+      {"dds.sec.crypto.library.path", "dds_security_crypto"},
+      {"dds.sec.crypto.library.init", "init_crypto"},
+      {"dds.sec.crypto.library.finalize", "finalize_crypto"},
+      {"dds.sec.access.library.path", "dds_security_ac"},
+      {"dds.sec.access.library.init", "init_access_control"},
+      {"dds.sec.access.library.finalize", "finalize_access_control"},
+      {"dds.sec.auth.identity_ca", file("identity_ca.cert.pem")},
+      {"dds.sec.auth.identity_certificate", file("cert.pem")},
+      {"dds.sec.auth.private_key", file("key.pem")},
+      {"dds.sec.access.permissions_ca", file("permissions_ca.cert.pem")},
+      {"dds.sec.access.governance", file("governance.p7s")},
+      {"dds.sec.access.permissions", file("permissions.p7s")},
+  };
+}
+
+}  // namespace
+
 Participant::Participant(const DdsConfig& config)
     : config_(config), domain_(DomainRef::Acquire(config)) {
-  entity_ = Entity(TEVIR_DDS_CHECK(dds_create_participant(config.domain_id, nullptr, nullptr)));
+  const std::string enclave = config.EnclaveDir();
+  if (enclave.empty()) {
+    entity_ = Entity(TEVIR_DDS_CHECK(dds_create_participant(config.domain_id, nullptr, nullptr)));
+    return;
+  }
+  QosPtr qos(dds_create_qos(), dds_delete_qos);
+  for (const auto& [name, value] : SecurityProperties(enclave)) {
+    dds_qset_prop(qos.get(), name.c_str(), value.c_str());
+  }
+  // The log sink is global: one secure participant is created at a time.
+  static std::mutex creating;
+  std::lock_guard<std::mutex> lock(creating);
+  LogCapture capture;
+  dds_set_log_sink(CaptureLog, &capture);
+  const dds_entity_t handle = dds_create_participant(config.domain_id, qos.get(), nullptr);
+  dds_set_log_sink(nullptr, nullptr);
+  if (handle < 0) {
+    std::string why = capture.lines;
+    while (!why.empty() && (why.back() == '\n' || why.back() == ' ')) why.pop_back();
+    throw DdsError(::tevir::internal::Concat("DDS Security refused the enclave '", enclave, "' (",
+                                             why.empty() ? "Cyclone gave no reason" : why,
+                                             "); dds_create_participant"),
+                   handle);
+  }
+  entity_ = Entity(handle);
 }
 
 Participant::~Participant() = default;
@@ -426,12 +500,15 @@ template <typename M>
 Writer<M>::Writer(const Participant& participant, const std::string& short_name, QosProfile profile,
                   const std::string& partition) {
   QosPtr qos = MakeQos(profile);
-  topic_ = Entity(TEVIR_DDS_CHECK(dds_create_topic(participant.handle(), Wire<M>::desc(),
-                                                   participant.TopicName(short_name).c_str(),
-                                                   qos.get(), nullptr)));
+  const std::string name = participant.TopicName(short_name);
+  topic_ = Entity(CheckReturn(
+      dds_create_topic(participant.handle(), Wire<M>::desc(), name.c_str(), qos.get(), nullptr),
+      ("dds_create_topic(" + name + ")").c_str()));
   publisher_ = Entity(CreateGroup(participant.handle(), partition, /*publisher=*/true));
+  // With DDS Security, NOT_ALLOWED_BY_SECURITY: the permissions do not let it publish `name`.
   writer_ = Entity(
-      TEVIR_DDS_CHECK(dds_create_writer(publisher_.handle(), topic_.handle(), qos.get(), nullptr)));
+      CheckReturn(dds_create_writer(publisher_.handle(), topic_.handle(), qos.get(), nullptr),
+                  ("dds_create_writer(" + name + ")").c_str()));
 }
 
 template <typename M>
@@ -467,12 +544,14 @@ template <typename M>
 Reader<M>::Reader(const Participant& participant, const std::string& short_name, QosProfile profile,
                   const std::string& partition) {
   QosPtr qos = MakeQos(profile);
-  topic_ = Entity(TEVIR_DDS_CHECK(dds_create_topic(participant.handle(), Wire<M>::desc(),
-                                                   participant.TopicName(short_name).c_str(),
-                                                   qos.get(), nullptr)));
+  const std::string name = participant.TopicName(short_name);
+  topic_ = Entity(CheckReturn(
+      dds_create_topic(participant.handle(), Wire<M>::desc(), name.c_str(), qos.get(), nullptr),
+      ("dds_create_topic(" + name + ")").c_str()));
   subscriber_ = Entity(CreateGroup(participant.handle(), partition, /*publisher=*/false));
-  reader_ = Entity(TEVIR_DDS_CHECK(
-      dds_create_reader(subscriber_.handle(), topic_.handle(), qos.get(), nullptr)));
+  reader_ = Entity(
+      CheckReturn(dds_create_reader(subscriber_.handle(), topic_.handle(), qos.get(), nullptr),
+                  ("dds_create_reader(" + name + ")").c_str()));
   condition_ = Entity(TEVIR_DDS_CHECK(dds_create_readcondition(reader_.handle(), DDS_ANY_STATE)));
 }
 

@@ -4,6 +4,8 @@
 
 #include <sstream>
 
+#include "base/check.h"
+
 namespace tevir::dds {
 
 std::string DdsConfig::ToXml() const {
@@ -30,6 +32,14 @@ std::string DdsConfig::ToXml() const {
   xml << extra_xml;
   xml << "</Domain></CycloneDDS>";
   return xml.str();
+}
+
+std::string DdsConfig::EnclaveDir() const {
+  if (keystore.empty() && enclave.empty()) return "";
+  TEVIR_THROW_UNLESS(!keystore.empty() && !enclave.empty(),
+                     "DDS security needs both a keystore and an enclave (got keystore '", keystore,
+                     "', enclave '", enclave, "')");
+  return keystore + "/enclaves/" + enclave;
 }
 
 DdsConfig TestConfig(uint32_t domain_id) {

@@ -20,6 +20,14 @@ struct DdsConfig {
   int max_participant_index = 64;
   /// Extra Cyclone XML fragments appended to the generated configuration.
   std::string extra_xml;
+  /// DDS Security (docs/security.md): a keystore made by scripts/make-keystore, and the name of
+  /// this process's enclave in it (its identity and permissions). Both empty: no security.
+  std::string keystore;
+  std::string enclave;
+
+  /// keystore/enclaves/enclave; empty without security. Throws InvalidArgument when only one
+  /// of the two is set.
+  std::string EnclaveDir() const;
 
   /// The Cyclone configuration XML this config stands for.
   std::string ToXml() const;

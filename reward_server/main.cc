@@ -46,6 +46,8 @@ struct ServeOverrides {
   int domain = -1;     // dds.domain_id
   std::string tag;     // dds.tag
   std::string bundle;  // bundle folder (relative to the working directory)
+  std::string keystore;  // dds.security.keystore (relative to the working directory)
+  std::string enclave;   // dds.security.enclave
 };
 
 int Serve(const std::string& config_path, const std::string& log_level,
@@ -54,6 +56,8 @@ int Serve(const std::string& config_path, const std::string& log_level,
   if (!config_path.empty()) config = tevir::LoadServerConfig(config_path);
   if (overrides.domain >= 0) config.dds.domain_id = overrides.domain;
   if (!overrides.tag.empty()) config.dds.tag = overrides.tag;
+  if (!overrides.keystore.empty()) config.dds.keystore = overrides.keystore;
+  if (!overrides.enclave.empty()) config.dds.enclave = overrides.enclave;
   if (!overrides.bundle.empty()) config.bundle = overrides.bundle;
   config.Validate();
   spdlog::set_level(spdlog::level::from_str(log_level.empty() ? config.log_level : log_level));
@@ -80,6 +84,10 @@ int main(int argc, char** argv) {
   ServeOverrides serve_overrides;
   serve->add_option("--domain", serve_overrides.domain, "DDS domain id (overrides config)");
   serve->add_option("--tag", serve_overrides.tag, "DDS discovery tag (overrides config)");
+  serve->add_option("--keystore", serve_overrides.keystore,
+                    "DDS Security keystore (overrides config; docs/security.md)");
+  serve->add_option("--enclave", serve_overrides.enclave,
+                    "this server's enclave in the keystore (overrides config)");
   serve->add_option("--bundle", serve_overrides.bundle, "model bundle folder (overrides config)")
       ->check(CLI::ExistingDirectory);
   std::string score_file;
@@ -94,6 +102,9 @@ int main(int argc, char** argv) {
   bench->add_option("--steps", bench_options.episode_steps, "steps per episode");
   bench->add_option("-c,--config", bench_options.config_path, "server config")
       ->check(CLI::ExistingFile);
+  bench->add_option("--keystore", bench_options.keystore,
+                    "DDS Security keystore: the server and the workers take its bench "
+                    "enclave (docs/security.md)");
   bench->add_flag("--json", bench_json, "print JSON");
   CLI11_PARSE(app, argc, argv);
 

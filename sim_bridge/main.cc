@@ -53,6 +53,8 @@ int main(int argc, char** argv) {
   serve->add_option("--domain", bridge.dds.domain_id, "DDS domain id");
   serve->add_option("--tag", bridge.dds.tag, "DDS discovery tag");
   serve->add_option("--interface", bridge.dds.interface, "network interface (default lo)");
+  serve->add_option("--keystore", bridge.dds.keystore, "DDS Security keystore (docs/security.md)");
+  serve->add_option("--enclave", bridge.dds.enclave, "this bridge's enclave in the keystore");
   serve->add_option("--size", bridge.image_size, "view size in pixels");
   serve->add_option("--max-steps", bridge.sim.max_steps, "steps per episode");
   serve->add_option("--action-repeat", bridge.sim.action_repeat, "env steps per action");

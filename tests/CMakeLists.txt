@@ -280,3 +280,31 @@ tevir_test(cell_test
 target_compile_definitions(cell_test PRIVATE TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>"
   TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>" TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(cell_test tevir-server tevir-bag)
+
+# scripts/soak (docs/soak.md): its worker and auditor, and its 60-second form across three
+# network namespaces (needs root, iproute2 and nftables; skipped, not failed, without them).
+add_executable(soak_peer soak/soak_peer.cc)
+target_link_libraries(soak_peer PRIVATE tevir_clients CLI11::CLI11)
+set_target_properties(soak_peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+tevir_warnings(soak_peer)
+add_test(NAME Soak.SixtySecondsAcrossThreeHostsWithKillsAndDrops
+  COMMAND scripts/soak --seconds 60 --workers 16 --out ${CMAKE_BINARY_DIR}/soak-test
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(Soak.SixtySecondsAcrossThreeHostsWithKillsAndDrops PROPERTIES
+  LABELS "soak;dds;egl" TIMEOUT 420 RUN_SERIAL TRUE SKIP_RETURN_CODE 77
+  ENVIRONMENT "TEVIR_BUILD_DIR=${CMAKE_BINARY_DIR}")
+
+# DDS Security (docs/security.md): a keystore from scripts/make-keystore, a secure tevir-server,
+# and peers with good, missing and broken credentials, over loopback (needs openssl).
+tevir_test(security_test
+  SOURCES security/security_test.cc
+  LIBS tevir_model tevir_dds tevir_clients
+  LABELS "security;dds")
+add_executable(outsider security/outsider.cc)
+target_link_libraries(outsider PRIVATE tevir_clients CLI11::CLI11)
+set_target_properties(outsider PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+tevir_warnings(outsider)
+target_compile_definitions(security_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>" TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  TEVIR_OUTSIDER_BIN="$<TARGET_FILE:outsider>")
+add_dependencies(security_test tevir-server outsider)

@@ -242,6 +242,8 @@ int main(int argc, char** argv) {
     c->add_option("--tag", dds_config.tag, "DDS discovery tag");
     c->add_option("--interface", dds_config.interface, "network interface (default lo)");
     c->add_option("--prefix", dds_config.topic_prefix, "topic name prefix");
+    c->add_option("--keystore", dds_config.keystore, "DDS Security keystore (docs/security.md)");
+    c->add_option("--enclave", dds_config.enclave, "this process's enclave in the keystore");
   };
 
   bag::RecordOptions rec;

@@ -11,6 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include "base/check.h"
+#include "base/stats.h"
 #include "clients/cell/frame_assembler.h"
 #include "clients/observation.h"
 #include "clients/reward_client.h"
@@ -23,23 +24,10 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using nlohmann::json;
 
-int64_t SteadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
-      .count();
-}
-
 bool SameDomain(const dds::DdsConfig& a, const dds::DdsConfig& b) {
   return a.domain_id == b.domain_id && a.interface == b.interface && a.tag == b.tag &&
          a.extra_xml == b.extra_xml && a.max_participant_index == b.max_participant_index &&
-         a.topic_prefix == b.topic_prefix;
-}
-
-// The p-th percentile (0..100) of `v` (copied), 0 when empty.
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(p / 100.0 * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
+         a.topic_prefix == b.topic_prefix && a.keystore == b.keystore && a.enclave == b.enclave;
 }
 
 // A bad frame is logged the first 3 times per camera, then every 100th.
@@ -176,12 +164,12 @@ void Cell::Impl::Run(const std::atomic<bool>& stop) {
       std::chrono::milliseconds(static_cast<int64_t>(config.server_wait_s * 1000)));
   spdlog::info("cell '{}': server '{}' is up; {} cameras, task '{}', rewards on {}", config.source,
                server.server_id, config.cameras.size(), config.task, config.reward_topic);
-  started_ns = SteadyNs();
+  started_ns = msg::SteadyNs();
   last_status_ns = started_ns;
   serving = true;
   while (!stop.load()) {
     waitset->Wait(std::chrono::milliseconds(20));
-    const int64_t now = SteadyNs();
+    const int64_t now = msg::SteadyNs();
     TakeControl();
     TakeCameras(now);
     CheckCameras(now);
@@ -338,7 +326,7 @@ void Cell::Impl::EndEpisode(const char* why) {
 }
 
 void Cell::Impl::OnSet(FrameSet&& set) {
-  const int64_t now = SteadyNs();
+  const int64_t now = msg::SteadyNs();
   {
     std::lock_guard<std::mutex> lock(mu);
     ++sets;
@@ -429,7 +417,7 @@ void Cell::Impl::OnReward(const ros2::Header& header, uint64_t episode_id, uint3
     spdlog::warn("cell '{}': reward of step {} not published: {}", config.source, step_id,
                  e.what());
   }
-  const double latency_ms = (SteadyNs() - completed_ns) / 1e6;
+  const double latency_ms = (msg::SteadyNs() - completed_ns) / 1e6;
   std::lock_guard<std::mutex> lock(mu);
   if (result.reward) {
     ++rewards_ok;

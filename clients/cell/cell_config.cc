@@ -1,6 +1,7 @@
 #include "clients/cell/cell_config.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -9,6 +10,7 @@
 
 #include "base/check.h"
 #include "base/yaml_read.h"
+#include "idl/dds_config_yaml.h"
 
 namespace tevir::cell {
 namespace {
@@ -16,16 +18,6 @@ namespace {
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() &&
          s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-void ReadDds(const YAML::Node& node, const std::string& where, dds::DdsConfig* c) {
-  if (!node) return;
-  CheckYamlKeys(node, {"domain_id", "interface", "tag", "topic_prefix", "extra_xml"}, where);
-  ReadYaml(node, "domain_id", &c->domain_id, where);
-  ReadYaml(node, "interface", &c->interface, where);
-  ReadYaml(node, "tag", &c->tag, where);
-  ReadYaml(node, "topic_prefix", &c->topic_prefix, where);
-  ReadYaml(node, "extra_xml", &c->extra_xml, where);
 }
 
 template <typename E>
@@ -72,7 +64,7 @@ const char* ToString(Interpolation interpolation) {
   return "?";
 }
 
-CellConfig ParseCellConfig(const std::string& yaml_text) {
+CellConfig ParseCellConfig(const std::string& yaml_text, const std::string& base_dir) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -194,8 +186,8 @@ CellConfig ParseCellConfig(const std::string& yaml_text) {
   }
   if (!c.instruction_topic.empty()) ros2::DdsTopicName(c.instruction_topic);
 
-  ReadDds(root["ros"], "ros", &c.ros_dds);
-  ReadDds(root["tevir"], "tevir", &c.tevir_dds);
+  dds::ReadDdsConfig(root["ros"], "ros", base_dir, &c.ros_dds);
+  dds::ReadDdsConfig(root["tevir"], "tevir", base_dir, &c.tevir_dds);
 
   TEVIR_THROW_UNLESS(!c.source.empty(), "source must not be empty");
   TEVIR_THROW_UNLESS(!c.task.empty(), "the cell config needs 'task' (the server's task name)");
@@ -221,7 +213,7 @@ CellConfig LoadCellConfig(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   try {
-    return ParseCellConfig(text.str());
+    return ParseCellConfig(text.str(), std::filesystem::absolute(path).parent_path().string());
   } catch (const InvalidArgument& e) {
     throw InvalidArgument("'" + path + "': " + e.what());
   }

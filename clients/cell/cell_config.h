@@ -80,8 +80,9 @@ struct CellConfig {
   dds::DdsConfig tevir_dds;  ///< the reward server's domain
 };
 
-/// Parses a cell config (YAML text). Throws InvalidArgument naming the key that is wrong.
-CellConfig ParseCellConfig(const std::string& yaml_text);
+/// Parses a cell config (YAML text); relative paths in it (a keystore) are taken from
+/// `base_dir`. Throws InvalidArgument naming the key that is wrong.
+CellConfig ParseCellConfig(const std::string& yaml_text, const std::string& base_dir = ".");
 /// Reads and parses a cell config file.
 CellConfig LoadCellConfig(const std::string& path);
 

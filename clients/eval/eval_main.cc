@@ -63,6 +63,8 @@ struct Options {
   bool connect = false;
   int domain = -1;
   std::string tag;
+  std::string keystore;  // DDS Security: eval's own enclave; its own peers get "server", "sim"
+  std::string enclave = "eval";
   std::string sim_source = "sim/0";
   double timeout_s = 60.0;
 };
@@ -112,6 +114,10 @@ int Run(const Options& o, const std::string& command_line) {
   dds.tag = !o.tag.empty()
                 ? o.tag
                 : (o.connect ? config.dds.tag : "tevir-eval-" + std::to_string(getpid()));
+  dds.keystore = o.keystore;
+  dds.enclave = o.keystore.empty() ? "" : o.enclave;
+  std::vector<std::string> security_args;  // for the peers it starts: their own enclaves
+  if (!o.keystore.empty()) security_args = {"--keystore", o.keystore, "--enclave"};
   std::unique_ptr<ChildPeer> server, bridge;
   std::string sim_source = o.sim_source;
   if (!o.connect) {
@@ -124,12 +130,17 @@ int Run(const Options& o, const std::string& command_line) {
       server_args.push_back("--bundle");
       server_args.push_back(o.bundle);
     }
+    std::vector<std::string> sim_args = {
+        bin + "/tevir-sim", "serve", "--domain",    std::to_string(dds.domain_id), "--tag", dds.tag,
+        "--prefix",         "eval",  "--max-steps", std::to_string(o.max_steps)};
+    if (!security_args.empty()) {
+      server_args.insert(server_args.end(), security_args.begin(), security_args.end());
+      server_args.push_back("server");
+      sim_args.insert(sim_args.end(), security_args.begin(), security_args.end());
+      sim_args.push_back("sim");
+    }
     server = std::make_unique<ChildPeer>(server_args, o.out + "/logs/tevir-server.log");
-    bridge = std::make_unique<ChildPeer>(
-        std::vector<std::string>{bin + "/tevir-sim", "serve", "--domain",
-                                 std::to_string(dds.domain_id), "--tag", dds.tag, "--prefix",
-                                 "eval", "--max-steps", std::to_string(o.max_steps)},
-        o.out + "/logs/tevir-sim.log");
+    bridge = std::make_unique<ChildPeer>(sim_args, o.out + "/logs/tevir-sim.log");
     sim_source = "eval/0";
     std::printf(
         "tevir-eval: started tevir-server (%s) and tevir-sim on private domain %u; logs in "
@@ -383,6 +394,10 @@ int main(int argc, char** argv) {
   app.add_flag("--connect", o.connect, "join a running tevir-server and tevir-sim");
   app.add_option("--domain", o.domain, "DDS domain (with --connect: the config's by default)");
   app.add_option("--tag", o.tag, "DDS discovery tag");
+  app.add_option("--keystore", o.keystore,
+                 "DDS Security keystore (docs/security.md); the peers it starts use its server "
+                 "and sim enclaves");
+  app.add_option("--enclave", o.enclave, "tevir-eval's own enclave in the keystore");
   app.add_option("--sim-source", o.sim_source, "with --connect: the sim environment to drive");
   app.add_option("--timeout", o.timeout_s, "seconds to wait for a peer's answer");
   CLI11_PARSE(app, argc, argv);

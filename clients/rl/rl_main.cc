@@ -53,6 +53,8 @@ struct PeerOptions {
   std::string tag;
   std::string prefix = "rl";
   double start_timeout_s = 60.0;
+  std::string keystore;  // DDS Security: the worker's enclave; its own peers get "server", "sim"
+  std::string enclave = "worker";
 };
 
 struct Peers {
@@ -68,6 +70,8 @@ Peers StartPeers(const PeerOptions& o, int envs, int max_steps, const std::strin
                                   : (o.connect ? 0u : 150 + static_cast<uint32_t>(getpid() % 80));
   p.dds.tag = !o.tag.empty() ? o.tag : (o.connect ? "" : "tevir-rl-" + std::to_string(getpid()));
   p.prefix = o.prefix;
+  p.dds.keystore = o.keystore;
+  p.dds.enclave = o.keystore.empty() ? "" : o.enclave;
   if (o.connect) return p;
   const std::string bin = clients::ExecutableDir();
   std::filesystem::create_directories(log_dir);
@@ -78,13 +82,27 @@ Peers StartPeers(const PeerOptions& o, int envs, int max_steps, const std::strin
     server_args.push_back("--bundle");
     server_args.push_back(o.bundle);
   }
+  std::vector<std::string> sim_args = {bin + "/tevir-sim",
+                                       "serve",
+                                       "--domain",
+                                       std::to_string(p.dds.domain_id),
+                                       "--tag",
+                                       p.dds.tag,
+                                       "--prefix",
+                                       p.prefix,
+                                       "--envs",
+                                       std::to_string(envs),
+                                       "--max-steps",
+                                       std::to_string(max_steps)};
+  if (!o.keystore.empty()) {
+    for (auto* args : {&server_args, &sim_args}) {
+      args->insert(args->end(), {"--keystore", o.keystore, "--enclave"});
+    }
+    server_args.push_back("server");
+    sim_args.push_back("sim");
+  }
   p.server = std::make_unique<clients::ChildPeer>(server_args, log_dir + "/tevir-server.log");
-  p.bridge = std::make_unique<clients::ChildPeer>(
-      std::vector<std::string>{bin + "/tevir-sim", "serve", "--domain",
-                               std::to_string(p.dds.domain_id), "--tag", p.dds.tag, "--prefix",
-                               p.prefix, "--envs", std::to_string(envs), "--max-steps",
-                               std::to_string(max_steps)},
-      log_dir + "/tevir-sim.log");
+  p.bridge = std::make_unique<clients::ChildPeer>(sim_args, log_dir + "/tevir-sim.log");
   return p;
 }
 
@@ -309,6 +327,10 @@ int main(int argc, char** argv) {
     sub->add_option("--domain", po.domain, "DDS domain");
     sub->add_option("--tag", po.tag, "DDS discovery tag");
     sub->add_option("--prefix", po.prefix, "the bridge's source prefix (sources PREFIX/i)");
+    sub->add_option("--keystore", po.keystore,
+                    "DDS Security keystore (docs/security.md); the peers it starts use its "
+                    "server and sim enclaves");
+    sub->add_option("--enclave", po.enclave, "the worker's own enclave in the keystore");
   };
   CLI::App* train = app.add_subcommand("train", "one training run");
   add_run_options(train);

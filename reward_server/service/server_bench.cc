@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "base/check.h"
+#include "base/stats.h"
 #include "clients/observation.h"
 #include "clients/synthetic_scene.h"
 #include "idl/dds.h"
@@ -30,13 +31,6 @@ double ResidentMb() {
     if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
   }
   return 0.0;
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
-  return v[i];
 }
 
 // One simulated worker's wait for the reward of its current step.
@@ -62,10 +56,17 @@ nlohmann::json RunServerBench(const ServerBenchOptions& options) {
   config.dds.tag = "tevir-bench-" + std::to_string(::getpid());
   config.max_episodes = std::max(config.max_episodes, 2 * options.workers);
   config.log_level = "warn";
+  dds::DdsConfig client_dds = config.dds;
+  if (!options.keystore.empty()) {
+    // One identity for the process: Cyclone 0.10.2 gives every secure participant of a process
+    // the first one's permissions (docs/security.md).
+    config.dds.keystore = client_dds.keystore = options.keystore;
+    config.dds.enclave = client_dds.enclave = "bench";
+  }
   ServerNode node(config, MakeServerModels(config));
   std::thread server([&node] { node.Run(); });
 
-  dds::Participant participant(config.dds);
+  dds::Participant participant(client_dds);
   dds::Writer<msg::Task> task_writer(participant, dds::kTaskTopic, dds::QosProfile::kTask);
   dds::Writer<msg::Observation> obs_writer(participant, dds::kObservationTopic,
                                            dds::QosProfile::kObservation);
@@ -191,11 +192,12 @@ nlohmann::json RunServerBench(const ServerBenchOptions& options) {
       {"server_workers", config.workers},
       {"plan_workers", config.plan_workers},
       {"steps", steps},
+      {"security", options.keystore.empty() ? "off" : options.keystore},
       {"steps_per_s", static_cast<double>(steps) / elapsed},
-      {"p50_ms", Percentile(latencies, 0.50)},
-      {"p99_ms", Percentile(latencies, 0.99)},
+      {"p50_ms", Percentile(latencies, 50)},
+      {"p99_ms", Percentile(latencies, 99)},
       {"max_ms", latencies.empty() ? 0.0 : *std::max_element(latencies.begin(), latencies.end())},
-      {"first_step_p50_ms", Percentile(first_latencies, 0.50)},
+      {"first_step_p50_ms", Percentile(first_latencies, 50)},
       {"plan_ms", plan_mean},
       {"plans", plan_s.size()},
       {"errors", errors},

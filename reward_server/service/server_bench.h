@@ -12,6 +12,9 @@ struct ServerBenchOptions {
   int workers = 8;        ///< simulated RL workers, each its own source, in lockstep
   double seconds = 10.0;  ///< how long the workers send
   int episode_steps = 100;
+  /// DDS Security (docs/security.md): a keystore of scripts/make-keystore; the server and the
+  /// workers take its `bench` enclave (one process, one identity). Empty: no security.
+  std::string keystore;
 };
 
 /// Starts a tevir-server (in this process, on a private loopback domain, with the config's

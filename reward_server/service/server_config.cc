@@ -8,6 +8,7 @@
 
 #include "base/check.h"
 #include "base/yaml_read.h"
+#include "idl/dds_config_yaml.h"
 #include "reward_server/core/multi_view.h"
 
 namespace tevir {
@@ -160,14 +161,7 @@ ServerConfig LoadServerConfig(const std::string& path) {
     ReadYaml(root, "workers", &c.workers, where);
     ReadYaml(root, "plan_workers", &c.plan_workers, where);
     ReadYaml(root, "views", &c.views, where);
-    if (const YAML::Node dds = root["dds"]) {
-      CheckYamlKeys(dds, {"domain_id", "interface", "tag", "topic_prefix", "extra_xml"}, "dds");
-      ReadYaml(dds, "domain_id", &c.dds.domain_id, "dds");
-      ReadYaml(dds, "interface", &c.dds.interface, "dds");
-      ReadYaml(dds, "tag", &c.dds.tag, "dds");
-      ReadYaml(dds, "topic_prefix", &c.dds.topic_prefix, "dds");
-      ReadYaml(dds, "extra_xml", &c.dds.extra_xml, "dds");
-    }
+    dds::ReadDdsConfig(root["dds"], "dds", fs::absolute(path).parent_path(), &c.dds);
     if (const YAML::Node image = root["image"]) {
       CheckYamlKeys(image, {"width", "height"}, "image");
       ReadYaml(image, "width", &c.image_width, "image");

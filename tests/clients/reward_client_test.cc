@@ -280,6 +280,32 @@ TEST_F(RewardClientTest, WatchedObservationsOfAnotherPeerAreSentAgainToARestarte
   }
 }
 
+// A watched observation the server never had (its publisher died before a lost packet was
+// repeated; the soak met it) is sent again after the resend delay, and answered once.
+TEST_F(RewardClientTest, AWatchedObservationTheServerNeverHadIsSentAgainAfterTheDelay) {
+  RewardClient publisher(*participant_, "lost-k");
+  RewardClient watcher(*participant_, "lost-k");
+  watcher.SetResendAfter(1s);
+  watcher.WaitForServer(20s);
+  const uint64_t ep = publisher.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  EXPECT_EQ(publisher.Score(Frame("lost-k", ep, 0), 10s).status, msg::Status::kOk);
+  // Step 1 is watched but never published: only the watcher's copy can reach the server.
+  auto promise = std::make_shared<std::promise<msg::Reward>>();
+  std::future<msg::Reward> answer = promise->get_future();
+  const auto start = std::chrono::steady_clock::now();
+  watcher.Expect(Frame("lost-k", ep, 1), 20s, [promise](const RewardResult& r) {
+    if (r.reward) {
+      promise->set_value(*r.reward);
+    } else {
+      promise->set_exception(r.error);
+    }
+  });
+  const msg::Reward r = answer.get();
+  EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
+  EXPECT_GE(std::chrono::steady_clock::now() - start, 900ms) << "sent before the delay";
+  EXPECT_THROW(watcher.SetResendAfter(0ms), std::exception);
+}
+
 TEST_F(RewardClientTest, ACallbackThatThrowsDoesNotStopTheClient) {
   RewardClient client(*participant_, "cell-t");
   client.WaitForServer(20s);
