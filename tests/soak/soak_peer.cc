@@ -110,6 +110,16 @@ int RunWorker(const tevir::dds::DdsConfig& dds, const std::string& source, const
                    });
   };
   const Deadline deadline(seconds);
+  // As an RL worker does: hear the server before the first step, so that its first Rewards
+  // are not written before this client matches it (with security, before the handshake).
+  while (!stop->load() && !deadline.Passed()) {
+    try {
+      rewards.WaitForServer(60s);
+      break;
+    } catch (const std::exception& e) {
+      ledger.Line("E %lld %s", static_cast<long long>(NowNs()), e.what());
+    }
+  }
   std::mt19937_64 rng(std::hash<std::string>{}(source));
   std::normal_distribution<double> noise(0.0, 0.1);
   uint64_t seed = 0;
