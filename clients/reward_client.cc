@@ -271,30 +271,28 @@ struct RewardClient::Impl {
       if (!late.empty()) {
         spdlog::info("RewardClient '{}': {} observations unanswered after {} ms; sent again",
                      source, late.size(), late_after_ms);
-        for (const auto& o : late) {
-          try {
-            obs_writer.Write(*o);
-          } catch (const std::exception& e) {
-            spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
-          }
-        }
-        late.clear();
+        WriteAll(&late);
       }
       if (!resend.empty()) {
         spdlog::info(
             "RewardClient '{}': a new server is up; sending {} unanswered observations "
             "again",
             source, resend.size());
-        for (const auto& o : resend) {
-          try {
-            obs_writer.Write(*o);
-          } catch (const std::exception& e) {
-            spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
-          }
-        }
-        resend.clear();
+        WriteAll(&resend);
       }
     }
+  }
+
+  // Writes the observations again and empties the list (Loop only).
+  void WriteAll(std::vector<std::shared_ptr<const msg::Observation>>* observations) {
+    for (const auto& o : *observations) {
+      try {
+        obs_writer.Write(*o);
+      } catch (const std::exception& e) {
+        spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
+      }
+    }
+    observations->clear();
   }
 
   std::string source;

@@ -63,6 +63,28 @@ class RewardClientTest : public ::testing::Test {
     fs::remove_all(dir_);
   }
 
+  // A new server on the same config (the old one killed first), logging to server2.log.
+  void RestartServer() {
+    server_ = std::make_unique<testing::ChildProcess>(
+        std::vector<std::string>{TEVIR_SERVER_BIN, "serve", "--config",
+                                 (dir_ / "server.yaml").string()},
+        (dir_ / "server2.log").string());
+  }
+
+  // Expect(obs) with its outcome as a future.
+  static std::future<msg::Reward> Watch(RewardClient& client, const msg::Observation& obs,
+                                        std::chrono::milliseconds timeout) {
+    auto promise = std::make_shared<std::promise<msg::Reward>>();
+    client.Expect(obs, timeout, [promise](const RewardResult& r) {
+      if (r.reward) {
+        promise->set_value(*r.reward);
+      } else {
+        promise->set_exception(r.error);
+      }
+    });
+    return promise->get_future();
+  }
+
   dds::DdsConfig dds_;
   fs::path dir_;
   std::unique_ptr<testing::ChildProcess> server_;
@@ -229,10 +251,7 @@ TEST_F(RewardClientTest, UnansweredObservationsAreSentAgainToARestartedServer) {
   std::vector<std::future<msg::Reward>> waiting;
   for (uint32_t s = 3; s < 6; ++s) waiting.push_back(client.Send(Frame("cell-k", ep, s), 30s));
   std::this_thread::sleep_for(500ms);
-  server_ = std::make_unique<testing::ChildProcess>(
-      std::vector<std::string>{TEVIR_SERVER_BIN, "serve", "--config",
-                               (dir_ / "server.yaml").string()},
-      (dir_ / "server2.log").string());
+  RestartServer();
   // The new server (same id, later start) gets them again from the client, and the durable Task:
   // each is answered once, in order.
   for (uint32_t i = 0; i < waiting.size(); ++i) {
@@ -258,21 +277,10 @@ TEST_F(RewardClientTest, WatchedObservationsOfAnotherPeerAreSentAgainToARestarte
   for (uint32_t s = 1; s < 4; ++s) {
     const msg::Observation obs = Frame("bridge-k", ep, s);
     bridge.Write(obs);  // reaches no server
-    auto promise = std::make_shared<std::promise<msg::Reward>>();
-    waiting.push_back(promise->get_future());
-    watcher.Expect(obs, 30s, [promise](const RewardResult& r) {
-      if (r.reward) {
-        promise->set_value(*r.reward);
-      } else {
-        promise->set_exception(r.error);
-      }
-    });
+    waiting.push_back(Watch(watcher, obs, 30s));
   }
   std::this_thread::sleep_for(500ms);
-  server_ = std::make_unique<testing::ChildProcess>(
-      std::vector<std::string>{TEVIR_SERVER_BIN, "serve", "--config",
-                               (dir_ / "server.yaml").string()},
-      (dir_ / "server2.log").string());
+  RestartServer();
   for (uint32_t i = 0; i < waiting.size(); ++i) {
     const msg::Reward r = waiting[i].get();
     EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
@@ -290,16 +298,8 @@ TEST_F(RewardClientTest, AWatchedObservationTheServerNeverHadIsSentAgainAfterThe
   const uint64_t ep = publisher.StartEpisode({"drawer-open", "Open a drawer.", {}});
   EXPECT_EQ(publisher.Score(Frame("lost-k", ep, 0), 10s).status, msg::Status::kOk);
   // Step 1 is watched but never published: only the watcher's copy can reach the server.
-  auto promise = std::make_shared<std::promise<msg::Reward>>();
-  std::future<msg::Reward> answer = promise->get_future();
   const auto start = std::chrono::steady_clock::now();
-  watcher.Expect(Frame("lost-k", ep, 1), 20s, [promise](const RewardResult& r) {
-    if (r.reward) {
-      promise->set_value(*r.reward);
-    } else {
-      promise->set_exception(r.error);
-    }
-  });
+  std::future<msg::Reward> answer = Watch(watcher, Frame("lost-k", ep, 1), 20s);
   const msg::Reward r = answer.get();
   EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
   EXPECT_GE(std::chrono::steady_clock::now() - start, 900ms) << "sent before the delay";
