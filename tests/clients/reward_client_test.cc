@@ -35,6 +35,15 @@ msg::Observation Frame(const std::string& source, uint64_t episode, uint32_t ste
                          scene.Render(scene.ExpertState(static_cast<double>(step) / (kSteps - 1))));
 }
 
+// Each future's Reward is OK, for steps first_step, first_step + 1, ... in order.
+void ExpectOkInOrder(std::vector<std::future<msg::Reward>>& waiting, uint32_t first_step) {
+  for (uint32_t i = 0; i < waiting.size(); ++i) {
+    const msg::Reward r = waiting[i].get();
+    EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
+    EXPECT_EQ(r.step, first_step + i);
+  }
+}
+
 class RewardClientTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -254,11 +263,7 @@ TEST_F(RewardClientTest, UnansweredObservationsAreSentAgainToARestartedServer) {
   RestartServer();
   // The new server (same id, later start) gets them again from the client, and the durable Task:
   // each is answered once, in order.
-  for (uint32_t i = 0; i < waiting.size(); ++i) {
-    const msg::Reward r = waiting[i].get();
-    EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
-    EXPECT_EQ(r.step, 3 + i);
-  }
+  ExpectOkInOrder(waiting, 3);
   EXPECT_EQ(client.Score(Frame("cell-k", ep, 6), 10s).status, msg::Status::kOk);
 }
 
@@ -281,11 +286,7 @@ TEST_F(RewardClientTest, WatchedObservationsOfAnotherPeerAreSentAgainToARestarte
   }
   std::this_thread::sleep_for(500ms);
   RestartServer();
-  for (uint32_t i = 0; i < waiting.size(); ++i) {
-    const msg::Reward r = waiting[i].get();
-    EXPECT_EQ(r.status, msg::Status::kOk) << r.message;
-    EXPECT_EQ(r.step, 1 + i);
-  }
+  ExpectOkInOrder(waiting, 1);
 }
 
 // A watched observation the server never had (its publisher died before a lost packet was

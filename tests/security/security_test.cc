@@ -164,6 +164,15 @@ TEST_F(SecurityTest, APermittedWorkerIsServedOverEncryptedTopics) {
   }
 }
 
+// Scores steps 0..count-1 of (source, episode), each OK, `pause` apart.
+void ScoreSteps(clients::RewardClient& client, const std::string& source, uint64_t episode,
+                uint32_t count, std::chrono::milliseconds pause) {
+  for (uint32_t s = 0; s < count; ++s) {
+    EXPECT_EQ(client.Score(Frame(source, episode, s), 20s).status, msg::Status::kOk);
+    std::this_thread::sleep_for(pause);
+  }
+}
+
 // Runs tests/security/outsider in its own process against this test's server while `during`
 // runs here, and returns what it printed.
 std::string RunOutsider(const std::vector<std::string>& extra, const std::string& log,
@@ -186,15 +195,10 @@ TEST_F(SecurityTest, AParticipantWithoutCredentialsSeesNothingAndIsIgnored) {
   client.WaitForServer(30s);
   ASSERT_TRUE(worker_rewards.WaitForWriters(1, 20s));
   const uint64_t ep = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
-  const std::string out =
-      RunOutsider({"--domain", std::to_string(kDomain), "--tag", tag_, "--victim-source", "w-2",
-                   "--victim-episode", std::to_string(ep), "--seconds", "5"},
-                  (dir_ / (tag_ + "-outsider.log")).string(), [&] {
-                    for (uint32_t s = 0; s < 6; ++s) {
-                      EXPECT_EQ(client.Score(Frame("w-2", ep, s), 20s).status, msg::Status::kOk);
-                      std::this_thread::sleep_for(500ms);
-                    }
-                  });
+  const std::string out = RunOutsider(
+      {"--domain", std::to_string(kDomain), "--tag", tag_, "--victim-source", "w-2",
+       "--victim-episode", std::to_string(ep), "--seconds", "5"},
+      (dir_ / (tag_ + "-outsider.log")).string(), [&] { ScoreSteps(client, "w-2", ep, 6, 500ms); });
   EXPECT_NE(out.find("observations 0 rewards 0 heartbeats 0 observation_readers 0 refused -"),
             std::string::npos)
       << "the outsider saw tevir's traffic or was read:\n"
@@ -294,12 +298,7 @@ TEST_F(SecurityTest, APeerOfAnotherKeystoreNeverMatches) {
       {"--domain", std::to_string(kDomain), "--tag", tag_, "--keystore", (dir_ / "other").string(),
        "--enclave", "worker", "--source", "stranger", "--victim-source", "w-5", "--victim-episode",
        std::to_string(ep), "--seconds", "5"},
-      (dir_ / (tag_ + "-stranger.log")).string(), [&] {
-        for (uint32_t s = 0; s < 6; ++s) {
-          EXPECT_EQ(client.Score(Frame("w-5", ep, s), 20s).status, msg::Status::kOk);
-          std::this_thread::sleep_for(500ms);
-        }
-      });
+      (dir_ / (tag_ + "-stranger.log")).string(), [&] { ScoreSteps(client, "w-5", ep, 6, 500ms); });
   EXPECT_NE(out.find("observations 0 rewards 0 heartbeats 0 observation_readers 0 refused reward"),
             std::string::npos)
       << out;
