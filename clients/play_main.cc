@@ -78,10 +78,13 @@ int Run(const RunOptions& o) {
   config.keystore = o.keystore;
   config.enclave = o.enclave;
   dds::Participant participant(config);
-  dds::Writer<msg::Task> task_writer(participant, dds::kTaskTopic, dds::QosProfile::kTask);
+  const std::vector<std::string> partitions = participant.PartitionsOf(o.source);
+  dds::Writer<msg::Task> task_writer(participant, dds::kTaskTopic, dds::QosProfile::kTask,
+                                     partitions);
   dds::Writer<msg::Observation> obs_writer(participant, dds::kObservationTopic,
-                                           dds::QosProfile::kObservation);
-  dds::Reader<msg::Reward> reward_reader(participant, dds::kRewardTopic, dds::QosProfile::kReward);
+                                           dds::QosProfile::kObservation, partitions);
+  dds::Reader<msg::Reward> reward_reader(participant, dds::kRewardTopic, dds::QosProfile::kReward,
+                                         partitions);
   const auto wait = std::chrono::milliseconds(static_cast<int64_t>(o.timeout_s * 1000));
   if (!obs_writer.WaitForReaders(1, wait) || !reward_reader.WaitForWriters(1, wait)) {
     std::cerr << "tevir-play: no tevir-server found on domain " << o.domain << " within "

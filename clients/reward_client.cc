@@ -90,22 +90,38 @@ struct RewardClient::Impl {
     bool resent_late = false;                             // sent again after resend_after
   };
 
-  Impl(const dds::Participant& p, std::string src, uint64_t first_episode)
-      : source(std::move(src)),
-        task_writer(p, dds::kTaskTopic, dds::QosProfile::kTask),
-        obs_writer(p, dds::kObservationTopic, dds::QosProfile::kObservation),
-        reward_reader(p, dds::kRewardTopic, dds::QosProfile::kReward),
-        plan_reader(p, dds::kPlanTopic, dds::QosProfile::kPlan),
+  Impl(const dds::Participant& p, std::string src, uint64_t first_episode,
+       const std::vector<std::string>& watch)
+      : source(CheckSource(std::move(src))),
+        task_writer(p, dds::kTaskTopic, dds::QosProfile::kTask, p.PartitionsOf(source)),
+        obs_writer(p, dds::kObservationTopic, dds::QosProfile::kObservation,
+                   p.PartitionsOf(source)),
+        reward_reader(p, dds::kRewardTopic, dds::QosProfile::kReward, ReadPartitions(p, watch)),
+        plan_reader(p, dds::kPlanTopic, dds::QosProfile::kPlan, ReadPartitions(p, watch)),
         status_reader(p, dds::kServerStatusTopic, dds::QosProfile::kStatus),
         wake(p),
         waitset(p) {
-    TEVIR_THROW_UNLESS(!source.empty(), "a RewardClient needs a non-empty source name");
     episode = first_episode > 0 ? first_episode - 1 : static_cast<uint64_t>(msg::NowNs() / 1000);
     waitset.Attach(reward_reader.read_condition(), kDataToken);
     waitset.Attach(plan_reader.read_condition(), kDataToken);
     waitset.Attach(status_reader.read_condition(), kDataToken);
     waitset.Attach(wake.handle(), kWakeToken);
     thread = std::thread([this] { Loop(); });
+  }
+
+  static std::string CheckSource(std::string s) {
+    TEVIR_THROW_UNLESS(!s.empty(), "a RewardClient needs a non-empty source name");
+    return s;
+  }
+
+  // The partitions of the Reward and Plan readers: this source's and the watched ones.
+  std::vector<std::string> ReadPartitions(const dds::Participant& p,
+                                          const std::vector<std::string>& watch) const {
+    std::vector<std::string> out = p.PartitionsOf(source);
+    for (const std::string& w : watch) {
+      for (std::string& part : p.PartitionsMatching(w)) out.push_back(std::move(part));
+    }
+    return out;
   }
 
   ~Impl() {
@@ -326,8 +342,8 @@ struct RewardClient::Impl {
 };
 
 RewardClient::RewardClient(const dds::Participant& participant, std::string source,
-                           uint64_t first_episode)
-    : impl_(std::make_unique<Impl>(participant, std::move(source), first_episode)) {}
+                           uint64_t first_episode, const std::vector<std::string>& watch)
+    : impl_(std::make_unique<Impl>(participant, std::move(source), first_episode, watch)) {}
 
 RewardClient::~RewardClient() = default;
 

@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "clients/client_errors.h"
 #include "idl/dds.h"
@@ -58,7 +59,12 @@ class RewardClient {
   /// Episodes of StartEpisode() are numbered first_episode, first_episode + 1, ...; 0 (the
   /// default) takes the current time in microseconds, so that a restarted client never reuses
   /// the key of an episode the server already ended (it would answer EPISODE_ENDED).
-  RewardClient(const dds::Participant& participant, std::string source, uint64_t first_episode = 0);
+  /// `watch`: patterns (fnmatch, e.g. "sim/*") of the other sources whose Rewards and Plans
+  /// Expect and WaitForPlan wait for. Only needed with source partitions (DDS Security,
+  /// docs/security.md), where a client reads its own source's partition and these; without
+  /// them every source is read.
+  RewardClient(const dds::Participant& participant, std::string source, uint64_t first_episode = 0,
+               const std::vector<std::string>& watch = {});
   ~RewardClient();
   RewardClient(const RewardClient&) = delete;
   RewardClient& operator=(const RewardClient&) = delete;

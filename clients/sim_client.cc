@@ -28,7 +28,8 @@ struct SimClient::Impl {
       : source(std::move(src)),
         reset_writer(p, dds::kResetTopic, dds::QosProfile::kCommand),
         action_writer(p, dds::kActionTopic, dds::QosProfile::kCommand),
-        obs_reader(p, dds::kObservationTopic, dds::QosProfile::kObservation),
+        obs_reader(p, dds::kObservationTopic, dds::QosProfile::kObservation,
+                   p.PartitionsOf(source)),
         status_reader(p, dds::kSimStatusTopic, dds::QosProfile::kCommand),
         wake(p),
         waitset(p) {

@@ -358,12 +358,15 @@ struct Wire<msg::ServerStatus> {
   }
 };
 
-// Creates a publisher or subscriber, in `partition` when given.
-int32_t CreateGroup(int32_t participant, const std::string& partition, bool publisher) {
+// Creates a publisher or subscriber, in `partitions` when given.
+int32_t CreateGroup(int32_t participant, const std::vector<std::string>& partitions,
+                    bool publisher) {
   dds_qos_t* qos = nullptr;
-  if (!partition.empty()) {
+  if (!partitions.empty()) {
     qos = dds_create_qos();
-    dds_qset_partition1(qos, partition.c_str());
+    std::vector<const char*> names;
+    for (const std::string& p : partitions) names.push_back(p.c_str());
+    dds_qset_partition(qos, static_cast<uint32_t>(names.size()), names.data());
   }
   const int32_t h = publisher ? dds_create_publisher(participant, qos, nullptr)
                               : dds_create_subscriber(participant, qos, nullptr);
@@ -496,15 +499,30 @@ std::string Participant::TopicName(const std::string& short_name) const {
   return config_.topic_prefix + short_name;
 }
 
+std::string SourcePartition(const std::string& source) { return kSourcePartitionPrefix + source; }
+
+std::vector<std::string> Participant::PartitionsOf(const std::string& source) const {
+  if (!source_partitions()) return {};
+  TEVIR_THROW_UNLESS(!source.empty() && source.find_first_of("*?[]\\") == std::string::npos,
+                     "the source '", source,
+                     "' cannot name a partition (it is empty or holds one of * ? [ ] \\)");
+  return {SourcePartition(source)};
+}
+
+std::vector<std::string> Participant::PartitionsMatching(const std::string& sources) const {
+  if (!source_partitions()) return {};
+  return {SourcePartition(sources)};
+}
+
 template <typename M>
 Writer<M>::Writer(const Participant& participant, const std::string& short_name, QosProfile profile,
-                  const std::string& partition) {
+                  const std::vector<std::string>& partitions) {
   QosPtr qos = MakeQos(profile);
   const std::string name = participant.TopicName(short_name);
   topic_ = Entity(CheckReturn(
       dds_create_topic(participant.handle(), Wire<M>::desc(), name.c_str(), qos.get(), nullptr),
       ("dds_create_topic(" + name + ")").c_str()));
-  publisher_ = Entity(CreateGroup(participant.handle(), partition, /*publisher=*/true));
+  publisher_ = Entity(CreateGroup(participant.handle(), partitions, /*publisher=*/true));
   // With DDS Security, NOT_ALLOWED_BY_SECURITY: the permissions do not let it publish `name`.
   writer_ = Entity(
       CheckReturn(dds_create_writer(publisher_.handle(), topic_.handle(), qos.get(), nullptr),
@@ -540,15 +558,45 @@ bool Writer<M>::WaitForReaders(int count, std::chrono::milliseconds timeout) con
   return WaitUntil([this] { return MatchedReaders(); }, count, timeout);
 }
 
+// The first partition of each writer a reader matched, by publication handle: looked up in
+// Cyclone's matched-publication data once per writer. Bounded: cleared at kMax writers.
+template <typename M>
+struct Reader<M>::WriterPartitions {
+  static constexpr size_t kMax = 4096;
+  std::mutex mutex;
+  std::map<uint64_t, std::string> by_writer;
+
+  std::string Of(int32_t reader, uint64_t publication) {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto it = by_writer.find(publication);
+    if (it != by_writer.end()) return it->second;
+    dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader, publication);
+    if (ep == nullptr) return "?";  // the writer left before its sample was taken
+    std::string partition;
+    uint32_t n = 0;
+    char** names = nullptr;
+    if (ep->qos != nullptr && dds_qget_partition(ep->qos, &n, &names)) {
+      if (n > 0) partition = names[0];
+      for (uint32_t i = 0; i < n; ++i) dds_free(names[i]);
+      dds_free(names);
+    }
+    dds_builtintopic_free_endpoint(ep);
+    if (by_writer.size() >= kMax) by_writer.clear();
+    by_writer.emplace(publication, partition);
+    return partition;
+  }
+};
+
 template <typename M>
 Reader<M>::Reader(const Participant& participant, const std::string& short_name, QosProfile profile,
-                  const std::string& partition) {
+                  const std::vector<std::string>& partitions)
+    : writer_partitions_(std::make_unique<WriterPartitions>()) {
   QosPtr qos = MakeQos(profile);
   const std::string name = participant.TopicName(short_name);
   topic_ = Entity(CheckReturn(
       dds_create_topic(participant.handle(), Wire<M>::desc(), name.c_str(), qos.get(), nullptr),
       ("dds_create_topic(" + name + ")").c_str()));
-  subscriber_ = Entity(CreateGroup(participant.handle(), partition, /*publisher=*/false));
+  subscriber_ = Entity(CreateGroup(participant.handle(), partitions, /*publisher=*/false));
   reader_ = Entity(
       CheckReturn(dds_create_reader(subscriber_.handle(), topic_.handle(), qos.get(), nullptr),
                   ("dds_create_reader(" + name + ")").c_str()));
@@ -556,7 +604,14 @@ Reader<M>::Reader(const Participant& participant, const std::string& short_name,
 }
 
 template <typename M>
-size_t Reader<M>::Take(std::vector<M>* out, size_t max) {
+Reader<M>::~Reader() = default;
+template <typename M>
+Reader<M>::Reader(Reader&&) noexcept = default;
+template <typename M>
+Reader<M>& Reader<M>::operator=(Reader&&) noexcept = default;
+
+template <typename M>
+size_t Reader<M>::Take(std::vector<M>* out, size_t max, std::vector<std::string>* partitions) {
   constexpr size_t kBatch = 64;
   size_t appended = 0;
   while (appended < max) {
@@ -577,6 +632,10 @@ size_t Reader<M>::Take(std::vector<M>* out, size_t max) {
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;  // instance-state changes carry no data
       out->push_back(Wire<M>::FromC(*static_cast<const typename Wire<M>::C*>(samples[i])));
+      if (partitions != nullptr) {
+        partitions->push_back(
+            writer_partitions_->Of(reader_.handle(), infos[i].publication_handle));
+      }
       ++appended;
     }
     if (static_cast<size_t>(n) < want) break;
@@ -621,6 +680,11 @@ std::vector<int64_t> WaitSet::Wait(std::chrono::nanoseconds timeout) {
 }
 
 // ---- raw (serialized) access ----
+
+bool InSourcePartition(TopicKind kind) {
+  return kind == TopicKind::kTask || kind == TopicKind::kObservation ||
+         kind == TopicKind::kReward || kind == TopicKind::kPlan;
+}
 
 const std::vector<TopicInfo>& AllTopics() {
   static const std::vector<TopicInfo> topics = {
@@ -799,13 +863,15 @@ struct SertypeRef {
   ddsi_sertype* type = nullptr;
 };
 
-RawReader::RawReader(const Participant& participant, TopicKind kind) : kind_(kind) {
+RawReader::RawReader(const Participant& participant, TopicKind kind,
+                     const std::vector<std::string>& partitions)
+    : kind_(kind) {
   const TopicInfo& info = Info(kind);
   QosPtr qos = MakeQos(info.profile);
   topic_ = Entity(TEVIR_DDS_CHECK(dds_create_topic(participant.handle(), Descriptor(kind),
                                                    participant.TopicName(info.short_name).c_str(),
                                                    qos.get(), nullptr)));
-  subscriber_ = Entity(CreateGroup(participant.handle(), "", /*publisher=*/false));
+  subscriber_ = Entity(CreateGroup(participant.handle(), partitions, /*publisher=*/false));
   reader_ = Entity(TEVIR_DDS_CHECK(
       dds_create_reader(subscriber_.handle(), topic_.handle(), qos.get(), nullptr)));
   condition_ = Entity(TEVIR_DDS_CHECK(dds_create_readcondition(reader_.handle(), DDS_ANY_STATE)));
@@ -861,14 +927,15 @@ int RawReader::MatchedWriters() const {
   return static_cast<int>(status.current_count);
 }
 
-RawWriter::RawWriter(const Participant& participant, TopicKind kind)
+RawWriter::RawWriter(const Participant& participant, TopicKind kind,
+                     const std::vector<std::string>& partitions)
     : kind_(kind), sertype_(std::make_unique<SertypeRef>(participant, kind)) {
   const TopicInfo& info = Info(kind);
   QosPtr qos = MakeQos(info.profile);
   topic_ = Entity(TEVIR_DDS_CHECK(dds_create_topic(participant.handle(), Descriptor(kind),
                                                    participant.TopicName(info.short_name).c_str(),
                                                    qos.get(), nullptr)));
-  publisher_ = Entity(CreateGroup(participant.handle(), "", /*publisher=*/true));
+  publisher_ = Entity(CreateGroup(participant.handle(), partitions, /*publisher=*/true));
   writer_ = Entity(
       TEVIR_DDS_CHECK(dds_create_writer(publisher_.handle(), topic_.handle(), qos.get(), nullptr)));
 }

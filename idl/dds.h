@@ -51,12 +51,30 @@ class Participant {
   const DdsConfig& config() const { return config_; }
   /// Full topic name for a short name: config().topic_prefix + short_name.
   std::string TopicName(const std::string& short_name) const;
+  /// Whether each source's Task, Observation, Reward and Plan travel in the source's own
+  /// partition (SourcePartition), so that DDS Security's permissions can hold a peer to its
+  /// own sources (docs/security.md). On exactly when security is: without it no permission
+  /// would hold anyone to a partition, and every peer stays in the default partition.
+  bool source_partitions() const { return !config_.keystore.empty(); }
+  /// The partitions of an endpoint for `source`'s messages: {SourcePartition(source)} with
+  /// source partitions, else {} (the default partition). Throws InvalidArgument for a source
+  /// that cannot name a partition (empty, or holding a pattern character * ? [ ] \).
+  std::vector<std::string> PartitionsOf(const std::string& source) const;
+  /// The partitions of an endpoint that reads the messages of the sources matching the
+  /// pattern `sources` (fnmatch, e.g. "sim/*" or "*"): {SourcePartition(sources)} or {}.
+  std::vector<std::string> PartitionsMatching(const std::string& sources) const;
 
  private:
   DdsConfig config_;
   std::shared_ptr<DomainRef> domain_;
   Entity entity_;
 };
+
+/// The partition of `source`'s messages when source partitions are on: "tevir.src." + source.
+/// A pattern (e.g. "sim/*") gives the pattern of the matching partitions.
+std::string SourcePartition(const std::string& source);
+/// The prefix of every source partition.
+inline constexpr const char* kSourcePartitionPrefix = "tevir.src.";
 
 /// Default short topic names of the protocol.
 inline constexpr const char* kTaskTopic = "task";
@@ -73,9 +91,9 @@ template <typename M>
 class Writer {
  public:
   /// Creates the topic `participant.TopicName(short_name)` and a writer with `profile`.
-  /// `partition` (if not empty) puts the writer's publisher in that partition.
+  /// `partitions` (if not empty) puts the writer's publisher in those partitions.
   Writer(const Participant& participant, const std::string& short_name, QosProfile profile,
-         const std::string& partition = "");
+         const std::vector<std::string>& partitions = {});
 
   /// Publishes `message`. Blocks at most the reliability max-blocking time when the reader
   /// side is full; throws DdsError on failure (e.g. DDS_RETCODE_TIMEOUT).
@@ -98,12 +116,18 @@ class Writer {
 template <typename M>
 class Reader {
  public:
+  /// `partitions` (if not empty, patterns allowed) puts the reader's subscriber in them.
   Reader(const Participant& participant, const std::string& short_name, QosProfile profile,
-         const std::string& partition = "");
+         const std::vector<std::string>& partitions = {});
+  ~Reader();
+  Reader(Reader&&) noexcept;
+  Reader& operator=(Reader&&) noexcept;
 
   /// Takes up to `max` valid samples (in arrival order per writer) and appends them to `out`.
-  /// Returns the number appended. Never blocks.
-  size_t Take(std::vector<M>* out, size_t max = 64);
+  /// Returns the number appended. Never blocks. With `partitions`, appends for each sample
+  /// the first partition of the writer that wrote it ("" for the default partition, and
+  /// "?" for a writer no longer known).
+  size_t Take(std::vector<M>* out, size_t max = 64, std::vector<std::string>* partitions = nullptr);
   /// Number of writers currently matched.
   int MatchedWriters() const;
   bool WaitForWriters(int count, std::chrono::milliseconds timeout) const;
@@ -116,6 +140,8 @@ class Reader {
   Entity subscriber_;
   Entity reader_;
   Entity condition_;
+  struct WriterPartitions;  // publication handle -> partition, for Take's `partitions`
+  std::unique_ptr<WriterPartitions> writer_partitions_;
 };
 
 /// A guard condition: a flag another thread sets to wake a WaitSet (e.g. to stop).

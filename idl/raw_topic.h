@@ -42,6 +42,10 @@ const TopicInfo* FindTopic(const std::string& short_name);
 /// Human-readable QoS of a profile (JSON), as stored in bags.
 std::string DescribeQos(QosProfile profile);
 
+/// Whether a topic's samples travel in their source's partition when source partitions are on
+/// (Participant::source_partitions): Task, Observation, Reward and Plan.
+bool InSourcePartition(TopicKind kind);
+
 /// One serialized sample: CDR bytes with their 4-byte encapsulation header, as on the wire.
 struct RawSample {
   std::vector<uint8_t> cdr;
@@ -55,7 +59,9 @@ struct RawSample {
 /// Takes samples of one topic as CDR bytes (reliable; the topic's own QoS profile).
 class RawReader {
  public:
-  RawReader(const Participant& participant, TopicKind kind);
+  /// `partitions` (if not empty, patterns allowed) puts the reader's subscriber in them.
+  RawReader(const Participant& participant, TopicKind kind,
+            const std::vector<std::string>& partitions = {});
   ~RawReader();
   /// Appends up to `max` samples (data, and disposals of instances); never blocks.
   size_t Take(std::vector<RawSample>* out, size_t max = 256);
@@ -76,7 +82,9 @@ struct SertypeRef;
 /// Writes CDR bytes to one topic, keeping the recorded source timestamp.
 class RawWriter {
  public:
-  RawWriter(const Participant& participant, TopicKind kind);
+  /// `partitions` (if not empty) puts the writer's publisher in them.
+  RawWriter(const Participant& participant, TopicKind kind,
+            const std::vector<std::string>& partitions = {});
   ~RawWriter();
   /// Publishes `cdr` (as RawReader took it). Throws DdsError, or InvalidArgument for bytes
   /// that are not a sample of this topic's type.

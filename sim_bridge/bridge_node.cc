@@ -28,6 +28,12 @@ struct Slot {
   std::unique_ptr<Renderer> renderer;
   bool active = false;
   msg::Task task;  // the published Task of the current episode
+  // The writers of this source's Task and Observations: the bridge's shared ones, or with
+  // source partitions (docs/security.md) the slot's own, in the source's partition.
+  dds::Writer<msg::Task>* task_writer = nullptr;
+  dds::Writer<msg::Observation>* obs_writer = nullptr;
+  std::unique_ptr<dds::Writer<msg::Task>> own_task_writer;
+  std::unique_ptr<dds::Writer<msg::Observation>> own_obs_writer;
 };
 
 // A reader that stays full makes a reliable write time out after 1 s: retry a few times before
@@ -42,17 +48,32 @@ struct BridgeNode::Impl {
         participant(c.dds),
         reset_reader(participant, dds::kResetTopic, dds::QosProfile::kCommand),
         action_reader(participant, dds::kActionTopic, dds::QosProfile::kCommand),
-        task_writer(participant, dds::kTaskTopic, dds::QosProfile::kTask),
-        obs_writer(participant, dds::kObservationTopic, dds::QosProfile::kObservation),
         status_writer(participant, dds::kSimStatusTopic, dds::QosProfile::kCommand),
         stop_condition(participant),
         waitset(participant) {
     TEVIR_THROW_UNLESS(c.envs >= 1 && c.envs <= 256, "envs must be in [1, 256], got ", c.envs);
     TEVIR_THROW_UNLESS(c.image_size >= 8 && c.image_size <= 1024,
                        "image size must be in [8, 1024], got ", c.image_size);
+    if (!participant.source_partitions()) {
+      task_writer = std::make_unique<dds::Writer<msg::Task>>(participant, dds::kTaskTopic,
+                                                             dds::QosProfile::kTask);
+      obs_writer = std::make_unique<dds::Writer<msg::Observation>>(
+          participant, dds::kObservationTopic, dds::QosProfile::kObservation);
+    }
     for (int i = 0; i < c.envs; ++i) {
       Slot slot;
       slot.source = c.prefix + "/" + std::to_string(i);
+      slot.task_writer = task_writer.get();
+      slot.obs_writer = obs_writer.get();
+      if (participant.source_partitions()) {
+        const std::vector<std::string> partitions = participant.PartitionsOf(slot.source);
+        slot.own_task_writer = std::make_unique<dds::Writer<msg::Task>>(
+            participant, dds::kTaskTopic, dds::QosProfile::kTask, partitions);
+        slot.own_obs_writer = std::make_unique<dds::Writer<msg::Observation>>(
+            participant, dds::kObservationTopic, dds::QosProfile::kObservation, partitions);
+        slot.task_writer = slot.own_task_writer.get();
+        slot.obs_writer = slot.own_obs_writer.get();
+      }
       slots.emplace(slot.source, std::move(slot));
     }
     waitset.Attach(reset_reader.read_condition(), kResetToken);
@@ -93,10 +114,10 @@ struct BridgeNode::Impl {
     o.expert_action.assign(expert.begin(), expert.end());
     o.has_shaped = true;
     o.shaped_reward = slot.env->ShapedReward();
-    dds::RetryOnTimeout([&] { obs_writer.Write(o); }, kWriteAttempts);
+    dds::RetryOnTimeout([&] { slot.obs_writer->Write(o); }, kWriteAttempts);
     if (o.last) {
       slot.active = false;
-      task_writer.Dispose(slot.task);  // the episode is over: free its durable Task
+      slot.task_writer->Dispose(slot.task);  // the episode is over: free its durable Task
     }
   }
 
@@ -125,7 +146,7 @@ struct BridgeNode::Impl {
       return;
     }
     try {
-      if (slot.active) task_writer.Dispose(slot.task);
+      if (slot.active) slot.task_writer->Dispose(slot.task);
       slot.active = false;
       SimOptions options = config.sim;
       if (r.max_steps > 0) options.max_steps = static_cast<int>(r.max_steps);
@@ -150,7 +171,7 @@ struct BridgeNode::Impl {
       slot.task.overrides = r.overrides;
       if (slot.task.overrides.seed == 0) slot.task.overrides.seed = r.seed;
       slot.task.stamp_ns = msg::NowNs();
-      dds::RetryOnTimeout([&] { task_writer.Write(slot.task); }, kWriteAttempts);
+      dds::RetryOnTimeout([&] { slot.task_writer->Write(slot.task); }, kWriteAttempts);
       slot.active = true;
       PublishObservation(slot);
     } catch (const std::exception& e) {
@@ -204,8 +225,9 @@ struct BridgeNode::Impl {
   dds::Participant participant;
   dds::Reader<msg::Reset> reset_reader;
   dds::Reader<msg::Action> action_reader;
-  dds::Writer<msg::Task> task_writer;
-  dds::Writer<msg::Observation> obs_writer;
+  // Shared by all slots without source partitions; null with them.
+  std::unique_ptr<dds::Writer<msg::Task>> task_writer;
+  std::unique_ptr<dds::Writer<msg::Observation>> obs_writer;
   dds::Writer<msg::SimStatus> status_writer;
   dds::GuardCondition stop_condition;
   dds::WaitSet waitset;

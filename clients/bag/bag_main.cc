@@ -202,7 +202,8 @@ int RunCellRelabel(const bag::CellRelabelOptions& options) {
 int PublishLoad(const dds::DdsConfig& config, double rate_hz, double seconds) {
   dds::Participant participant(config);
   dds::Writer<msg::Observation> writer(participant, dds::kObservationTopic,
-                                       dds::QosProfile::kObservation);
+                                       dds::QosProfile::kObservation,
+                                       participant.PartitionsOf("load"));
   if (!writer.WaitForReaders(1, std::chrono::seconds(10))) {
     std::cerr << "tevir-bag publish-load: no reader (start tevir-bag record first)\n";
     return 3;

@@ -293,7 +293,8 @@ bool ClosedLoop::Run(std::vector<ScoreEpisode> episodes,
   }
   std::map<std::string, size_t> lane_of_source;
   for (size_t k = 0; k < d.lanes.size(); ++k) lane_of_source[d.lanes[k].client->source()] = k;
-  dds::RawReader plans(d.participant, dds::TopicKind::kPlan);
+  dds::RawReader plans(d.participant, dds::TopicKind::kPlan,
+                       d.participant.PartitionsMatching(d.options.source_prefix + "-*"));
   const dds::CdrCodec plan_codec(d.participant, dds::TopicKind::kPlan);
   const milliseconds timeout(static_cast<int64_t>(d.options.timeout_s * 1000));
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <memory>
 #include <thread>
 
@@ -25,10 +26,27 @@ std::map<std::string, int64_t> Player::Run(const std::function<void(int64_t, int
   const BagSummary summary = reader.Summary();
   dds::Participant participant(options_.dds);
 
-  // A writer per recorded topic we play; topic names are matched by their short name.
+  // A writer per recorded topic we play; topic names are matched by their short name. With
+  // source partitions, a topic that has them gets a writer per source, made at its first
+  // sample (after waiting, bounded, for a reader in that partition).
   struct Target {
     std::string short_name;
     std::unique_ptr<dds::RawWriter> writer;
+    dds::TopicKind kind;
+    std::map<std::string, std::unique_ptr<dds::RawWriter>> per_source;
+  };
+  const bool per_source = participant.source_partitions();
+  auto writer_for = [&](Target& t, const std::string& source) -> dds::RawWriter& {
+    if (!per_source || !dds::InSourcePartition(t.kind)) return *t.writer;
+    auto it = t.per_source.find(source);
+    if (it == t.per_source.end()) {
+      auto w =
+          std::make_unique<dds::RawWriter>(participant, t.kind, participant.PartitionsOf(source));
+      w->WaitForReaders(1, std::chrono::milliseconds(static_cast<int64_t>(
+                               std::min(options_.wait_for_readers_s, 2.0) * 1000)));
+      it = t.per_source.emplace(source, std::move(w)).first;
+    }
+    return *it->second;
   };
   std::map<int64_t, Target> targets;
   std::vector<int64_t> ids;
@@ -52,8 +70,12 @@ std::map<std::string, int64_t> Player::Run(const std::function<void(int64_t, int
                                               info->short_name) == options_.topics.end()) {
       continue;
     }
-    targets[ts.topic.id] =
-        Target{info->short_name, std::make_unique<dds::RawWriter>(participant, info->kind)};
+    targets[ts.topic.id] = Target{info->short_name,
+                                  per_source && dds::InSourcePartition(info->kind)
+                                      ? nullptr
+                                      : std::make_unique<dds::RawWriter>(participant, info->kind),
+                                  info->kind,
+                                  {}};
     ids.push_back(ts.topic.id);
     total += ts.count;
   }
@@ -69,6 +91,7 @@ std::map<std::string, int64_t> Player::Run(const std::function<void(int64_t, int
   for (auto& [id, t] : targets) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         wait_end - std::chrono::steady_clock::now());
+    if (t.writer == nullptr) continue;  // per-source writers wait when they are made
     if (left.count() <= 0 || !t.writer->WaitForReaders(1, left)) break;
   }
 
@@ -93,11 +116,12 @@ std::map<std::string, int64_t> Player::Run(const std::function<void(int64_t, int
       }
       if (stop_) return false;
       Target& t = targets.at(m.topic_id);
+      dds::RawWriter& w = writer_for(t, m.source);
       if (m.disposed) {
-        t.writer->Dispose(m.source, m.episode);
+        w.Dispose(m.source, m.episode);
       } else {
         // A full reader makes the write time out after 1 s: keep trying (lossless) until stopped.
-        dds::RetryOnTimeout([&] { t.writer->Write(m.data, m.source_timestamp); }, 0,
+        dds::RetryOnTimeout([&] { w.Write(m.data, m.source_timestamp); }, 0,
                             [this] { return !stop_; });
       }
       ++published[t.short_name];

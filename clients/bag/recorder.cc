@@ -51,7 +51,12 @@ RecordCounts Recorder::Run(const std::function<void(const RecordCounts&, double)
     BagTopic topic{0, participant.TopicName(info.short_name), info.type_name, "cdr",
                    dds::DescribeQos(info.profile)};
     const int64_t id = writer.AddTopic(topic, ProtocolIdl());
-    sources.push_back(Source{&info, id, std::make_unique<dds::RawReader>(participant, info.kind)});
+    // With source partitions, every source's partition of the topics that have them.
+    const std::vector<std::string> partitions = dds::InSourcePartition(info.kind)
+                                                    ? participant.PartitionsMatching("*")
+                                                    : std::vector<std::string>{};
+    sources.push_back(
+        Source{&info, id, std::make_unique<dds::RawReader>(participant, info.kind, partitions)});
     waitset.Attach(sources.back().reader->read_condition(), static_cast<int64_t>(sources.size()));
   }
 

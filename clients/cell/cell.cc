@@ -138,8 +138,9 @@ Cell::Impl::Impl(CellConfig c) : config(std::move(c)) {
         *ros_participant, config.episode.operator_topic, ros2::Qos::kDefault);
   }
   if (config.episode.start == EpisodeStart::kTevirTask) {
-    tasks = std::make_unique<dds::Reader<msg::Task>>(*tevir_participant, dds::kTaskTopic,
-                                                     dds::QosProfile::kTask);
+    tasks = std::make_unique<dds::Reader<msg::Task>>(
+        *tevir_participant, dds::kTaskTopic, dds::QosProfile::kTask,
+        tevir_participant->PartitionsOf(config.source));
   }
   reward_out = std::make_unique<ros2::Publisher<ros2::TevirReward>>(
       *ros_participant, config.reward_topic, ros2::Qos::kDefault);

@@ -20,15 +20,24 @@ double Seconds(Clock::time_point since) {
 
 }  // namespace
 
-DdsPeers::DdsPeers(const dds::Participant& p)
-    : participant(p),
-      rewards(p, "tevir-rl"),
-      resend(p, dds::kObservationTopic, dds::QosProfile::kObservation) {}
+DdsPeers::DdsPeers(const dds::Participant& p, const std::string& prefix)
+    : participant(p), rewards(p, "tevir-rl", 0, {prefix + "/*"}) {
+  if (!p.source_partitions()) {
+    resend = std::make_unique<dds::Writer<msg::Observation>>(p, dds::kObservationTopic,
+                                                             dds::QosProfile::kObservation);
+  }
+}
 
 bool DdsPeers::ServerAlive() const { return rewards.LatestServerStatus().has_value(); }
 
 DdsEnvironment::DdsEnvironment(DdsPeers& peers, std::string source, DdsEnvironmentOptions options)
-    : peers_(peers), options_(std::move(options)), sim_(peers.participant, std::move(source)) {}
+    : peers_(peers), options_(std::move(options)), sim_(peers.participant, std::move(source)) {
+  if (peers.participant.source_partitions()) {
+    own_resend_ = std::make_unique<dds::Writer<msg::Observation>>(
+        peers.participant, dds::kObservationTopic, dds::QosProfile::kObservation,
+        peers.participant.PartitionsOf(sim_.source()));
+  }
+}
 
 StepOutcome DdsEnvironment::Reset(uint64_t seed) {
   const Clock::time_point deadline = Clock::now() + server_wait_;
@@ -93,7 +102,7 @@ StepOutcome DdsEnvironment::Outcome(const msg::Observation& obs, bool score) {
         backoff = std::min(backoff * 2, milliseconds(500));
         reward = peers_.rewards.Expect(obs.source, obs.episode, obs.step, options_.reward_timeout);
         try {
-          peers_.resend.Write(obs);
+          (own_resend_ ? *own_resend_ : *peers_.resend).Write(obs);
         } catch (const std::exception& w) {
           spdlog::warn("{} step {}: resending after BUSY failed: {}", obs.source, obs.step,
                        w.what());

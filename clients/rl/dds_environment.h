@@ -29,13 +29,14 @@ struct DdsEnvironmentOptions {
 };
 
 /// Peers an environment shares with the others of its worker: the DDS participant, one
-/// RewardClient that watches every environment's Rewards, and one Observation writer for
-/// resending an observation the server answered BUSY.
+/// RewardClient that watches the Rewards of every environment of the bridge's `prefix`, and
+/// one Observation writer for resending an observation the server answered BUSY (null with
+/// source partitions, where each environment has its own, in its source's partition).
 struct DdsPeers {
-  explicit DdsPeers(const dds::Participant& participant);
+  DdsPeers(const dds::Participant& participant, const std::string& prefix);
   const dds::Participant& participant;
   clients::RewardClient rewards;
-  dds::Writer<msg::Observation> resend;
+  std::unique_ptr<dds::Writer<msg::Observation>> resend;
   /// True if a reward server's heartbeat arrived in the last 3 s (RewardClient's freshness).
   bool ServerAlive() const;
 };
@@ -71,6 +72,7 @@ class DdsEnvironment final : public Environment {
 
   DdsPeers& peers_;
   DdsEnvironmentOptions options_;
+  std::unique_ptr<dds::Writer<msg::Observation>> own_resend_;  // with source partitions
   clients::SimClient sim_;
   std::chrono::milliseconds server_wait_{120000};
   double sim_s_ = 0.0;

@@ -160,7 +160,7 @@ int Train(const rl::RlConfig& config, const PeerOptions& po, const std::string& 
         std::to_string(peers.dds.domain_id) + "; logs in " + out + "/logs");
   }
   const dds::Participant participant(peers.dds);
-  rl::DdsPeers dds_peers(participant);
+  rl::DdsPeers dds_peers(participant, peers.prefix);
   std::vector<std::unique_ptr<rl::DdsEnvironment>> made;
   const rl::DdsEnvironmentOptions env_options = EnvOptions(config);
   for (int i = 0; i < config.envs; ++i) {

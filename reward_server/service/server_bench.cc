@@ -67,13 +67,26 @@ nlohmann::json RunServerBench(const ServerBenchOptions& options) {
   std::thread server([&node] { node.Run(); });
 
   dds::Participant participant(client_dds);
-  dds::Writer<msg::Task> task_writer(participant, dds::kTaskTopic, dds::QosProfile::kTask);
-  dds::Writer<msg::Observation> obs_writer(participant, dds::kObservationTopic,
-                                           dds::QosProfile::kObservation);
-  dds::Reader<msg::Reward> reward_reader(participant, dds::kRewardTopic, dds::QosProfile::kReward);
-  dds::Reader<msg::Plan> plan_reader(participant, dds::kPlanTopic, dds::QosProfile::kPlan);
+  // Worker k writes as source bench/k: with source partitions (security) in that source's
+  // partition, through writers of its own; without them all share one pair.
+  std::vector<std::unique_ptr<dds::Writer<msg::Task>>> task_writers;
+  std::vector<std::unique_ptr<dds::Writer<msg::Observation>>> obs_writers;
+  for (int k = 0; k < (participant.source_partitions() ? options.workers : 1); ++k) {
+    const std::vector<std::string> partitions =
+        participant.PartitionsOf("bench/" + std::to_string(k));
+    task_writers.push_back(std::make_unique<dds::Writer<msg::Task>>(
+        participant, dds::kTaskTopic, dds::QosProfile::kTask, partitions));
+    obs_writers.push_back(std::make_unique<dds::Writer<msg::Observation>>(
+        participant, dds::kObservationTopic, dds::QosProfile::kObservation, partitions));
+  }
+  dds::Reader<msg::Reward> reward_reader(participant, dds::kRewardTopic, dds::QosProfile::kReward,
+                                         participant.PartitionsMatching("bench/*"));
+  dds::Reader<msg::Plan> plan_reader(participant, dds::kPlanTopic, dds::QosProfile::kPlan,
+                                     participant.PartitionsMatching("bench/*"));
   const auto wait = std::chrono::seconds(20);
-  if (!obs_writer.WaitForReaders(1, wait) || !reward_reader.WaitForWriters(1, wait)) {
+  // (With source partitions the server makes its Reward writer when a source's Task arrives.)
+  if (!obs_writers[0]->WaitForReaders(1, wait) ||
+      (!participant.source_partitions() && !reward_reader.WaitForWriters(1, wait))) {
     node.Stop();
     server.join();
     TEVIR_THROW_UNLESS(false, "the bench's server did not come up on its loopback domain");
@@ -129,6 +142,8 @@ nlohmann::json RunServerBench(const ServerBenchOptions& options) {
   for (int k = 0; k < options.workers; ++k) {
     clients.emplace_back([&, k] {
       const std::string source = "bench/" + std::to_string(k);
+      dds::Writer<msg::Task>& task_writer = *task_writers[task_writers.size() > 1 ? k : 0];
+      dds::Writer<msg::Observation>& obs_writer = *obs_writers[obs_writers.size() > 1 ? k : 0];
       Slot& slot = *slots[k];
       std::vector<double> mine, first;
       int my_errors = 0;

@@ -1,7 +1,11 @@
 #include "reward_server/service/server_node.h"
 
 #include <chrono>
+#include <map>
+#include <memory>
 #include <mutex>
+#include <string>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
@@ -19,6 +23,72 @@ constexpr int64_t kTaskToken = 1;
 constexpr int64_t kObservationToken = 2;
 constexpr int64_t kStopToken = 3;
 
+// The server's writers of one topic: a single one in the default partition, or, with source
+// partitions (docs/security.md), one per source partition, made when the source's first Task
+// arrives, so each worker reads only its own Rewards and Plans. At most kMax are kept; the
+// least recently used goes first.
+template <typename M>
+class SourceWriters {
+ public:
+  static constexpr size_t kMax = 1024;
+
+  // Without source partitions the one writer is made now, so readers match it at start.
+  SourceWriters(const dds::Participant& participant, const char* topic, dds::QosProfile profile)
+      : participant_(participant), topic_(topic), profile_(profile) {
+    if (!participant.source_partitions()) For({}, /*wait=*/false);
+  }
+
+  // The writer for `partitions` (Participant::PartitionsOf), made if need be. With `wait`, a
+  // writer made less than kMatchNs ago first waits (up to kMatchNs from its making) for a
+  // reader, so the first samples are not written before the worker's reader has matched it.
+  std::shared_ptr<dds::Writer<M>> For(const std::vector<std::string>& partitions,
+                                      bool wait = true) {
+    const std::string key = partitions.empty() ? std::string() : partitions.front();
+    std::shared_ptr<dds::Writer<M>> writer;
+    int64_t age_ns = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto it = writers_.find(key);
+      if (it == writers_.end()) {
+        if (writers_.size() >= kMax) EvictOldest();
+        Entry e{std::make_shared<dds::Writer<M>>(participant_, topic_, profile_, partitions),
+                msg::SteadyNs(), 0};
+        it = writers_.emplace(key, std::move(e)).first;
+      }
+      it->second.used = ++clock_;
+      writer = it->second.writer;
+      age_ns = msg::SteadyNs() - it->second.created_ns;
+    }
+    if (wait && !key.empty() && age_ns < kMatchNs && writer->MatchedReaders() == 0) {
+      writer->WaitForReaders(1, std::chrono::milliseconds((kMatchNs - age_ns) / 1000000));
+    }
+    return writer;
+  }
+
+ private:
+  static constexpr int64_t kMatchNs = 2000000000;
+  struct Entry {
+    std::shared_ptr<dds::Writer<M>> writer;
+    int64_t created_ns;
+    uint64_t used;
+  };
+
+  void EvictOldest() {
+    auto oldest = writers_.begin();
+    for (auto it = writers_.begin(); it != writers_.end(); ++it) {
+      if (it->second.used < oldest->second.used) oldest = it;
+    }
+    writers_.erase(oldest);
+  }
+
+  const dds::Participant& participant_;
+  const char* topic_;
+  dds::QosProfile profile_;
+  std::mutex mutex_;
+  std::map<std::string, Entry> writers_;
+  uint64_t clock_ = 0;
+};
+
 }  // namespace
 
 struct ServerNode::Impl {
@@ -26,10 +96,12 @@ struct ServerNode::Impl {
       : config(c),
         models(std::move(m)),
         participant(c.dds),
-        task_reader(participant, dds::kTaskTopic, dds::QosProfile::kTask),
-        observation_reader(participant, dds::kObservationTopic, dds::QosProfile::kObservation),
-        reward_writer(participant, dds::kRewardTopic, dds::QosProfile::kReward),
-        plan_writer(participant, dds::kPlanTopic, dds::QosProfile::kPlan),
+        task_reader(participant, dds::kTaskTopic, dds::QosProfile::kTask,
+                    participant.PartitionsMatching("*")),
+        observation_reader(participant, dds::kObservationTopic, dds::QosProfile::kObservation,
+                           participant.PartitionsMatching("*")),
+        reward_writers(participant, dds::kRewardTopic, dds::QosProfile::kReward),
+        plan_writers(participant, dds::kPlanTopic, dds::QosProfile::kPlan),
         status_writer(participant, dds::kServerStatusTopic, dds::QosProfile::kStatus),
         stop_condition(participant),
         waitset(participant),
@@ -47,7 +119,8 @@ struct ServerNode::Impl {
   // as dropped (ServerStatus.rewards_dropped) and logged.
   void WriteReward(const msg::Reward& r) {
     try {
-      dds::RetryOnTimeout([&] { reward_writer.Write(r); }, 2);
+      auto writer = reward_writers.For(participant.PartitionsOf(r.source));
+      dds::RetryOnTimeout([&] { writer->Write(r); }, 2);
     } catch (const std::exception& e) {
       ++rewards_dropped;
       spdlog::error("dropped Reward {}#{} step {}: {}", r.source, r.episode, r.step, e.what());
@@ -56,7 +129,7 @@ struct ServerNode::Impl {
 
   void WritePlan(const msg::Plan& p) {
     try {
-      plan_writer.Write(p);
+      plan_writers.For(participant.PartitionsOf(p.source))->Write(p);
     } catch (const std::exception& e) {
       spdlog::error("cannot publish Plan for {}#{}: {}", p.source, p.episode, e.what());
     }
@@ -68,13 +141,70 @@ struct ServerNode::Impl {
       msg::Plan plan;
       plan.source = key.source;
       plan.episode = key.episode;
-      plan_writer.Dispose(plan);
+      const std::vector<std::string> partitions = participant.PartitionsOf(key.source);
+      plan_writers.For(partitions, /*wait=*/false)->Dispose(plan);
       msg::Reward reward;
       reward.source = key.source;
       reward.episode = key.episode;
-      reward_writer.Dispose(reward);
+      reward_writers.For(partitions, /*wait=*/false)->Dispose(reward);
     } catch (const std::exception& e) {
       spdlog::warn("cannot dispose instances of {}: {}", key.ToString(), e.what());
+    }
+  }
+
+  // With source partitions: whether a sample of `source` came in that source's own partition.
+  // A peer that writes another source's Task or Observation from its own partition (the only
+  // one its permissions allow) is refused here: the Task is dropped, the Observation answered
+  // BAD_VALUE in the partition it came from. Never reaches the episode of `source`.
+  bool InOwnPartition(const std::string& source, const std::string& partition, const char* what,
+                      const msg::Observation* obs) {
+    bool ok = false;
+    try {
+      ok = participant.PartitionsOf(source).front() == partition;
+    } catch (const std::exception&) {
+      ok = false;  // a source that cannot name a partition
+    }
+    if (ok) return true;
+    ++refused_partition;
+    const std::string shown = EpisodeKey{source, 0}.ToString();
+    spdlog::warn("refused {} of source {} written in partition '{}' ({} refused so far)", what,
+                 shown.substr(0, shown.size() - 2), partition.substr(0, 80), refused_partition);
+    if (obs != nullptr && partition != "?") {
+      msg::Reward r;
+      r.source = obs->source;
+      r.episode = obs->episode;
+      r.step = obs->step;
+      r.status = msg::Status::kBadValue;
+      r.message = "an Observation's source must be the one its partition names (" + partition +
+                  "); a peer writes only its own sources (docs/security.md)";
+      r.stamp_ns = msg::NowNs();
+      try {
+        // Written once the writer has matched a reader (a new one has not yet), from the loop.
+        if (refusals.size() >= kMaxRefusals) refusals.erase(refusals.begin());
+        refusals.push_back(
+            Refusal{reward_writers.For({partition}, /*wait=*/false), r, msg::SteadyNs()});
+      } catch (const std::exception& e) {
+        spdlog::warn("cannot answer the refused Observation: {}", e.what());
+      }
+    }
+    return false;
+  }
+
+  // Writes the answers to refused Observations whose writer has matched a reader, or that have
+  // waited 2 s (then with nobody to read them, as for any Reward).
+  void FlushRefusals() {
+    const int64_t now = msg::SteadyNs();
+    for (auto it = refusals.begin(); it != refusals.end();) {
+      if (it->writer->MatchedReaders() == 0 && now - it->made_ns < 2000000000) {
+        ++it;
+        continue;
+      }
+      try {
+        it->writer->Write(it->reward);
+      } catch (const std::exception& e) {
+        spdlog::warn("cannot answer the refused Observation: {}", e.what());
+      }
+      it = refusals.erase(it);
     }
   }
 
@@ -116,14 +246,22 @@ struct ServerNode::Impl {
   dds::Participant participant;
   dds::Reader<msg::Task> task_reader;
   dds::Reader<msg::Observation> observation_reader;
-  dds::Writer<msg::Reward> reward_writer;
-  dds::Writer<msg::Plan> plan_writer;
+  SourceWriters<msg::Reward> reward_writers;
+  SourceWriters<msg::Plan> plan_writers;
   dds::Writer<msg::ServerStatus> status_writer;
   dds::GuardCondition stop_condition;
   dds::WaitSet waitset;
   RewardService service;
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> rewards_dropped{0};
+  uint64_t refused_partition = 0;  // DDS thread only
+  struct Refusal {
+    std::shared_ptr<dds::Writer<msg::Reward>> writer;
+    msg::Reward reward;
+    int64_t made_ns;
+  };
+  static constexpr size_t kMaxRefusals = 256;
+  std::vector<Refusal> refusals;  // DDS thread only
   int64_t start_ns = msg::SteadyNs();
 };
 
@@ -166,21 +304,45 @@ void ServerNode::Run() {
   int64_t next_heartbeat = msg::SteadyNs();
   const int64_t save_ns = static_cast<int64_t>(s.config.rnd_save_every_s * 1e9);
   int64_t next_save = msg::SteadyNs() + save_ns;
+  if (s.participant.source_partitions()) {
+    spdlog::info(
+        "source partitions: each source's Tasks and Observations are read, and its "
+        "Rewards and Plans written, in partition {}<source>",
+        dds::kSourcePartitionPrefix);
+  }
+  const bool check_partitions = s.participant.source_partitions();
   std::vector<msg::Task> tasks;
   std::vector<msg::Observation> observations;
+  std::vector<std::string> partitions;
   while (!s.stop) {
     s.waitset.Wait(std::chrono::milliseconds(100));
     // Tasks first, so observations that arrive together with their Task need not wait.
     tasks.clear();
-    s.task_reader.Take(&tasks, 256);
-    for (const msg::Task& t : tasks) {
-      if (s.Mine(EpisodeKey{t.source, t.episode})) s.service.OnTask(t);
+    partitions.clear();
+    s.task_reader.Take(&tasks, 256, check_partitions ? &partitions : nullptr);
+    for (size_t i = 0; i < tasks.size(); ++i) {
+      const msg::Task& t = tasks[i];
+      if (!s.Mine(EpisodeKey{t.source, t.episode})) continue;
+      if (check_partitions) {
+        if (!s.InOwnPartition(t.source, partitions[i], "a Task", nullptr)) continue;
+        // Made now, so the worker's readers have matched them before the first answers.
+        s.reward_writers.For({partitions[i]}, /*wait=*/false);
+        s.plan_writers.For({partitions[i]}, /*wait=*/false);
+      }
+      s.service.OnTask(t);
     }
     observations.clear();
-    s.observation_reader.Take(&observations, 256);
-    for (msg::Observation& o : observations) {
-      if (s.Mine(EpisodeKey{o.source, o.episode})) s.service.OnObservation(std::move(o));
+    partitions.clear();
+    s.observation_reader.Take(&observations, 256, check_partitions ? &partitions : nullptr);
+    for (size_t i = 0; i < observations.size(); ++i) {
+      msg::Observation& o = observations[i];
+      if (!s.Mine(EpisodeKey{o.source, o.episode})) continue;
+      if (check_partitions && !s.InOwnPartition(o.source, partitions[i], "an Observation", &o)) {
+        continue;
+      }
+      s.service.OnObservation(std::move(o));
     }
+    if (!s.refusals.empty()) s.FlushRefusals();
     s.service.Tick();
     if (msg::SteadyNs() >= next_heartbeat) {
       s.Heartbeat();

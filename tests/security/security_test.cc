@@ -59,6 +59,7 @@ class SecurityTest : public ::testing::Test {
     Shell(mk + " " + ks.string() + " > /dev/null");
     Shell(mk + " " + (dir_ / "other").string() + " > /dev/null");
     Shell(mk + " " + ks.string() + " --enclave worker-b --role worker > /dev/null");
+    Shell(mk + " " + ks.string() + " --enclave worker-a --role worker --sources 'a-*' > /dev/null");
     Shell(mk + " " + ks.string() +
           " --enclave expired --role worker --not-after 20200101000000Z > /dev/null");
     const fs::path enclaves = ks / "enclaves";
@@ -191,9 +192,9 @@ std::string RunOutsider(const std::vector<std::string>& extra, const std::string
 TEST_F(SecurityTest, AParticipantWithoutCredentialsSeesNothingAndIsIgnored) {
   const dds::Participant worker(Config("worker"));
   clients::RewardClient client(worker, "w-2");
-  dds::Reader<msg::Reward> worker_rewards(worker, dds::kRewardTopic, dds::QosProfile::kReward);
+  dds::Reader<msg::Reward> worker_rewards(worker, dds::kRewardTopic, dds::QosProfile::kReward,
+                                          worker.PartitionsOf("w-2"));
   client.WaitForServer(30s);
-  ASSERT_TRUE(worker_rewards.WaitForWriters(1, 20s));
   const uint64_t ep = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
   const std::string out = RunOutsider(
       {"--domain", std::to_string(kDomain), "--tag", tag_, "--victim-source", "w-2",
@@ -256,6 +257,42 @@ TEST_F(SecurityTest, TheRecorderReadsAndPublishesNothing) {
   EXPECT_NE(out.find("rewards 4 "), std::string::npos) << "it reads the server's Rewards:\n" << out;
   EXPECT_EQ(out.find("heartbeats 0 "), std::string::npos) << out;
   EXPECT_NE(out.find("refused task,observation,reward"), std::string::npos) << out;
+}
+
+// Source partitions (docs/security.md): a worker whose enclave holds it to the sources a-* can
+// make no writer in another worker's partition and cannot read every source; an Observation of
+// another worker's source, written from its own partition, is answered BAD_VALUE to it alone and
+// never reaches that episode, whose steps all stay OK. Its own source is served.
+TEST_F(SecurityTest, AWorkerWritesAndReadsOnlyItsOwnSources) {
+  const dds::Participant worker(Config("worker"));
+  clients::RewardClient client(worker, "w-6");
+  dds::Reader<msg::Reward> victim_rewards(worker, dds::kRewardTopic, dds::QosProfile::kReward,
+                                          worker.PartitionsOf("w-6"));
+  client.WaitForServer(30s);
+  const uint64_t ep = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  const std::string out = RunOutsider(
+      {"--domain", std::to_string(kDomain), "--tag", tag_, "--keystore",
+       (dir_ / "keystore").string(), "--enclave", "worker-a", "--source", "a-1", "--victim-source",
+       "w-6", "--victim-episode", std::to_string(ep), "--seconds", "6", "--spoof"},
+      (dir_ / (tag_ + "-worker-a.log")).string(), [&] {
+        std::this_thread::sleep_for(2500ms);  // after the spoofed step 0 was refused
+        ScoreSteps(client, "w-6", ep, 4, 300ms);
+      });
+  EXPECT_NE(out.find("refused reward read_all refused victim_writers refused spoof_answers 1 "
+                     "own_rewards 1"),
+            std::string::npos)
+      << out;
+  std::this_thread::sleep_for(500ms);
+  const std::vector<msg::Reward> seen = Drain(victim_rewards, 500ms);
+  ASSERT_EQ(seen.size(), 4u) << server_->Log();
+  for (uint32_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(seen[i].step, i);
+    EXPECT_EQ(seen[i].status, msg::Status::kOk) << seen[i].message;
+  }
+  EXPECT_NE(server_->Log().find("refused an Observation of source w-6 written in partition "
+                                "'tevir.src.a-1'"),
+            std::string::npos)
+      << server_->Log();
 }
 
 // Broken credentials: each participant is refused at creation with the reason, so it never

@@ -156,9 +156,11 @@ int RunAudit(const tevir::dds::DdsConfig& dds, double seconds, const std::string
   Ledger events(events_path);
   const tevir::dds::Participant participant(dds);
   tevir::dds::Reader<tevir::msg::Observation> observations(
-      participant, tevir::dds::kObservationTopic, tevir::dds::QosProfile::kObservation);
+      participant, tevir::dds::kObservationTopic, tevir::dds::QosProfile::kObservation,
+      participant.PartitionsMatching("*"));
   tevir::dds::Reader<tevir::msg::Reward> rewards(participant, tevir::dds::kRewardTopic,
-                                                 tevir::dds::QosProfile::kReward);
+                                                 tevir::dds::QosProfile::kReward,
+                                                 participant.PartitionsMatching("*"));
   tevir::dds::WaitSet waitset(participant);
   waitset.Attach(observations.read_condition(), 1);
   waitset.Attach(rewards.read_condition(), 2);
