@@ -6,9 +6,11 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -29,6 +31,11 @@ using msg::Status;
 
 constexpr uint32_t kDomain = 23;
 constexpr int kMaxEpisodes = 2;
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
 
 msg::Observation Frame(const std::string& source, uint64_t episode, uint32_t step) {
   const SyntheticScene scene(3);
@@ -49,10 +56,28 @@ class HostileInputTest : public ::testing::Test {
         << "plan_source: {kind: demo, horizon: 8, demos: {default: demo}}\n"
         << "limits: {task_wait_s: 5.0, max_episodes: " << kMaxEpisodes << "}\n"
         << "log_level: info\nheartbeat_s: 0.2\n";
+    // AddressSanitizer holds freed memory in a quarantine (256 MB by default), so the server's
+    // RSS would measure the quarantine, not what it keeps: the memory test's server frees at
+    // once (use-after-free is still caught in every other test).
+    const bool memory_test =
+        std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) ==
+        "EndedEpisodesKeepOnlyTheirKeys";
+    const char* asan = std::getenv("ASAN_OPTIONS");
+    const std::string asan_before = asan != nullptr ? asan : "";
+    if (kAddressSanitizer && memory_test) {
+      ::setenv("ASAN_OPTIONS", (asan_before + ":quarantine_size_mb=0").c_str(), 1);
+    }
     server_ = std::make_unique<testing::ChildProcess>(
         std::vector<std::string>{TEVIR_SERVER_BIN, "serve", "--config",
                                  (dir_ / "server.yaml").string()},
         (dir_ / "server.log").string());
+    if (kAddressSanitizer && memory_test) {
+      if (asan != nullptr) {
+        ::setenv("ASAN_OPTIONS", asan_before.c_str(), 1);
+      } else {
+        ::unsetenv("ASAN_OPTIONS");
+      }
+    }
     participant_ = std::make_unique<dds::Participant>(dds_);
     tasks_ = std::make_unique<dds::Writer<msg::Task>>(*participant_, dds::kTaskTopic,
                                                       dds::QosProfile::kTask);
