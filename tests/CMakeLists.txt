@@ -288,7 +288,7 @@ target_link_libraries(soak_peer PRIVATE tevir_clients CLI11::CLI11)
 set_target_properties(soak_peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 tevir_warnings(soak_peer)
 add_test(NAME Soak.SixtySecondsAcrossThreeHostsWithKillsAndDrops
-  COMMAND scripts/soak --seconds 60 --workers 16 --out ${CMAKE_BINARY_DIR}/soak-test
+  COMMAND scripts/soak --seconds 60 --workers 16 --secure --out ${CMAKE_BINARY_DIR}/soak-test
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 set_tests_properties(Soak.SixtySecondsAcrossThreeHostsWithKillsAndDrops PROPERTIES
   LABELS "soak;dds;egl" TIMEOUT 420 RUN_SERIAL TRUE SKIP_RETURN_CODE 77
