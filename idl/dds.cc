@@ -504,7 +504,7 @@ std::string SourcePartition(const std::string& source) { return kSourcePartition
 std::vector<std::string> Participant::PartitionsOf(const std::string& source) const {
   if (!source_partitions()) return {};
   TEVIR_THROW_UNLESS(!source.empty() && source.find_first_of("*?[]\\") == std::string::npos,
-                     "the source '", source,
+                     "the source '", source.substr(0, 64), source.size() > 64 ? "..." : "",
                      "' cannot name a partition (it is empty or holds one of * ? [ ] \\)");
   return {SourcePartition(source)};
 }

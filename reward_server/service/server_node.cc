@@ -166,16 +166,19 @@ struct ServerNode::Impl {
     }
     if (ok) return true;
     ++refused_partition;
-    const std::string shown = EpisodeKey{source, 0}.ToString();
-    spdlog::warn("refused {} of source {} written in partition '{}' ({} refused so far)", what,
-                 shown.substr(0, shown.size() - 2), partition.substr(0, 80), refused_partition);
+    if (refused_partition <= 10 || refused_partition % 1000 == 0) {  // a flood logs little
+      const std::string shown = EpisodeKey{source, 0}.ToString();
+      spdlog::warn("refused {} of source {} written in partition '{}' ({} refused so far)", what,
+                   shown.substr(0, shown.size() - 2), partition.substr(0, 80), refused_partition);
+    }
     if (obs != nullptr && partition != "?") {
       msg::Reward r;
       r.source = obs->source;
       r.episode = obs->episode;
       r.step = obs->step;
       r.status = msg::Status::kBadValue;
-      r.message = "an Observation's source must be the one its partition names (" + partition +
+      r.message = "an Observation's source must be the one its partition names (" +
+                  partition.substr(0, 200) +
                   "); a peer writes only its own sources (docs/security.md)";
       r.stamp_ns = msg::NowNs();
       try {

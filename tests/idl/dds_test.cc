@@ -100,6 +100,54 @@ TEST(DdsTest, RoundTripsMessages) {
   EXPECT_EQ(rewards[0].obs_stamp_ns, 77);
 }
 
+// Source partitions (docs/security.md): a writer in one source's partition reaches a reader of
+// that partition and one of the wildcard, not one of another source's partition, and Take names
+// each sample's writer's partition. Without a keystore no peer is put in a partition.
+TEST(DdsTest, PartitionsRouteBySourceAndTakeNamesTheWritersPartition) {
+  Participant p(ConfigFor("partitions"));
+  EXPECT_FALSE(p.source_partitions());
+  EXPECT_TRUE(p.PartitionsOf("w0").empty());
+  EXPECT_TRUE(p.PartitionsMatching("*").empty());
+  EXPECT_EQ(SourcePartition("sim/3"), "tevir.src.sim/3");
+  Writer<msg::Observation> w0(p, kObservationTopic, QosProfile::kObservation,
+                              {SourcePartition("w0")});
+  Writer<msg::Observation> plain(p, kObservationTopic, QosProfile::kObservation);
+  Reader<msg::Observation> all(p, kObservationTopic, QosProfile::kObservation,
+                               {SourcePartition("*")});
+  Reader<msg::Observation> own(p, kObservationTopic, QosProfile::kObservation,
+                               {SourcePartition("w0")});
+  Reader<msg::Observation> other(p, kObservationTopic, QosProfile::kObservation,
+                                 {SourcePartition("w1")});
+  Reader<msg::Observation> default_only(p, kObservationTopic, QosProfile::kObservation);
+  ASSERT_TRUE(w0.WaitForReaders(2, 5s));
+  ASSERT_TRUE(plain.WaitForReaders(1, 5s));
+  EXPECT_EQ(w0.MatchedReaders(), 2);     // all and own
+  EXPECT_EQ(plain.MatchedReaders(), 1);  // default_only
+  msg::Observation o;
+  o.source = "w1";  // the partition says w0: the reader tells which, the server checks
+  o.step = 4;
+  w0.Write(o);
+  o.source = "plain";
+  plain.Write(o);
+  std::vector<msg::Observation> got;
+  std::vector<std::string> partitions;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (got.empty() && std::chrono::steady_clock::now() < deadline) {
+    all.Take(&got, 16, &partitions);
+    std::this_thread::sleep_for(1ms);
+  }
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].source, "w1");
+  ASSERT_EQ(partitions.size(), 1u);
+  EXPECT_EQ(partitions[0], "tevir.src.w0");
+  EXPECT_EQ(TakeAtLeast(own, 1, 2s).size(), 1u);
+  const std::vector<msg::Observation> from_default = TakeAtLeast(default_only, 1, 2s);
+  ASSERT_EQ(from_default.size(), 1u);
+  EXPECT_EQ(from_default[0].source, "plain");
+  std::this_thread::sleep_for(200ms);
+  EXPECT_TRUE(TakeAtLeast(other, 1, 100ms).empty());
+}
+
 // KEEP_ALL: a burst of 1000 three-view observations written at full speed all arrive, in
 // order (with KEEP_LAST the writer would have overwritten unacknowledged ones).
 TEST(DdsTest, KeepAllDeliversBurstInOrder) {
