@@ -187,15 +187,29 @@ std::string RunOutsider(const std::vector<std::string>& extra, const std::string
   return outsider.Log();
 }
 
+// A permitted worker (the test process's "worker" enclave) with an episode of `source` started,
+// and beside its client a reader of that source's Rewards: what the worker actually received.
+struct Victim {
+  Victim(const dds::DdsConfig& config, const std::string& source)
+      : participant(config),
+        client(participant, source),
+        rewards(participant, dds::kRewardTopic, dds::QosProfile::kReward,
+                participant.PartitionsOf(source)) {
+    client.WaitForServer(30s);
+    episode = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  }
+  const dds::Participant participant;
+  clients::RewardClient client;
+  dds::Reader<msg::Reward> rewards;
+  uint64_t episode = 0;
+};
+
 // No credentials: it receives no Observation, no Reward and no heartbeat, and what it publishes
 // (a Task, an Observation, a fake Reward for a permitted worker's step) reaches nobody.
 TEST_F(SecurityTest, AParticipantWithoutCredentialsSeesNothingAndIsIgnored) {
-  const dds::Participant worker(Config("worker"));
-  clients::RewardClient client(worker, "w-2");
-  dds::Reader<msg::Reward> worker_rewards(worker, dds::kRewardTopic, dds::QosProfile::kReward,
-                                          worker.PartitionsOf("w-2"));
-  client.WaitForServer(30s);
-  const uint64_t ep = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  Victim w(Config("worker"), "w-2");
+  clients::RewardClient& client = w.client;
+  const uint64_t ep = w.episode;
   const std::string out = RunOutsider(
       {"--domain", std::to_string(kDomain), "--tag", tag_, "--victim-source", "w-2",
        "--victim-episode", std::to_string(ep), "--seconds", "5"},
@@ -205,7 +219,7 @@ TEST_F(SecurityTest, AParticipantWithoutCredentialsSeesNothingAndIsIgnored) {
       << "the outsider saw tevir's traffic or was read:\n"
       << out;
   std::this_thread::sleep_for(500ms);
-  const std::vector<msg::Reward> seen = Drain(worker_rewards, 500ms);
+  const std::vector<msg::Reward> seen = Drain(w.rewards, 500ms);
   EXPECT_EQ(seen.size(), 6u);
   for (const msg::Reward& r : seen) {
     EXPECT_EQ(r.source, "w-2");
@@ -264,12 +278,9 @@ TEST_F(SecurityTest, TheRecorderReadsAndPublishesNothing) {
 // another worker's source, written from its own partition, is answered BAD_VALUE to it alone and
 // never reaches that episode, whose steps all stay OK. Its own source is served.
 TEST_F(SecurityTest, AWorkerWritesAndReadsOnlyItsOwnSources) {
-  const dds::Participant worker(Config("worker"));
-  clients::RewardClient client(worker, "w-6");
-  dds::Reader<msg::Reward> victim_rewards(worker, dds::kRewardTopic, dds::QosProfile::kReward,
-                                          worker.PartitionsOf("w-6"));
-  client.WaitForServer(30s);
-  const uint64_t ep = client.StartEpisode({"drawer-open", "Open a drawer.", {}});
+  Victim w(Config("worker"), "w-6");
+  clients::RewardClient& client = w.client;
+  const uint64_t ep = w.episode;
   const std::string out = RunOutsider(
       {"--domain", std::to_string(kDomain), "--tag", tag_, "--keystore",
        (dir_ / "keystore").string(), "--enclave", "worker-a", "--source", "a-1", "--victim-source",
@@ -283,7 +294,7 @@ TEST_F(SecurityTest, AWorkerWritesAndReadsOnlyItsOwnSources) {
             std::string::npos)
       << out;
   std::this_thread::sleep_for(500ms);
-  const std::vector<msg::Reward> seen = Drain(victim_rewards, 500ms);
+  const std::vector<msg::Reward> seen = Drain(w.rewards, 500ms);
   ASSERT_EQ(seen.size(), 4u) << server_->Log();
   for (uint32_t i = 0; i < 4; ++i) {
     EXPECT_EQ(seen[i].step, i);
