@@ -127,6 +127,28 @@ int ShownStep(const ros2::TevirReward& r) {
   return static_cast<int>(std::lround((r.header.stamp.ToNs() - kT0) / 1e9 * kStepHz));
 }
 
+// Observations the cell sent whose answer (a reward, an error or a timeout) has come back.
+int64_t Answered(const json& status) {
+  int64_t n = status["rewards_ok"].get<int64_t>();
+  for (const auto& [name, count] : status["errors"].items()) n += count.get<int64_t>();
+  return n;
+}
+
+// Waits until every observation `cell` sent has its answer. The tests count sets by what was
+// sent and rewards by their stamps, never by a fixed window after sending: a plan takes
+// 0.2-0.5 s here but about 2 s in the sanitizer build, and each episode's first rewards wait
+// for it.
+void WaitUntilAnswered(const Cell& cell) {
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  json s = cell.Status();
+  while (Answered(s) < s["sent"].get<int64_t>() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(20ms);
+    s = cell.Status();
+  }
+  EXPECT_EQ(Answered(s), s["sent"].get<int64_t>()) << s.dump(2);
+  std::this_thread::sleep_for(300ms);  // the last rewards reach the test's reader
+}
+
 TEST_F(CellTest, ThreeCamerasScoreAsTheSameEpisodeSentAsObservations) {
   Cell cell(Config("cell-a"));
   std::atomic<bool> stop{false};
@@ -255,9 +277,8 @@ TEST_F(CellTest, BadFramesAndAStoppedCameraAreReportedAndNeverStopTheCell) {
   ASSERT_TRUE(bad_jpeg.WaitForSubscribers(1, 10s));
   ASSERT_TRUE(bad_raw.WaitForSubscribers(1, 10s));
 
-  // Everything the cell publishes, with arrival times, on a thread of its own.
+  // Everything the cell publishes (statuses with their arrival times), on a thread of its own.
   std::vector<ros2::TevirReward> got;
-  std::vector<int64_t> got_at;
   std::vector<json> statuses;
   std::vector<int64_t> status_at;
   std::mutex mu;
@@ -271,30 +292,34 @@ TEST_F(CellTest, BadFramesAndAStoppedCameraAreReportedAndNeverStopTheCell) {
       status.Take(&st);
       const int64_t now = SteadyNs();
       std::lock_guard<std::mutex> lock(mu);
-      for (auto& x : r) got.push_back(x), got_at.push_back(now);
+      for (auto& x : r) got.push_back(x);
       for (auto& x : st) statuses.push_back(json::parse(x.data)), status_at.push_back(now);
       if (r.empty() && st.empty()) std::this_thread::sleep_for(1ms);
     }
   });
 
-  // 1 s of good frames, then an undecodable JPEG and an Image with a wrong step.
+  // 1 s of good frames, then undecodable JPEGs and Images with a wrong step: three of each,
+  // since a best-effort frame may be lost on a loaded machine as a camera's would be.
   const std::vector<PlayedFrame> part1 = player.Play(kT0, 1.0);
-  ros2::CompressedImage garbage;
-  garbage.header.stamp = ros2::Time::FromNs(kT0 + 1'000'000'000);
-  garbage.format = "jpeg";
-  garbage.data.assign(5000, 0x5a);
-  bad_jpeg.Publish(garbage);
-  ros2::Image wrong;
-  wrong.header.stamp = garbage.header.stamp;
-  wrong.width = 640, wrong.height = 480, wrong.encoding = "bgr8", wrong.step = 640;
-  wrong.data.assign(640 * 480, 0);
-  bad_raw.Publish(wrong);
+  for (int k = 0; k < 3; ++k) {
+    ros2::CompressedImage garbage;
+    garbage.header.stamp = ros2::Time::FromNs(kT0 + 1'000'000'000 + k * 10'000'000);
+    garbage.format = "jpeg";
+    garbage.data.assign(5000, 0x5a);
+    bad_jpeg.Publish(garbage);
+    ros2::Image wrong;
+    wrong.header.stamp = garbage.header.stamp;
+    wrong.width = 640, wrong.height = 480, wrong.encoding = "bgr8", wrong.step = 640;
+    wrong.data.assign(640 * 480, 0);
+    bad_raw.Publish(wrong);
+    std::this_thread::sleep_for(10ms);
+  }
   // 1.5 s with the wrist camera silent, then all three again for 1 s.
   const std::vector<bool> mute_close = {false, false, true};
   player.Play(kT0 + 1'050'000'000, 1.5, nullptr, &mute_close);
   const int64_t resumed_at = SteadyNs();
   player.Play(kT0 + 2'600'000'000, 1.0);
-  std::this_thread::sleep_for(500ms);
+  WaitUntilAnswered(cell);
   listening = false;
   listener.join();
   stop = true;
@@ -319,15 +344,17 @@ TEST_F(CellTest, BadFramesAndAStoppedCameraAreReportedAndNeverStopTheCell) {
   std::printf("wrist camera stop reported %.0f ms after its last frame\n",
               (reported - close_last_frame) / 1e6);
 
-  // The bad frames are counted, and rewards came before the stop and after the return.
+  // The bad frames are counted, and sets before the stop and after the return were rewarded
+  // (by their stamps: the first rewards wait for the plan).
   const json s = cell.Status();
   EXPECT_GE(s["cameras"][1]["undecodable"].get<int64_t>(), 1) << s.dump(2);
   EXPECT_GE(s["cameras"][0]["bad_layout"].get<int64_t>(), 1) << s.dump(2);
   size_t before = 0, after = 0;
   for (size_t i = 0; i < got.size(); ++i) {
     EXPECT_EQ(got[i].status, 0) << got[i].message;
-    if (got_at[i] < close_last_frame + 200'000'000) ++before;
-    if (got_at[i] > resumed_at) ++after;
+    const int64_t stamp = got[i].header.stamp.ToNs();
+    if (stamp < kT0 + 1'000'000'000) ++before;
+    if (stamp >= kT0 + 2'600'000'000) ++after;
   }
   EXPECT_GE(before, 10u) << s.dump(2);
   EXPECT_GE(after, 10u) << "no rewards once the wrist camera is back: " << s.dump(2);
@@ -359,21 +386,23 @@ TEST_F(CellTest, AnOperatorStartsAndStopsEpisodesWithTheInstructionFromATopic) {
       if (rewards.Take(&got) == 0) std::this_thread::sleep_for(1ms);
     }
   });
-  auto count = [&] {
+  // Observations sent, once the synchroniser has let go of the last frames.
+  auto sent = [&] {
     std::this_thread::sleep_for(200ms);
-    return cell.Status()["rewards_ok"].get<int64_t>();
+    return cell.Status()["sent"].get<int64_t>();
   };
   instruction.Publish(ros2::String{"Open a drawer."});
   player.Play(kT0, 0.6);
-  EXPECT_EQ(count(), 0) << "no episode before the operator's start";
+  EXPECT_EQ(sent(), 0) << "no episode before the operator's start";
   operator_commands.Publish(ros2::String{"start"});
   player.Play(kT0 + 700'000'000, 1.0);
-  const int64_t during = count();
+  const int64_t during = sent();
   EXPECT_GE(during, 10);
   operator_commands.Publish(ros2::String{"stop"});
   std::this_thread::sleep_for(100ms);
   player.Play(kT0 + 1'800'000'000, 0.6);
-  EXPECT_EQ(count(), during) << "no rewards after the operator's stop";
+  EXPECT_EQ(sent(), during) << "nothing sent after the operator's stop";
+  WaitUntilAnswered(cell);
   listening = false;
   listener.join();
   stop = true;
@@ -381,8 +410,14 @@ TEST_F(CellTest, AnOperatorStartsAndStopsEpisodesWithTheInstructionFromATopic) {
   const json s = cell.Status();
   EXPECT_EQ(s["episodes"].get<int64_t>(), 1);
   EXPECT_EQ(s["text"].get<std::string>(), "Open a drawer.");
-  ASSERT_FALSE(got.empty());
-  for (const auto& r : got) EXPECT_EQ(r.episode, got.front().episode);
+  EXPECT_EQ(s["rewards_ok"].get<int64_t>(), during) << s.dump(2);
+  ASSERT_EQ(static_cast<int64_t>(got.size()), during);
+  for (const auto& r : got) {
+    EXPECT_EQ(r.status, 0) << r.message;
+    EXPECT_EQ(r.episode, got.front().episode);
+    EXPECT_GE(r.header.stamp.ToNs(), kT0 + 700'000'000) << "a set from before the start";
+    EXPECT_LT(r.header.stamp.ToNs(), kT0 + 1'800'000'000) << "a set from after the stop";
+  }
 }
 
 // The bytes rmw (and so rosbag2) stores: options 00 00 and no trailing pad (Serialize writes
@@ -564,7 +599,7 @@ TEST_F(CellTest, ATevirTaskFromAnOrchestratorStartsEachEpisode) {
   });
   auto settle = [&] {
     std::this_thread::sleep_for(300ms);
-    return cell.Status()["rewards_ok"].get<int64_t>();
+    return cell.Status()["sent"].get<int64_t>();
   };
   player.Play(kT0, 0.5);
   EXPECT_EQ(settle(), 0) << "no episode before a Task";
@@ -577,6 +612,7 @@ TEST_F(CellTest, ATevirTaskFromAnOrchestratorStartsEachEpisode) {
   std::this_thread::sleep_for(200ms);
   player.Play(kT0 + 1'700'000'000, 1.0);
   EXPECT_GE(settle(), first + 10);
+  WaitUntilAnswered(cell);
   listening = false;
   listener.join();
   stop = true;
