@@ -2,10 +2,13 @@ include(GoogleTest)
 
 add_subdirectory(fuzz)
 
-# tevir_test(<name> SOURCES ... LIBS ... [LABELS ...]): one test binary; each GoogleTest case
-# becomes a ctest test carrying the labels (dds, egl, slow).
+# tevir_test(<name> SOURCES ... LIBS ... [LABELS ...] [REALTIME]): one test binary; each
+# GoogleTest case becomes a ctest test carrying the labels (dds, egl, slow). REALTIME marks
+# tests with wall-clock windows (cameras at their rates, a recording replayed against a
+# server's Task wait): in the sanitizer build, whose server is several times slower, they run
+# alone (RUN_SERIAL), since two at once on two cores miss the windows (docs/fuzzing.md).
 function(tevir_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "REALTIME" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
@@ -27,6 +30,9 @@ function(tevir_test name)
   set_tests_properties(${tests} PROPERTIES LABELS "${labels}" TIMEOUT 120)
   if(environment)
     set_tests_properties(${tests} PROPERTIES ENVIRONMENT "${environment}")
+  endif()
+  if(TEVIR_SANITIZE AND T_REALTIME)
+    set_tests_properties(${tests} PROPERTIES RUN_SERIAL TRUE)
   endif()
 endfunction()
 
@@ -142,7 +148,8 @@ tevir_test(bag_dds_test
     clients/bag/recorder_player_test.cc
     clients/bag/relabel_test.cc
   LIBS tevir_bag tevir_clients nlohmann_json::nlohmann_json
-  LABELS dds)
+  LABELS dds
+  REALTIME)
 target_compile_definitions(bag_dds_test PRIVATE TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>"
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
 add_dependencies(bag_dds_test tevir-bag tevir-server)
@@ -276,7 +283,8 @@ target_compile_definitions(cell_unit_test PRIVATE TEVIR_SOURCE_DIR="${CMAKE_SOUR
 tevir_test(cell_test
   SOURCES clients/cell/cell_test.cc
   LIBS tevir_cell tevir_bag tevir_sim_physics tevir_sim_render nlohmann_json::nlohmann_json
-  LABELS dds egl)
+  LABELS dds egl
+  REALTIME)
 target_compile_definitions(cell_test PRIVATE TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>"
   TEVIR_BAG_BIN="$<TARGET_FILE:tevir-bag>" TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(cell_test tevir-server tevir-bag)

@@ -41,6 +41,20 @@ constexpr int kSteps = 30;
 constexpr uint64_t kPlanSeed = 42;
 constexpr int64_t kT0 = 100'000'000'000;  // stamps of a played episode start here
 
+// The address sanitizer build: the cell (in this process) and the server are several times
+// slower there, and the cell loses camera frames as any overloaded cell would.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+#else
+constexpr bool kSanitized = false;
+#endif
+
 int64_t SteadyNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
@@ -172,12 +186,8 @@ TEST_F(CellTest, ThreeCamerasScoreAsTheSameEpisodeSentAsObservations) {
     }
   });
   player.Play(kT0);
-  const auto deadline = std::chrono::steady_clock::now() + 30s;
-  while (cell.Status()["rewards_ok"].get<int64_t>() < kSteps - 1 &&
-         std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(10ms);
-  }
-  std::this_thread::sleep_for(300ms);
+  std::this_thread::sleep_for(300ms);  // the synchroniser lets go of the last set
+  WaitUntilAnswered(cell);
   listening = false;
   listener.join();
   stop = true;
@@ -185,8 +195,10 @@ TEST_F(CellTest, ThreeCamerasScoreAsTheSameEpisodeSentAsObservations) {
   const json status = cell.Status();
 
   // One reward per synchronised set, steps 0, 1, ... in order, every one OK, stamped with its
-  // set's newest frame; each set shows one episode step (the cameras' frames agree).
-  ASSERT_GE(got.size(), kSteps - 1u) << status.dump(2);
+  // set's newest frame; each set shows one episode step (the cameras' frames agree). Every
+  // step but at most one forms a set; in the sanitizer build at least half of them do, in
+  // order (the test then checks the sets that formed).
+  ASSERT_GE(got.size(), kSanitized ? kSteps / 2u : kSteps - 1u) << status.dump(2);
   EXPECT_EQ(static_cast<int64_t>(got.size()), status["sets"].get<int64_t>()) << status.dump(2);
   std::vector<int> shown;
   for (size_t i = 0; i < got.size(); ++i) {
@@ -196,7 +208,13 @@ TEST_F(CellTest, ThreeCamerasScoreAsTheSameEpisodeSentAsObservations) {
     EXPECT_EQ(got[i].episode, got[0].episode);
     EXPECT_EQ(got[i].header.frame_id, "tevir_cell");
     shown.push_back(ShownStep(got[i]));
-    EXPECT_EQ(shown.back(), static_cast<int>(i)) << "set " << i << " shows another step";
+    if (kSanitized) {
+      EXPECT_TRUE(i == 0 ? shown.back() >= 0 : shown.back() > shown[i - 1])
+          << "set " << i << " shows step " << shown.back();
+      EXPECT_LT(shown.back(), kSteps);
+    } else {
+      EXPECT_EQ(shown.back(), static_cast<int>(i)) << "set " << i << " shows another step";
+    }
   }
   ASSERT_EQ(got_totals.size(), got.size());
   for (size_t i = 0; i < got.size(); ++i) {
