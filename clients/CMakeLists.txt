@@ -12,6 +12,15 @@ foreach(example score_frames sim_episode)
   tevir_warnings(${example})
 endforeach()
 
+# tevir-load, the load generator (docs/BENCHMARKS.md); `tevir-server bench` runs it.
+add_library(tevir_load STATIC load/load_generator.cc)
+target_link_libraries(tevir_load PUBLIC tevir_clients tevir_dds nlohmann_json::nlohmann_json
+  PRIVATE opencv_imgcodecs opencv_imgproc)
+tevir_warnings(tevir_load)
+add_executable(tevir-load load/load_main.cc)
+target_link_libraries(tevir-load PRIVATE tevir_load CLI11::CLI11)
+tevir_warnings(tevir-load)
+
 add_executable(tevir-play play_main.cc)
 target_link_libraries(tevir-play PRIVATE tevir_clients tevir_dds CLI11::CLI11
   nlohmann_json::nlohmann_json)

@@ -338,6 +338,8 @@ struct Wire<msg::ServerStatus> {
     out->rewards_ok = in.rewards_ok;
     out->rewards_error = in.rewards_error;
     out->rewards_dropped = in.rewards_dropped;
+    out->cpu_s = in.cpu_s;
+    out->rss_mb = in.rss_mb;
   }
   static msg::ServerStatus FromC(const C& in) {
     msg::ServerStatus out;
@@ -354,6 +356,8 @@ struct Wire<msg::ServerStatus> {
     out.rewards_ok = in.rewards_ok;
     out.rewards_error = in.rewards_error;
     out.rewards_dropped = in.rewards_dropped;
+    out.cpu_s = in.cpu_s;
+    out.rss_mb = in.rss_mb;
     return out;
   }
 };

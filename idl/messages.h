@@ -160,6 +160,8 @@ struct ServerStatus {
   uint64_t rewards_ok = 0;
   uint64_t rewards_error = 0;
   uint64_t rewards_dropped = 0;
+  double cpu_s = 0.0;   ///< the server process's CPU time, user + system
+  double rss_mb = 0.0;  ///< the server process's resident memory, MiB
 };
 
 /// Nanoseconds since the Unix epoch, from the system clock (what stamp_ns fields carry).

@@ -15,12 +15,14 @@ tevir_warnings(tevir_service)
 
 # The learned encoder and plan source for the server (links libtorch; tevir_service does not).
 add_library(tevir_server_models STATIC service/rnd_bank.cc service/server_bench.cc service/server_models.cc)
-target_link_libraries(tevir_server_models PUBLIC tevir_service tevir_torch_model tevir_clients
+target_link_libraries(tevir_server_models PUBLIC tevir_service tevir_torch_model
   PRIVATE spdlog::spdlog)
 tevir_warnings(tevir_server_models)
 
 add_executable(tevir-server main.cc)
 target_link_libraries(tevir-server PRIVATE tevir_server_models CLI11::CLI11)
+# `tevir-server bench` runs the load generator beside it (clients/load/).
+add_dependencies(tevir-server tevir-load)
 tevir_warnings(tevir-server)
 
 add_executable(tevir-train train_main.cc)

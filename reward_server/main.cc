@@ -3,16 +3,21 @@
 //   tevir-server serve --config FILE [--domain D] [--tag T] [--bundle DIR]
 //                                        serve rewards over DDS until SIGINT/SIGTERM
 //   tevir-server score FILE              score a trajectory of embeddings (JSON) offline
+//   tevir-server status [--domain D]     print a running server's heartbeat (a health check)
+//   tevir-server bench [--workers N]     a server here and tevir-load against it
 
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <thread>
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "base/check.h"
+#include "idl/dds.h"
 #include "idl/stop_signals.h"
 #include "reward_server/service/score.h"
 #include "reward_server/service/server_bench.h"
@@ -68,6 +73,54 @@ int Serve(const std::string& config_path, const std::string& log_level,
   return 0;
 }
 
+// Waits for a ServerStatus on the domain and prints it: exit 0 when one came, 3 when none did
+// within `timeout_s` (a container's health check, docs/operations.md).
+int Status(const tevir::dds::DdsConfig& dds, double timeout_s, bool json) {
+  using namespace tevir;
+  dds::Participant participant(dds);
+  dds::Reader<msg::ServerStatus> reader(participant, dds::kServerStatusTopic,
+                                        dds::QosProfile::kStatus);
+  std::vector<msg::ServerStatus> got;
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  while (got.empty() && std::chrono::steady_clock::now() < deadline) {
+    reader.Take(&got, 16);
+    if (got.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (got.empty()) {
+    std::cerr << "tevir-server status: no server heard on domain " << dds.domain_id << " within "
+              << timeout_s << " s\n";
+    return 3;
+  }
+  for (const msg::ServerStatus& s : got) {
+    const nlohmann::json j = {{"server_id", s.server_id},
+                              {"version", s.version},
+                              {"model_id", s.model_id},
+                              {"uptime_s", s.uptime_s},
+                              {"episodes_active", s.episodes_active},
+                              {"episodes_waiting", s.episodes_waiting},
+                              {"queue_depth", s.queue_depth},
+                              {"workers", s.workers},
+                              {"load", s.load},
+                              {"rewards_ok", s.rewards_ok},
+                              {"rewards_error", s.rewards_error},
+                              {"rewards_dropped", s.rewards_dropped},
+                              {"cpu_s", s.cpu_s},
+                              {"rss_mb", s.rss_mb}};
+    if (json) {
+      std::cout << j.dump() << "\n";
+    } else {
+      std::printf(
+          "%s (%s, model %s): up %.0f s, %u episodes, queue %u, load %.2f, %llu rewards "
+          "ok, %llu errors, CPU %.1f s, RSS %.0f MB\n",
+          s.server_id.c_str(), s.version.c_str(), s.model_id.c_str(), s.uptime_s, s.episodes_active,
+          s.queue_depth, s.load, static_cast<unsigned long long>(s.rewards_ok),
+          static_cast<unsigned long long>(s.rewards_error), s.cpu_s, s.rss_mb);
+    }
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -105,11 +158,28 @@ int main(int argc, char** argv) {
   bench->add_option("--keystore", bench_options.keystore,
                     "DDS Security keystore: the server and the workers take its bench "
                     "enclave (docs/security.md)");
+  bench->add_option("--encoding", bench_options.encoding, "views as raw, png or jpeg")
+      ->check(CLI::IsMember({"raw", "png", "jpeg"}));
+  bench->add_option("--rate", bench_options.rate_hz,
+                    "open loop: steps per second per worker (0: lockstep)");
   bench->add_flag("--json", bench_json, "print JSON");
+  tevir::dds::DdsConfig status_dds;
+  double status_timeout_s = 5.0;
+  bool status_json = false;
+  CLI::App* status =
+      app.add_subcommand("status", "print a running server's heartbeat; exit 3 if none is heard");
+  status->add_option("--domain", status_dds.domain_id, "DDS domain id");
+  status->add_option("--tag", status_dds.tag, "DDS discovery tag (must match the server's)");
+  status->add_option("--interface", status_dds.interface, "network interface (default lo)");
+  status->add_option("--keystore", status_dds.keystore, "DDS Security keystore");
+  status->add_option("--enclave", status_dds.enclave, "this client's enclave in the keystore");
+  status->add_option("--timeout", status_timeout_s, "seconds to wait for a heartbeat");
+  status->add_flag("--json", status_json, "print JSON, one line per server heard");
   CLI11_PARSE(app, argc, argv);
 
   try {
     if (*score) return Score(score_file);
+    if (*status) return Status(status_dds, status_timeout_s, status_json);
     if (*bench) {
       spdlog::set_level(spdlog::level::warn);
       const nlohmann::json r = tevir::RunServerBench(bench_options);
@@ -117,13 +187,15 @@ int main(int argc, char** argv) {
         std::cout << r.dump() << "\n";
       } else {
         std::printf(
-            "%d workers, %.1f s: %.0f steps/s; reward latency p50 %.2f ms, p99 %.2f ms, max %.1f "
-            "ms; first step of an episode p50 %.1f ms; plan %.1f ms (%d plans); %d errors; RSS "
-            "%.0f MB\n",
+            "%d workers, %.1f s: %.0f steps/s; reward latency p50 %.2f ms, p99 %.2f ms, p99.9 "
+            "%.2f ms, max %.1f ms; first step of an episode p50 %.1f ms; plan %.1f ms (%d "
+            "plans); %d busy, %d errors; server %.2f cores, RSS %.0f MB\n",
             r["workers"].get<int>(), r["seconds"].get<double>(), r["steps_per_s"].get<double>(),
-            r["p50_ms"].get<double>(), r["p99_ms"].get<double>(), r["max_ms"].get<double>(),
-            r["first_step_p50_ms"].get<double>(), r["plan_ms"].get<double>(), r["plans"].get<int>(),
-            r["errors"].get<int>(), r["rss_mb"].get<double>());
+            r["p50_ms"].get<double>(), r["p99_ms"].get<double>(), r["p999_ms"].get<double>(),
+            r["max_ms"].get<double>(), r["first_step_p50_ms"].get<double>(),
+            r["plan_ms"].get<double>(), r["plans"].get<int>(), r["busy"].get<int>(),
+            r["errors"].get<int>(), r["server"]["cpu_cores"].get<double>(),
+            r["rss_mb"].get<double>());
       }
       return 0;
     }

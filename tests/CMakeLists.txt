@@ -218,6 +218,17 @@ target_compile_definitions(reward_client_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>")
 add_dependencies(reward_client_test tevir-server)
 
+# tevir-load and `tevir-server status` against a tevir-server process.
+tevir_test(load_test
+  SOURCES clients/load_test.cc
+  LIBS tevir_load
+  LABELS dds)
+target_compile_definitions(load_test PRIVATE
+  TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>"
+  TEVIR_LOAD_BIN="$<TARGET_FILE:tevir-load>"
+  TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(load_test tevir-server tevir-load)
+
 tevir_test(sim_client_test
   SOURCES clients/sim_client_test.cc
   LIBS tevir_clients tevir_sim

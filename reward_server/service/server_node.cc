@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "base/check.h"
+#include "base/process_stats.h"
 #include "idl/dds.h"
 #include "idl/dds_error.h"
 #include "reward_server/model/demo_plan_source.h"
@@ -233,6 +234,8 @@ struct ServerNode::Impl {
     st.rewards_ok = s.rewards_ok;
     st.rewards_error = s.rewards_error;
     st.rewards_dropped = rewards_dropped;
+    st.cpu_s = ProcessCpuSeconds();
+    st.rss_mb = ProcessResidentMb();
     try {
       status_writer.Write(st);
     } catch (const std::exception& e) {
