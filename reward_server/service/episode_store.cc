@@ -71,6 +71,19 @@ void EpisodeStore::Save(const EpisodeKey& key, const SavedEpisode& s) const {
   if (ec) spdlog::warn("episode {}: state not saved: {}", key.ToString(), ec.message());
 }
 
+bool EpisodeStore::Any() const {
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir_, ec)) {
+    if (entry.path().extension() == ".episode") return true;
+  }
+  return false;
+}
+
+bool EpisodeStore::Has(const EpisodeKey& key) const {
+  std::error_code ec;
+  return std::filesystem::exists(PathOf(key), ec);
+}
+
 std::optional<SavedEpisode> EpisodeStore::Load(const EpisodeKey& key) const {
   std::ifstream in(PathOf(key), std::ios::binary);
   if (!in) return std::nullopt;

@@ -31,6 +31,10 @@ class EpisodeStore {
   void Save(const EpisodeKey& key, const SavedEpisode& state) const;
   /// The saved state of `key`, if a readable file for exactly that key is there.
   std::optional<SavedEpisode> Load(const EpisodeKey& key) const;
+  /// Whether a state file for `key` is there (it need not be readable).
+  bool Has(const EpisodeKey& key) const;
+  /// Whether any episode's state file is there (the server was stopped with live episodes).
+  bool Any() const;
   void Remove(const EpisodeKey& key) const;
 
   const std::string& dir() const { return dir_; }

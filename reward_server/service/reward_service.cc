@@ -36,6 +36,7 @@ struct RewardService::Episode {
   // Guarded by RewardService::mutex_.
   bool has_task = false;
   bool has_observations = false;
+  bool saved = false;  // the state folder holds it: it waits restart_task_wait_s for its Task
   bool evicting = false;
   std::string end_reason;   // set when the episode is in ended_
   std::deque<Job> pending;  // observations that arrived before the Task
@@ -73,6 +74,8 @@ RewardService::RewardService(ServerConfig config, const ImageEncoder& encoder,
       clock_(std::move(clock)) {
   config_.Validate();
   if (!config_.state_dir.empty()) store_ = std::make_unique<EpisodeStore>(config_.state_dir);
+  start_ns_ = clock_();
+  restarted_ = store_ != nullptr && store_->Any();
   if (exploration_ == nullptr) {
     // No silent zero: β > 0 needs the exploration term.
     TEVIR_THROW_UNLESS(config_.defaults.params.beta == 0.0, "beta ", config_.defaults.params.beta,
@@ -254,6 +257,7 @@ void RewardService::OnObservation(msg::Observation observation) {
     }
     if (it == episodes_.end()) {
       it = episodes_.emplace(key, std::make_shared<Episode>(key, clock_())).first;
+      it->second->saved = store_ != nullptr && store_->Has(key);
     }
   }
   std::shared_ptr<Episode> episode = it->second;
@@ -622,6 +626,14 @@ void RewardService::EndEpisode(const std::shared_ptr<Episode>& episode, const st
   if (sinks_.episode_closed) sinks_.episode_closed(episode->key);
 }
 
+int64_t RewardService::TaskDeadline(const Episode& episode) const {
+  const double wait = episode.saved ? std::max(config_.task_wait_s, config_.restart_task_wait_s)
+                                    : config_.task_wait_s;
+  const int64_t deadline = episode.created_ns + Seconds(wait);
+  return restarted_ ? std::max(deadline, start_ns_ + Seconds(config_.restart_task_wait_s))
+                    : deadline;
+}
+
 void RewardService::Tick() {
   const int64_t now = clock_();
   std::vector<Job> expired;
@@ -629,7 +641,7 @@ void RewardService::Tick() {
     std::lock_guard<std::mutex> lock(mutex_);
     for (auto it = episodes_.begin(); it != episodes_.end();) {
       Episode& ep = *it->second;
-      if (!ep.has_task && now - ep.created_ns > Seconds(config_.task_wait_s)) {
+      if (!ep.has_task && now > TaskDeadline(ep)) {
         // No Task in time: answer what was held, forget the episode (a later Task restarts it).
         for (Job& job : ep.pending) expired.push_back(std::move(job));
         it = episodes_.erase(it);
@@ -650,7 +662,10 @@ void RewardService::Tick() {
     }
     Publish(Error(job.observation, msg::Status::kUnknownEpisode,
                   "unknown episode " + job.episode->key.ToString() + ": no Task arrived within " +
-                      std::to_string(config_.task_wait_s) + " s"));
+                      std::to_string(static_cast<double>(TaskDeadline(*job.episode) -
+                                                         job.episode->created_ns) *
+                                     1e-9) +
+                      " s"));
   }
 }
 

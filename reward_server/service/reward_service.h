@@ -115,6 +115,10 @@ class RewardService {
     int64_t busy_ns = 0;
   };
 
+  // Until when the observations of `episode` wait for its Task: task_wait_s after the first
+  // arrived (restart_task_wait_s for an episode the state folder holds), and after a restart
+  // at least until restart_task_wait_s after the start.
+  int64_t TaskDeadline(const Episode& episode) const;
   void WorkerLoop(Worker* worker);
   void PlanLoop();
   // Processes one job on the episode's worker; a job that must wait for the plan is parked
@@ -148,6 +152,8 @@ class RewardService {
   std::unique_ptr<EpisodeStore> store_;  // null without state_dir
   Sinks sinks_;
   Clock clock_;
+  int64_t start_ns_ = 0;
+  bool restarted_ = false;  // the state folder held episodes at start
 
   std::mutex mutex_;  // guards episodes_, ended_, ended_order_, refused_, unknown_tasks_
   std::unordered_map<EpisodeKey, std::shared_ptr<Episode>, EpisodeKeyHash> episodes_;

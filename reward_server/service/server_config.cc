@@ -100,6 +100,8 @@ void ServerConfig::Validate() const {
   TEVIR_THROW_UNLESS(max_queue_per_worker >= 1, "max_queue_per_worker must be >= 1");
   TEVIR_THROW_UNLESS(max_pending_per_episode >= 1, "max_pending_per_episode must be >= 1");
   TEVIR_THROW_UNLESS(std::isfinite(task_wait_s) && task_wait_s > 0, "task_wait_s must be > 0");
+  TEVIR_THROW_UNLESS(std::isfinite(restart_task_wait_s) && restart_task_wait_s > 0,
+                     "restart_task_wait_s must be > 0");
   TEVIR_THROW_UNLESS(std::isfinite(idle_timeout_s) && idle_timeout_s > 0,
                      "idle_timeout_s must be > 0");
   TEVIR_THROW_UNLESS(std::isfinite(heartbeat_s) && heartbeat_s > 0, "heartbeat_s must be > 0");
@@ -223,12 +225,14 @@ ServerConfig LoadServerConfig(const std::string& path) {
       CheckYamlKeys(
           limits,
           {"max_episodes", "max_queue_per_worker", "max_pending_per_episode", "task_wait_s",
+           "restart_task_wait_s",
            "idle_timeout_s", "max_image_bytes", "ended_memory", "max_name_bytes", "max_text_bytes"},
           "limits");
       ReadYaml(limits, "max_episodes", &c.max_episodes, "limits");
       ReadYaml(limits, "max_queue_per_worker", &c.max_queue_per_worker, "limits");
       ReadYaml(limits, "max_pending_per_episode", &c.max_pending_per_episode, "limits");
       ReadYaml(limits, "task_wait_s", &c.task_wait_s, "limits");
+      ReadYaml(limits, "restart_task_wait_s", &c.restart_task_wait_s, "limits");
       ReadYaml(limits, "idle_timeout_s", &c.idle_timeout_s, "limits");
       ReadYaml(limits, "max_image_bytes", &c.max_image_bytes, "limits");
       ReadYaml(limits, "ended_memory", &c.ended_memory, "limits");

@@ -75,6 +75,11 @@ struct ServerConfig {
   int max_queue_per_worker = 1024;
   int max_pending_per_episode = 64;
   double task_wait_s = 2.0;
+  /// After a restart (a state folder that holds episodes at start), observations wait for
+  /// their Tasks until this long after the start, and those of an episode the folder holds
+  /// this long from their arrival: the restarted server gets the durable Tasks only once each
+  /// Task writer has rediscovered it (with security after a handshake), every peer at once.
+  double restart_task_wait_s = 30.0;
   double idle_timeout_s = 60.0;
   size_t max_image_bytes = 1 << 20;
   int ended_memory = 4096;  ///< ended episodes remembered (their keys), to answer late observations

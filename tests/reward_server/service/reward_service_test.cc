@@ -14,6 +14,7 @@
 #include "clients/synthetic_scene.h"
 #include "reward_server/core/episode_reward.h"
 #include "reward_server/model/demo_plan_source.h"
+#include "reward_server/service/episode_store.h"
 
 namespace tevir {
 namespace {
@@ -188,6 +189,61 @@ TEST_F(RewardServiceTest, UnknownEpisodeAfterTaskWait) {
   rewards = Rewards();
   ASSERT_EQ(rewards.size(), 3u);
   EXPECT_EQ(rewards[2].status, Status::kOk);
+}
+
+// After a restart (the state folder holds episodes at start) observations wait for their Tasks
+// until restart_task_wait_s after the start, since the durable Tasks reach a restarted server
+// only once their writers have rediscovered it; later, an episode the folder holds still waits
+// restart_task_wait_s, any other task_wait_s. A server whose folder is empty is no restart.
+TEST_F(RewardServiceTest, AfterARestartObservationsWaitLongerForTheirTasks) {
+  const fs::path state =
+      fs::temp_directory_path() / ("tevir_service_state_" + std::to_string(::getpid()));
+  fs::remove_all(state);
+  config_.state_dir = state.string();
+  config_.restart_task_wait_s = 20.0;
+  Start();  // an empty folder: a first start
+  service_->OnObservation(MakeObs("env", 5, 0));
+  Advance(2.5);
+  service_->Tick();
+  ASSERT_EQ(Rewards().size(), 1u);
+  service_.reset();
+  rewards_.clear();
+
+  EpisodeStore(state.string()).Save(EpisodeKey{"env", 7}, SavedEpisode{});
+  EpisodeStore(state.string()).Save(EpisodeKey{"env", 10}, SavedEpisode{});
+  Start();  // a restart: the folder holds episodes
+  service_->OnObservation(MakeObs("env", 7, 0));  // held before the restart
+  service_->OnObservation(MakeObs("env", 8, 0));  // not
+  Advance(2.5);
+  service_->Tick();
+  EXPECT_TRUE(Rewards().empty()) << "answered within the restart's wait";
+  Advance(17.0);  // 19.5 s after the start
+  service_->Tick();
+  EXPECT_TRUE(Rewards().empty());
+  Advance(1.0);  // 20.5 s
+  service_->Tick();
+  auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 2u);
+  for (const msg::Reward& r : rewards) {
+    EXPECT_EQ(r.status, Status::kUnknownEpisode);
+    EXPECT_NE(r.message.find("within 20"), std::string::npos) << r.message;
+  }
+  // After the restart's window: the usual wait, and the longer one for a held episode.
+  service_->OnObservation(MakeObs("env", 9, 0));
+  service_->OnObservation(MakeObs("env", 10, 0));
+  Advance(2.5);
+  service_->Tick();
+  rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 3u);
+  EXPECT_EQ(rewards[2].episode, 9u);
+  Advance(18.0);
+  service_->Tick();
+  rewards = Rewards();
+  ASSERT_EQ(rewards.size(), 4u);
+  EXPECT_EQ(rewards[3].episode, 10u);
+  EXPECT_EQ(rewards[3].status, Status::kUnknownEpisode);
+  service_.reset();
+  fs::remove_all(state);
 }
 
 // Repeated and out-of-order steps are refused; the episode goes on afterwards.
