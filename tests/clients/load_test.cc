@@ -19,6 +19,7 @@
 #include "clients/load/load_generator.h"
 #include "idl/dds.h"
 #include "tests/support/child_process.h"
+#include "tests/support/run_command.h"
 
 namespace tevir::clients {
 namespace {
@@ -26,22 +27,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct Result {
-  int exit_code = -1;
-  std::string out;
-};
-
-Result RunCommand(const std::string& command) {
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buffer{};
-  size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using testing::RunCommand;
+using Result = testing::CommandResult;
 
 // The shipped config with `limits_yaml` lines added under limits:, its bundle made absolute.
 std::string WriteConfig(const fs::path& dir, const std::string& limits_yaml) {
