@@ -14,7 +14,8 @@ target_link_libraries(tevir_service
 tevir_warnings(tevir_service)
 
 # The learned encoder and plan source for the server (links libtorch; tevir_service does not).
-add_library(tevir_server_models STATIC service/rnd_bank.cc service/server_bench.cc service/server_models.cc)
+add_library(tevir_server_models STATIC service/rnd_bank.cc service/server_bench.cc service/server_models.cc
+  service/step_bench.cc)
 target_link_libraries(tevir_server_models PUBLIC tevir_service tevir_torch_model
   PRIVATE spdlog::spdlog)
 tevir_warnings(tevir_server_models)

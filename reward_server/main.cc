@@ -163,6 +163,17 @@ int main(int argc, char** argv) {
   bench->add_option("--rate", bench_options.rate_hz,
                     "open loop: steps per second per worker (0: lockstep)");
   bench->add_flag("--json", bench_json, "print JSON");
+  tevir::StepBenchOptions step_options;
+  bool step_json = false;
+  CLI::App* bench_step = app.add_subcommand(
+      "bench-step", "the CPU cost of one rewarded step, split, against this thread's GEMM rate");
+  bench_step->add_option("-c,--config", step_options.config_path, "server config")
+      ->check(CLI::ExistingFile);
+  bench_step->add_option("--encoding", step_options.encoding, "views as raw or png")
+      ->check(CLI::IsMember({"raw", "png"}));
+  bench_step->add_option("--batch", step_options.batch, "observations encoded together");
+  bench_step->add_option("--runs", step_options.runs, "timed observations per measurement");
+  bench_step->add_flag("--json", step_json, "print JSON");
   tevir::dds::DdsConfig status_dds;
   double status_timeout_s = 5.0;
   bool status_json = false;
@@ -180,6 +191,32 @@ int main(int argc, char** argv) {
   try {
     if (*score) return Score(score_file);
     if (*status) return Status(status_dds, status_timeout_s, status_json);
+    if (*bench_step) {
+      spdlog::set_level(spdlog::level::warn);
+      const nlohmann::json r = tevir::RunStepBench(step_options);
+      if (step_json) {
+        std::cout << r.dump() << "\n";
+        return 0;
+      }
+      std::printf(
+          "one step, %s views, %d torch thread(s): decode %.0f us, encode %.0f us alone / %.0f "
+          "us in batches of %d, reward %.0f us: %.0f us (%.0f us batched)\n",
+          r["encoding"].get<std::string>().c_str(), r["torch_threads"].get<int>(),
+          r["decode_us"].get<double>(), r["encode_us"].get<double>(),
+          r["encode_batched_us"].get<double>(), r["batch"].get<int>(), r["reward_us"].get<double>(),
+          r["step_us"].get<double>(), r["step_batched_us"].get<double>());
+      if (r.contains("encoder_mflop")) {
+        std::printf(
+            "encoder: %.1f MFLOP per step, %.1f GFLOP/s alone, %.1f batched; GEMM on this "
+            "thread: %.1f GFLOP/s (1024^3), %.1f (the largest conv's im2col shape); decoder "
+            "%.1f MFLOP per image\n",
+            r["encoder_mflop"].get<double>(), r["encoder_gflops_alone"].get<double>(),
+            r["encoder_gflops"].get<double>(), r["gemm_gflops"]["square_1024"].get<double>(),
+            r["gemm_gflops"]["conv_shaped"].get<double>(),
+            r["decoder_mflop_per_image"].get<double>());
+      }
+      return 0;
+    }
     if (*bench) {
       spdlog::set_level(spdlog::level::warn);
       const nlohmann::json r = tevir::RunServerBench(bench_options);

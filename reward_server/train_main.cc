@@ -5,7 +5,7 @@
 //       resumable: rerun the same command after an interruption.
 //   tevir-train eval --bundle DIR --out DIR [--first-seed 1000] [--episodes 10] [--tasks ...]
 //       generated key frames against the real expert's on held-out seeds and paraphrases.
-//   tevir-train bench --bundle DIR [--runs 20] [--json]
+//   tevir-train bench --bundle DIR [--runs 20] [--batch 1] [--ddim-steps N] [--json]
 //       plan generation time (encode the first observation, sample, decode).
 //   tevir-train calibrate --bundle DIR --out DIR [--first-seed 0] [--episodes 10] [--data D]
 //       suggests θ per task for the bundle's plans from expert episodes (a server `tasks:` block).
@@ -80,13 +80,18 @@ int main(int argc, char** argv) {
   eval->add_option("--data", eo.data_dir, "an existing dataset of the held-out seeds");
   eval->add_option("--paraphrases", eo.paraphrases, "instructions file");
   eval->add_flag("--paper-text", train_text, "condition on the paper's instruction instead");
+  eval->add_option("--ddim-steps", eo.ddim_steps, "sampler steps (default: the bundle's)");
+  eval->add_option("--noise-seed-offset", eo.noise_seed_offset,
+                   "added to each episode's noise seed (another draw of the plans)");
 
   auto* bench = app.add_subcommand("bench", "time plan generation");
-  std::string bench_bundle;
-  int runs = 20;
+  tevir::PlanBenchOptions bo;
   bool json = false;
-  bench->add_option("--bundle", bench_bundle, "bundle folder")->required();
-  bench->add_option("--runs", runs, "timed plans");
+  bench->add_option("--bundle", bo.bundle_dir, "bundle folder")->required();
+  bench->add_option("--runs", bo.runs, "timed batches");
+  bench->add_option("--batch", bo.batch, "plans made together (episodes waiting at once)");
+  bench->add_option("--ddim-steps", bo.ddim_steps, "sampler steps (default: the bundle's)");
+  bench->add_option("--guidance", bo.guidance, "guidance weight (default: the bundle's)");
   bench->add_flag("--json", json, "print JSON");
 
   auto* cal = app.add_subcommand("calibrate", "suggest θ per task from expert episodes");
@@ -142,16 +147,19 @@ int main(int argc, char** argv) {
                 << "/tasks.yaml\n";
       return 0;
     }
-    const nlohmann::json r = tevir::BenchmarkPlan(bench_bundle, runs);
+    const nlohmann::json r = tevir::BenchmarkPlan(bo);
     if (json) {
       std::cout << r.dump() << "\n";
     } else {
       std::printf(
-          "plan generation (%s, %d runs, DDIM %d steps, guidance %.1f):\n"
-          "  encode %.1f ms, sample %.1f ms, decode %.1f ms: %.1f ms per plan (max %.1f)\n",
-          bench_bundle.c_str(), runs, r["ddim_steps"].get<int>(), r["guidance"].get<double>(),
-          r["encode_ms"].get<double>(), r["sample_ms"].get<double>(), r["decode_ms"].get<double>(),
-          r["plan_ms"].get<double>(), r["plan_ms_max"].get<double>());
+          "plan generation (%s, %d runs of %d plans, DDIM %d steps, guidance %.1f):\n"
+          "  per batch: encode %.1f ms, sample %.1f ms, decode %.1f ms: %.1f ms (max %.1f)\n"
+          "  per plan: %.1f ms, %.2f plans/s\n",
+          bo.bundle_dir.c_str(), bo.runs, bo.batch, r["ddim_steps"].get<int>(),
+          r["guidance"].get<double>(), r["encode_ms"].get<double>(), r["sample_ms"].get<double>(),
+          r["decode_ms"].get<double>(), r["batch_ms"].get<double>(),
+          r["batch_ms_max"].get<double>(), r["plan_ms"].get<double>(),
+          r["plans_per_s"].get<double>());
     }
     return 0;
   } catch (const std::exception& e) {

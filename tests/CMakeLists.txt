@@ -62,6 +62,7 @@ tevir_test(clients_test
 
 tevir_test(service_test
   SOURCES
+    reward_server/service/batching_test.cc
     reward_server/service/observation_decoder_test.cc
     reward_server/service/reward_service_test.cc
     reward_server/service/score_test.cc

@@ -12,7 +12,8 @@ encoder: {kind: vq}
 plan_source:
   kind: diffusion
   horizon: 8
-  ddim_steps: 20       # the bundle's default
+  ddim_steps: 5        # the bundle's manifest says 20; 5 plans as well in a quarter of the
+                       # time (docs/model.md, "Sampler steps")
 workers: 2
 limits:
   max_episodes: 256

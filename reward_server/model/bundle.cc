@@ -299,13 +299,44 @@ MultiViewLatent ModelBundle::EncodeViews(const std::vector<const RgbImage*>& vie
 }
 
 std::vector<RgbImage> ModelBundle::DecodeViews(const MultiViewLatent& latent) const {
-  MultiViewLatent raw = latent;
-  for (Eigen::VectorXf& v : raw) {
-    TEVIR_THROW_UNLESS(v.size() == latent_dim(), "a latent has ", v.size(), " values, expected ",
-                       latent_dim());
-    Destandardise(v);
+  return std::move(DecodeFrames({latent}).front());
+}
+
+std::vector<std::vector<RgbImage>> ModelBundle::DecodeFrames(
+    const std::vector<MultiViewLatent>& frames) const {
+  MultiViewLatent raw;
+  for (const MultiViewLatent& frame : frames) {
+    for (const Eigen::VectorXf& v : frame) {
+      TEVIR_THROW_UNLESS(v.size() == latent_dim(), "a latent has ", v.size(), " values, expected ",
+                         latent_dim());
+      raw.push_back(v);
+      Destandardise(raw.back());
+    }
   }
-  return encoder_->Decode(encoder_->Snap(raw));
+  if (raw.empty()) return std::vector<std::vector<RgbImage>>(frames.size());
+  std::vector<RgbImage> images = encoder_->Decode(encoder_->Snap(raw));
+  std::vector<std::vector<RgbImage>> out;
+  size_t next = 0;
+  for (const MultiViewLatent& frame : frames) {
+    std::vector<RgbImage> views;
+    for (size_t v = 0; v < frame.size(); ++v) views.push_back(std::move(images[next++]));
+    out.push_back(std::move(views));
+  }
+  return out;
+}
+
+std::vector<float> ModelBundle::EmbedText(const std::string& text) const {
+  {
+    std::lock_guard<std::mutex> lock(text_cache_->mutex);
+    auto it = text_cache_->embeddings.find(text);
+    if (it != text_cache_->embeddings.end()) return it->second;
+  }
+  std::vector<float> embedding = text_->Embed(text);
+  std::lock_guard<std::mutex> lock(text_cache_->mutex);
+  // Bounded: a client that sends a new instruction per episode empties it now and then.
+  if (text_cache_->embeddings.size() >= kTextCacheSize) text_cache_->embeddings.clear();
+  text_cache_->embeddings.emplace(text, embedding);
+  return embedding;
 }
 
 SampleOptions ModelBundle::default_sampling() const {
@@ -318,40 +349,67 @@ SampleOptions ModelBundle::default_sampling() const {
 std::vector<MultiViewLatent> ModelBundle::GeneratePlan(const MultiViewLatent& first,
                                                        const std::string& text,
                                                        const SampleOptions& options) const {
-  TEVIR_THROW_UNLESS(first.size() == views_.size(), "the first frame has ", first.size(),
-                     " views, the bundle takes ", views_.size());
-  std::vector<float> flat;
-  flat.reserve(views_.size() * static_cast<size_t>(latent_dim()));
-  for (const Eigen::VectorXf& v : first) {
-    TEVIR_THROW_UNLESS(v.size() == latent_dim(), "a first-frame latent has ", v.size(),
-                       " values, expected ", latent_dim());
-    flat.insert(flat.end(), v.data(), v.data() + v.size());
+  return std::move(GeneratePlans({&first}, {text}, {options.seed}, options).front());
+}
+
+std::vector<std::vector<MultiViewLatent>> ModelBundle::GeneratePlans(
+    const std::vector<const MultiViewLatent*>& firsts, const std::vector<std::string>& texts,
+    const std::vector<uint64_t>& seeds, const SampleOptions& options) const {
+  TEVIR_THROW_UNLESS(texts.size() == firsts.size(), "plans for ", firsts.size(),
+                     " first frames with ", texts.size(), " instructions");
+  std::vector<std::vector<float>> flats, embeddings;
+  for (const MultiViewLatent* first : firsts) {
+    TEVIR_THROW_UNLESS(first != nullptr, "a plan needs its first latent");
+    TEVIR_THROW_UNLESS(first->size() == views_.size(), "the first frame has ", first->size(),
+                       " views, the bundle takes ", views_.size());
+    std::vector<float> flat;
+    flat.reserve(views_.size() * static_cast<size_t>(latent_dim()));
+    for (const Eigen::VectorXf& v : *first) {
+      TEVIR_THROW_UNLESS(v.size() == latent_dim(), "a first-frame latent has ", v.size(),
+                         " values, expected ", latent_dim());
+      flat.insert(flat.end(), v.data(), v.data() + v.size());
+    }
+    flats.push_back(std::move(flat));
   }
-  const std::vector<float> video = video_->Sample(flat, EmbedText(text), options);
+  for (const std::string& text : texts) embeddings.push_back(EmbedText(text));
+  std::vector<const std::vector<float>*> first_ptrs, text_ptrs;
+  for (size_t i = 0; i < flats.size(); ++i) {
+    first_ptrs.push_back(&flats[i]);
+    text_ptrs.push_back(&embeddings[i]);
+  }
+  const std::vector<std::vector<float>> videos =
+      video_->SampleBatch(first_ptrs, text_ptrs, seeds, options);
   // Every generated cell is snapped to its nearest codebook vector: plan frames then live in
   // the same discrete set as encoded observations, and small sampling noise disappears.
   MultiViewLatent raw;
-  const size_t frame = flat.size();
-  for (int h = 1; h < horizon(); ++h) {
-    for (size_t v = 0; v < views_.size(); ++v) {
-      const float* p = video.data() + (h - 1) * frame + v * static_cast<size_t>(latent_dim());
-      Eigen::VectorXf z = Eigen::Map<const Eigen::VectorXf>(p, latent_dim());
-      Destandardise(z);
-      raw.push_back(std::move(z));
+  const size_t frame = views_.size() * static_cast<size_t>(latent_dim());
+  for (const std::vector<float>& video : videos) {
+    for (int h = 1; h < horizon(); ++h) {
+      for (size_t v = 0; v < views_.size(); ++v) {
+        const float* p = video.data() + (h - 1) * frame + v * static_cast<size_t>(latent_dim());
+        Eigen::VectorXf z = Eigen::Map<const Eigen::VectorXf>(p, latent_dim());
+        Destandardise(z);
+        raw.push_back(std::move(z));
+      }
     }
   }
   const MultiViewLatent snapped = encoder_->Snap(raw);
-  std::vector<MultiViewLatent> plan{first};
-  for (int h = 1; h < horizon(); ++h) {
-    MultiViewLatent z;
-    for (size_t v = 0; v < views_.size(); ++v) {
-      Eigen::VectorXf s = snapped[(h - 1) * views_.size() + v];
-      Standardise(s);
-      z.push_back(std::move(s));
+  std::vector<std::vector<MultiViewLatent>> plans;
+  size_t next = 0;
+  for (const MultiViewLatent* first : firsts) {
+    std::vector<MultiViewLatent> plan{*first};
+    for (int h = 1; h < horizon(); ++h) {
+      MultiViewLatent z;
+      for (size_t v = 0; v < views_.size(); ++v) {
+        Eigen::VectorXf s = snapped[next++];
+        Standardise(s);
+        z.push_back(std::move(s));
+      }
+      plan.push_back(std::move(z));
     }
-    plan.push_back(std::move(z));
+    plans.push_back(std::move(plan));
   }
-  return plan;
+  return plans;
 }
 
 std::vector<std::string> ModelBundle::task_names() const {
@@ -376,6 +434,24 @@ MultiViewLatent BundleImageEncoder::EncodeViews(const std::vector<const RgbImage
   return bundle_->EncodeViews(views);
 }
 
+std::vector<MultiViewLatent> BundleImageEncoder::EncodeBatch(
+    const std::vector<std::vector<const RgbImage*>>& observations) const {
+  // The encoder treats each image alone, so one pass over all views gives each observation's
+  // latents as EncodeViews would.
+  std::vector<const RgbImage*> all;
+  for (const auto& views : observations) all.insert(all.end(), views.begin(), views.end());
+  std::vector<MultiViewLatent> out;
+  if (all.empty()) return std::vector<MultiViewLatent>(observations.size());
+  MultiViewLatent z = bundle_->EncodeViews(all);
+  size_t next = 0;
+  for (const auto& views : observations) {
+    MultiViewLatent one;
+    for (size_t v = 0; v < views.size(); ++v) one.push_back(std::move(z[next++]));
+    out.push_back(std::move(one));
+  }
+  return out;
+}
+
 DiffusionPlanSource::DiffusionPlanSource(std::shared_ptr<const ModelBundle> bundle,
                                          SampleOptions options)
     : bundle_(std::move(bundle)), options_(options) {
@@ -383,20 +459,42 @@ DiffusionPlanSource::DiffusionPlanSource(std::shared_ptr<const ModelBundle> bund
 }
 
 PlanFrames DiffusionPlanSource::MakePlan(const PlanRequest& request) const {
-  TEVIR_THROW_UNLESS(request.first_latent != nullptr, "a diffusion plan needs the first latent");
-  SampleOptions options = options_;
-  options.seed = request.seed;
-  PlanFrames plan;
-  plan.latents = bundle_->GeneratePlan(*request.first_latent, request.text, options);
-  for (size_t h = 0; h < plan.latents.size(); ++h) {
-    if (h == 0 && request.first_images != nullptr) {
-      plan.images.push_back(*request.first_images);
-    } else {
-      plan.images.push_back(bundle_->DecodeViews(plan.latents[h]));
-    }
+  return std::move(MakePlans({request}).front());
+}
+
+std::vector<PlanFrames> DiffusionPlanSource::MakePlans(
+    const std::vector<PlanRequest>& requests) const {
+  std::vector<const MultiViewLatent*> firsts;
+  std::vector<std::string> texts;
+  std::vector<uint64_t> seeds;
+  for (const PlanRequest& r : requests) {
+    TEVIR_THROW_UNLESS(r.first_latent != nullptr, "a diffusion plan needs the first latent");
+    firsts.push_back(r.first_latent);
+    texts.push_back(r.text);
+    seeds.push_back(r.seed);
   }
-  plan.model_id = bundle_->id();
-  return plan;
+  const std::vector<std::vector<MultiViewLatent>> latents =
+      bundle_->GeneratePlans(firsts, texts, seeds, options_);
+  std::vector<PlanFrames> plans;
+  for (size_t i = 0; i < requests.size(); ++i) {
+    PlanFrames plan;
+    plan.latents = latents[i];
+    plan.model_id = bundle_->id();
+    if (requests[i].with_images) AddImages(requests[i], &plan);
+    plans.push_back(std::move(plan));
+  }
+  return plans;
+}
+
+void DiffusionPlanSource::AddImages(const PlanRequest& request, PlanFrames* plan) const {
+  TEVIR_THROW_UNLESS(plan != nullptr, "AddImages needs a plan");
+  if (!plan->images.empty()) return;
+  // Frame 0 is the observation itself when its images came with the request.
+  const bool first_given = request.first_images != nullptr;
+  const std::vector<MultiViewLatent> to_decode(plan->latents.begin() + (first_given ? 1 : 0),
+                                               plan->latents.end());
+  if (first_given) plan->images.push_back(*request.first_images);
+  for (auto& frame : bundle_->DecodeFrames(to_decode)) plan->images.push_back(std::move(frame));
 }
 
 }  // namespace tevir

@@ -1,8 +1,11 @@
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -58,13 +61,23 @@ class ModelBundle {
   MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views) const;
   /// Images of one frame's latents (per view), snapped to the codebook first.
   std::vector<RgbImage> DecodeViews(const MultiViewLatent& latent) const;
-  /// The text embedding of an instruction.
-  std::vector<float> EmbedText(const std::string& text) const { return text_->Embed(text); }
+  /// DecodeViews of several frames in one pass of the decoder: images[f][v].
+  std::vector<std::vector<RgbImage>> DecodeFrames(const std::vector<MultiViewLatent>& frames) const;
+  /// The text embedding of an instruction. Embeddings are kept per instruction (at most
+  /// kTextCacheSize of them), since an instruction comes back with every episode of its task.
+  std::vector<float> EmbedText(const std::string& text) const;
+  static constexpr size_t kTextCacheSize = 4096;
   /// H frames: the first frame's latent, then H−1 generated ones, each cell snapped to its
   /// nearest codebook vector (so plan frames are latents an observation can have). Throws
   /// InvalidArgument for a first latent of the wrong shape.
   std::vector<MultiViewLatent> GeneratePlan(const MultiViewLatent& first, const std::string& text,
                                             const SampleOptions& options) const;
+  /// GeneratePlan for several episodes at once: one pass of the video model per DDIM step for
+  /// the whole batch. Plan i is GeneratePlan(*firsts[i], texts[i], options with seeds[i]), up
+  /// to floating-point rounding before the codebook snap.
+  std::vector<std::vector<MultiViewLatent>> GeneratePlans(
+      const std::vector<const MultiViewLatent*>& firsts, const std::vector<std::string>& texts,
+      const std::vector<uint64_t>& seeds, const SampleOptions& options) const;
   /// The sampler settings the manifest recommends (its "sampler" section).
   SampleOptions default_sampling() const;
   /// The task's mean expert key frames over the training data (a baseline), or nullptr.
@@ -92,6 +105,12 @@ class ModelBundle {
   std::vector<std::string> text_classes_;
   std::shared_ptr<const VideoDiffusion> video_;
   std::map<std::string, std::vector<MultiViewLatent>> mean_expert_;
+  // Text embeddings by instruction (EmbedText); behind a pointer so the bundle stays movable.
+  struct TextCache {
+    std::mutex mutex;
+    std::unordered_map<std::string, std::vector<float>> embeddings;
+  };
+  std::unique_ptr<TextCache> text_cache_ = std::make_unique<TextCache>();
 };
 
 /// The server's "vq" encoder: the bundle's standardised latents.
@@ -104,6 +123,9 @@ class BundleImageEncoder final : public ImageEncoder {
   int latent_dim() const override { return bundle_->latent_dim(); }
   Eigen::VectorXf Encode(const RgbImage& image) const override;
   MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views) const override;
+  /// Every view of every observation in one pass of the encoder.
+  std::vector<MultiViewLatent> EncodeBatch(
+      const std::vector<std::vector<const RgbImage*>>& observations) const override;
 
  private:
   std::shared_ptr<const ModelBundle> bundle_;
@@ -118,6 +140,12 @@ class DiffusionPlanSource final : public PlanSource {
   /// Needs request.first_latent (from a BundleImageEncoder); the request's seed replaces
   /// options.seed.
   PlanFrames MakePlan(const PlanRequest& request) const override;
+  /// The plans of several requests in one batch of the video model, and their frames decoded
+  /// in one pass of the decoder per plan.
+  std::vector<PlanFrames> MakePlans(const std::vector<PlanRequest>& requests) const override;
+  /// Decodes the plan's frames (with_images false leaves them to this; decoding costs about
+  /// as much as sampling, and the reward needs only the latents).
+  void AddImages(const PlanRequest& request, PlanFrames* plan) const override;
 
  private:
   std::shared_ptr<const ModelBundle> bundle_;

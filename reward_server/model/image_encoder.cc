@@ -13,6 +13,14 @@ MultiViewLatent ImageEncoder::EncodeViews(const std::vector<const RgbImage*>& vi
   return out;
 }
 
+std::vector<MultiViewLatent> ImageEncoder::EncodeBatch(
+    const std::vector<std::vector<const RgbImage*>>& observations) const {
+  std::vector<MultiViewLatent> out;
+  out.reserve(observations.size());
+  for (const auto& views : observations) out.push_back(EncodeViews(views));
+  return out;
+}
+
 PixelEncoder::PixelEncoder(int input_width, int input_height, int side)
     : input_width_(input_width), input_height_(input_height), side_(side) {
   TEVIR_THROW_UNLESS(input_width > 0 && input_height > 0,

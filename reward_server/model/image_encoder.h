@@ -30,6 +30,10 @@ class ImageEncoder {
   /// Encodes the views of one observation, in order. The default encodes them one by one;
   /// a batched model overrides it.
   virtual MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views) const;
+  /// EncodeViews of several observations (micro-batching across episodes). The default
+  /// encodes them one by one; a batched model runs all their views in one pass.
+  virtual std::vector<MultiViewLatent> EncodeBatch(
+      const std::vector<std::vector<const RgbImage*>>& observations) const;
 };
 
 /// The non-learned encoder: the image resized (area averaging) to side x side pixels, scaled

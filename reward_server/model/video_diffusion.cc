@@ -327,26 +327,53 @@ double VideoDiffusion::Loss(const VideoBatch& batch, uint64_t seed) const {
 std::vector<float> VideoDiffusion::Sample(const std::vector<float>& first,
                                           const std::vector<float>& text,
                                           const SampleOptions& options) const {
+  return std::move(SampleBatch({&first}, {&text}, {options.seed}, options).front());
+}
+
+std::vector<std::vector<float>> VideoDiffusion::SampleBatch(
+    const std::vector<const std::vector<float>*>& firsts,
+    const std::vector<const std::vector<float>*>& texts, const std::vector<uint64_t>& seeds,
+    const SampleOptions& options) const {
   const VideoUnetConfig& u = unet_;
-  TEVIR_THROW_UNLESS(first.size() == static_cast<size_t>(u.frame_size()),
-                     "first frame: ", first.size(), " floats, expected ", u.frame_size());
-  TEVIR_THROW_UNLESS(text.size() == static_cast<size_t>(u.text_dim),
-                     "text embedding: ", text.size(), " floats, expected ", u.text_dim);
+  TEVIR_THROW_UNLESS(!firsts.empty(), "a batch needs at least one video");
+  TEVIR_THROW_UNLESS(texts.size() == firsts.size() && seeds.size() == firsts.size(), "a batch of ",
+                     firsts.size(), " first frames has ", texts.size(), " text embeddings and ",
+                     seeds.size(), " seeds");
+  for (size_t i = 0; i < firsts.size(); ++i) {
+    TEVIR_THROW_UNLESS(firsts[i] != nullptr && texts[i] != nullptr, "video ", i,
+                       ": no first frame or text");
+    TEVIR_THROW_UNLESS(firsts[i]->size() == static_cast<size_t>(u.frame_size()),
+                       "first frame: ", firsts[i]->size(), " floats, expected ", u.frame_size());
+    TEVIR_THROW_UNLESS(texts[i]->size() == static_cast<size_t>(u.text_dim),
+                       "text embedding: ", texts[i]->size(), " floats, expected ", u.text_dim);
+  }
   TEVIR_THROW_UNLESS(options.ddim_steps >= 1 && options.ddim_steps <= diffusion_.train_timesteps,
                      "ddim_steps must be in [1, ", diffusion_.train_timesteps, "], got ",
                      options.ddim_steps);
   TEVIR_THROW_UNLESS(std::isfinite(options.guidance) && options.guidance >= 0,
                      "guidance must be finite and >= 0");
   torch::NoGradGuard no_grad;
-  auto gen = at::detail::createCPUGenerator(options.seed);
-  auto cond = ToNet(FromVector(first, {1, 1, u.frame_size()}), u).expand({1, -1, u.frames, -1, -1});
-  auto text_t = FromVector(text, {1, u.text_dim});
+  const int64_t b = static_cast<int64_t>(firsts.size());
+  std::vector<torch::Tensor> conds, text_rows, noises;
+  for (int64_t i = 0; i < b; ++i) {
+    conds.push_back(ToNet(FromVector(*firsts[i], {1, 1, u.frame_size()}), u));
+    text_rows.push_back(FromVector(*texts[i], {1, u.text_dim}));
+    // Each video's noise comes from its own generator, so a video does not depend on the
+    // others in its batch: the same seed gives the same video alone or batched.
+    auto gen = at::detail::createCPUGenerator(seeds[i]);
+    noises.push_back(
+        torch::randn({1, u.frame_channels(), u.frames, u.grid, u.grid}, gen, torch::kFloat32));
+  }
+  const auto first = torch::cat(conds, 0);  // B×(V·D)×1×g×g
+  auto cond = first.expand({b, -1, u.frames, -1, -1});
+  auto text_t = torch::cat(text_rows, 0);
+  auto x = torch::cat(noises, 0);
   const bool guided = options.guidance != 1.0;
   if (guided) {
+    // Rows 0..B−1 are conditioned on the text, rows B..2B−1 on the null text.
     cond = torch::cat({cond, cond}, 0);
     text_t = torch::cat({text_t, torch::zeros_like(text_t)}, 0);
   }
-  auto x = torch::randn({1, u.frame_channels(), u.frames, u.grid, u.grid}, gen, torch::kFloat32);
   const auto& alpha_bar = impl_->alpha_bar;
   const int n = options.ddim_steps, big_t = diffusion_.train_timesteps;
   for (int i = 0; i < n; ++i) {
@@ -374,8 +401,14 @@ std::vector<float> VideoDiffusion::Sample(const std::vector<float>& first,
     x = std::sqrt(ab_prev) * x0 + std::sqrt(1 - ab_prev) * eps;
   }
   // x is the change from the first frame: the static scene costs the model nothing.
-  auto out = FromNet(x + cond.slice(0, 0, 1), u);
-  return std::vector<float>(out.data_ptr<float>(), out.data_ptr<float>() + out.numel());
+  auto out = FromNet(x + first.expand({b, -1, u.frames, -1, -1}), u);
+  std::vector<std::vector<float>> videos;
+  const int64_t per = out.numel() / b;
+  for (int64_t i = 0; i < b; ++i) {
+    const float* p = out.data_ptr<float>() + i * per;
+    videos.emplace_back(p, p + per);
+  }
+  return videos;
 }
 
 void VideoDiffusion::Save(const std::string& path, bool training) const {

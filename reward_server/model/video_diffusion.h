@@ -83,6 +83,15 @@ class VideoDiffusion {
   /// Throws InvalidArgument for wrong sizes or options.
   std::vector<float> Sample(const std::vector<float>& first, const std::vector<float>& text,
                             const SampleOptions& options) const;
+  /// Samples one video per first frame in one network pass per DDIM step (plans of several
+  /// episodes at once). firsts[i], texts[i] and seeds[i] make video i; every video takes
+  /// `options`' steps and guidance (its seed is not used). Video i is Sample of the same
+  /// inputs with seeds[i], up to floating-point rounding. Throws InvalidArgument for an empty
+  /// batch, unequal lengths, wrong sizes or options.
+  std::vector<std::vector<float>> SampleBatch(const std::vector<const std::vector<float>*>& firsts,
+                                              const std::vector<const std::vector<float>*>& texts,
+                                              const std::vector<uint64_t>& seeds,
+                                              const SampleOptions& options) const;
 
   /// Weights and sizes; Load checks both and throws InvalidArgument saying what is wrong.
   /// `training` also keeps the trained (not averaged) weights, for resuming; without them a

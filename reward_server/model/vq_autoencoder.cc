@@ -147,6 +147,31 @@ std::vector<Eigen::VectorXf> ToVectors(const torch::Tensor& flat) {
 
 }  // namespace
 
+double VqConfig::EncoderFlops() const {
+  // VqNet: conv 3→C 3×3 at full size, `downsamples` convs C→C 4×4 stride 2, conv C→D 1×1.
+  const double c = channels;
+  double side = image_size;
+  double f = 2.0 * side * side * c * 3 * 9;
+  for (int i = 0; i < downsamples; ++i) {
+    side /= 2;
+    f += 2.0 * side * side * c * c * 16;
+  }
+  return f + 2.0 * side * side * latent_channels * c;
+}
+
+double VqConfig::DecoderFlops() const {
+  // VqNet: conv D→C 3×3 at the grid, `downsamples` transposed convs C→C 4×4 stride 2, conv
+  // C→3 3×3 at full size.
+  const double c = channels;
+  double side = grid();
+  double f = 2.0 * side * side * c * latent_channels * 9;
+  for (int i = 0; i < downsamples; ++i) {
+    side *= 2;
+    f += 2.0 * side * side * c * c * 16 / 4;  // each output sees a quarter of the 4×4 kernel
+  }
+  return f + 2.0 * side * side * 3 * c * 9;
+}
+
 void VqConfig::Validate() const {
   TEVIR_THROW_UNLESS(image_size >= 8 && image_size <= 1024, "image_size must be in [8, 1024]");
   TEVIR_THROW_UNLESS(downsamples >= 1 && (image_size >> downsamples) >= 1 &&

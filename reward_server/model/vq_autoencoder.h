@@ -26,6 +26,10 @@ struct VqConfig {
   int grid() const { return image_size >> downsamples; }
   /// Length of one image's latent: grid² · D.
   int latent_dim() const { return grid() * grid() * latent_channels; }
+  /// Floating-point operations (2 per multiply-add) of the encoder's convolutions on one
+  /// image, and of the decoder's on one latent: the compute a step and a plan frame need.
+  double EncoderFlops() const;
+  double DecoderFlops() const;
   /// Throws InvalidArgument for sizes that do not fit together.
   void Validate() const;
 };

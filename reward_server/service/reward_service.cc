@@ -52,6 +52,8 @@ struct RewardService::Episode {
   std::unique_ptr<EpisodeReward> reward;
   bool planning = false;   // a plan job is on the plan pool
   std::deque<Job> parked;  // jobs that came while planning, in order
+  bool images_pending = false;  // the plan is in use; its images are still being decoded
+  bool close_pending = false;   // ended meanwhile: close it once its Plan is published
 
   // Written by the plan thread before it queues the resume job (the worker queue's mutex
   // orders the two); read by the worker in Resume.
@@ -296,29 +298,82 @@ void RewardService::Enqueue(Job job) {
 }
 
 void RewardService::WorkerLoop(Worker* w) {
+  const size_t batch = static_cast<size_t>(config_.encode_batch);
   for (;;) {
-    Job job;
+    std::vector<Job> jobs;
     {
       std::unique_lock<std::mutex> lock(w->mutex);
       w->busy = false;
       if (w->queue.empty()) w->idle.notify_all();
       w->wake.wait(lock, [w] { return w->stop || !w->queue.empty(); });
       if (w->queue.empty()) return;  // stop requested and nothing left
-      job = std::move(w->queue.front());
-      w->queue.pop_front();
+      if (config_.encode_wait_us > 0 && w->queue.size() < batch && !w->stop) {
+        // A bounded wait for more observations to encode together.
+        w->wake.wait_for(lock, std::chrono::microseconds(config_.encode_wait_us),
+                         [w, batch] { return w->stop || w->queue.size() >= batch; });
+      }
+      while (!w->queue.empty() && jobs.size() < batch) {
+        jobs.push_back(std::move(w->queue.front()));
+        w->queue.pop_front();
+      }
       w->busy = true;
     }
     const int64_t start = msg::SteadyNs();
-    try {
-      Process(job);
-    } catch (const std::exception& e) {
-      // Exceptions never leave the worker (the answer itself was already published).
-      spdlog::error("worker: episode {}: {}", job.episode->key.ToString(), e.what());
-    } catch (...) {
-      spdlog::error("worker: episode {}: unknown exception", job.episode->key.ToString());
+    if (jobs.size() > 1) EncodeAhead(jobs);
+    for (Job& job : jobs) {
+      try {
+        Process(job);
+      } catch (const std::exception& e) {
+        // Exceptions never leave the worker (the answer itself was already published).
+        spdlog::error("worker: episode {}: {}", job.episode->key.ToString(), e.what());
+      } catch (...) {
+        spdlog::error("worker: episode {}: unknown exception", job.episode->key.ToString());
+      }
     }
     std::lock_guard<std::mutex> lock(w->mutex);
     w->busy_ns += msg::SteadyNs() - start;
+  }
+}
+
+void RewardService::EncodeAhead(std::vector<Job>& jobs) {
+  std::vector<Job*> plain;
+  std::vector<std::vector<const RgbImage*>> views;
+  for (Job& job : jobs) {
+    if (job.pre_status != msg::Status::kOk || job.evict || job.resume || job.plan_images ||
+        job.episode->ended) {
+      continue;
+    }
+    try {
+      job.images = DecodeObservation(
+          job.observation, config_.views,
+          ObservationLimits{config_.image_width, config_.image_height, config_.max_image_bytes});
+    } catch (const ObservationError& e) {
+      // Answered in its turn, after the checks that come before decoding.
+      job.encoded = true;
+      job.decode_status = e.status();
+      job.decode_error = e.what();
+      continue;
+    }
+    std::vector<const RgbImage*> ptrs;
+    for (const RgbImage& im : job.images) ptrs.push_back(&im);
+    views.push_back(std::move(ptrs));
+    plain.push_back(&job);
+  }
+  if (plain.size() < 2) {
+    for (Job* job : plain) job->images.clear();  // alone: encoded in its turn as before
+    return;
+  }
+  std::vector<MultiViewLatent> latents;
+  try {
+    latents = encoder_.EncodeBatch(views);
+  } catch (const std::exception& e) {
+    // Each is then encoded alone in its turn, so the error goes to the observation it is of.
+    for (Job* job : plain) job->images.clear();
+    return;
+  }
+  for (size_t i = 0; i < plain.size(); ++i) {
+    plain[i]->encoded = true;
+    plain[i]->latent = std::move(latents[i]);
   }
 }
 
@@ -326,6 +381,13 @@ void RewardService::Process(Job& job, bool from_parked) {
   Episode& ep = *job.episode;
   if (job.resume) {
     Resume(job.episode);
+    return;
+  }
+  if (job.plan_images) {
+    PublishPlan(ep, *job.plan_images, ep.plan_s);
+    ep.images_pending = false;
+    if (ep.close_pending && sinks_.episode_closed) sinks_.episode_closed(ep.key);
+    ep.close_pending = false;
     return;
   }
   if (ep.planning) {
@@ -353,7 +415,7 @@ void RewardService::Process(Job& job, bool from_parked) {
   const msg::Observation& obs = job.observation;
   std::optional<msg::Reward> answer = job.pre_status != msg::Status::kOk
                                           ? Error(obs, job.pre_status, job.pre_message)
-                                          : Answer(job.episode, obs);
+                                          : Answer(job.episode, job);
   if (!answer) {
     // It started the plan: it waits, first in line.
     if (from_parked) {
@@ -389,7 +451,11 @@ void RewardService::Resume(const std::shared_ptr<Episode>& episode) {
       if (store_)
         store_->Save(ep.key, SavedEpisode{ep.reward->plan(), ep.reward->m(), ep.last_step});
       ++plans_made_;
-      PublishPlan(ep, *ep.plan_result, ep.plan_s);
+      if (ep.plan_result->images.empty()) {
+        ep.images_pending = true;  // the plan thread decodes them and queues the Plan
+      } else {
+        PublishPlan(ep, *ep.plan_result, ep.plan_s);
+      }
     } catch (const std::exception& e) {
       ep.plan_error = e.what();
     }
@@ -414,39 +480,122 @@ void RewardService::Resume(const std::shared_ptr<Episode>& episode) {
 
 void RewardService::PlanLoop() {
   for (;;) {
-    PlanJob job;
+    std::vector<PlanJob> batch;
+    PlanJob images;
     {
       std::unique_lock<std::mutex> lock(plan_mutex_);
-      plan_wake_.wait(lock, [this] { return plan_stop_ || !plan_queue_.empty(); });
-      if (plan_queue_.empty()) return;
-      job = std::move(plan_queue_.front());
-      plan_queue_.pop_front();
+      plan_wake_.wait(
+          lock, [this] { return plan_stop_ || !plan_queue_.empty() || !image_queue_.empty(); });
+      if (plan_queue_.empty() && image_queue_.empty()) return;
+      // Plans first: an episode waits for its plan, nobody waits for the pictures.
+      while (!plan_queue_.empty() && static_cast<int>(batch.size()) < config_.plan_batch) {
+        batch.push_back(std::move(plan_queue_.front()));
+        plan_queue_.pop_front();
+      }
+      if (batch.empty()) {
+        images = std::move(image_queue_.front());
+        image_queue_.pop_front();
+      }
       ++plan_busy_;
     }
-    Episode& ep = *job.episode;
-    const int64_t t0 = msg::SteadyNs();
-    try {
-      ep.plan_result = plans_.MakePlan(PlanRequest{
-          ep.task.task_name, ep.task.text, ep.task.overrides.seed, &job.images, &job.latent});
-    } catch (const std::exception& e) {
-      ep.plan_error = e.what();
-    } catch (...) {
-      ep.plan_error = "unknown exception";
+    if (!batch.empty()) {
+      MakePlans(batch);
+    } else {
+      DecodeImages(images);
     }
-    ep.plan_s = static_cast<double>(msg::SteadyNs() - t0) * 1e-9;
-    // The resume job is queued before this thread counts as idle, so Drain sees it.
-    Job resume{job.episode, {}, msg::Status::kOk, {}, false, true};
-    Enqueue(std::move(resume));
     std::lock_guard<std::mutex> lock(plan_mutex_);
     --plan_busy_;
-    if (plan_queue_.empty() && plan_busy_ == 0) plan_idle_.notify_all();
+    if (plan_queue_.empty() && image_queue_.empty() && plan_busy_ == 0) plan_idle_.notify_all();
   }
 }
 
-std::optional<msg::Reward> RewardService::Answer(const std::shared_ptr<Episode>& ep,
-                                                 const msg::Observation& obs) {
+void RewardService::MakePlans(std::vector<PlanJob>& batch) {
+  std::vector<PlanRequest> requests;
+  for (PlanJob& job : batch) {
+    const Episode& ep = *job.episode;
+    requests.push_back(PlanRequest{ep.task.task_name, ep.task.text, ep.task.overrides.seed,
+                                   &job.images, &job.latent, /*with_images=*/false});
+  }
+  std::vector<std::optional<PlanFrames>> plans(batch.size());
+  std::vector<std::string> errors(batch.size());
+  std::vector<double> seconds(batch.size());
+  const int64_t t0 = msg::SteadyNs();
+  bool together = batch.size() > 1;
+  if (together) {
+    try {
+      std::vector<PlanFrames> made = plans_.MakePlans(requests);
+      const double s = static_cast<double>(msg::SteadyNs() - t0) * 1e-9;
+      for (size_t i = 0; i < batch.size(); ++i) {
+        plans[i] = std::move(made[i]);
+        seconds[i] = s;  // each waited for the whole batch
+      }
+    } catch (...) {
+      together = false;  // one at a time, so each failure goes to its own episode
+    }
+  }
+  if (!together) {
+    for (size_t i = 0; i < batch.size(); ++i) {
+      const int64_t t = msg::SteadyNs();
+      try {
+        plans[i] = plans_.MakePlan(requests[i]);
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      } catch (...) {
+        errors[i] = "unknown exception";
+      }
+      seconds[i] = static_cast<double>(msg::SteadyNs() - t) * 1e-9;
+    }
+  }
+  for (size_t i = 0; i < batch.size(); ++i) {
+    PlanJob& job = batch[i];
+    Episode& ep = *job.episode;
+    ep.plan_s = seconds[i];
+    std::shared_ptr<PlanFrames> for_images;
+    if (plans[i]) {
+      if (plans[i]->images.empty()) for_images = std::make_shared<PlanFrames>(*plans[i]);
+      ep.plan_result = std::move(plans[i]);
+    } else {
+      ep.plan_result.reset();
+      ep.plan_error = errors[i];
+    }
+    // The resume job is queued before this thread counts as idle, so Drain sees it, and
+    // before the images' job, which the worker must take after it.
+    Job resume;
+    resume.episode = job.episode;
+    resume.resume = true;
+    Enqueue(std::move(resume));
+    if (for_images) {
+      job.plan = std::move(for_images);
+      job.plan_s = seconds[i];
+      std::lock_guard<std::mutex> lock(plan_mutex_);
+      image_queue_.push_back(std::move(job));
+      ++activity_;
+    }
+  }
+  plan_wake_.notify_all();
+}
+
+void RewardService::DecodeImages(PlanJob& job) {
+  const Episode& ep = *job.episode;
+  const PlanRequest request{ep.task.task_name, ep.task.text, ep.task.overrides.seed,
+                            &job.images,       &job.latent,  /*with_images=*/true};
   try {
-    return ComputeReward(ep, obs);
+    plans_.AddImages(request, job.plan.get());
+  } catch (const std::exception& e) {
+    // The reward does not need them: the Plan goes out with its latents' frames missing.
+    spdlog::error("episode {}: plan images not decoded: {}", ep.key.ToString(), e.what());
+    job.plan->images.clear();
+  }
+  Job publish;
+  publish.episode = job.episode;
+  publish.plan_images = std::move(job.plan);
+  Enqueue(std::move(publish));
+}
+
+std::optional<msg::Reward> RewardService::Answer(const std::shared_ptr<Episode>& ep, Job& job) {
+  const msg::Observation& obs = job.observation;
+  try {
+    return ComputeReward(ep, job);
   } catch (const std::exception& e) {
     return Error(obs, msg::Status::kInternal, e.what());
   } catch (...) {
@@ -455,8 +604,9 @@ std::optional<msg::Reward> RewardService::Answer(const std::shared_ptr<Episode>&
 }
 
 std::optional<msg::Reward> RewardService::ComputeReward(const std::shared_ptr<Episode>& episode,
-                                                        const msg::Observation& obs) {
+                                                        Job& job) {
   Episode& ep = *episode;
+  const msg::Observation& obs = job.observation;
   if (ep.ended) {
     return Error(obs, msg::Status::kEpisodeEnded,
                  "episode " + ep.key.ToString() + " already ended");
@@ -469,18 +619,33 @@ std::optional<msg::Reward> RewardService::ComputeReward(const std::shared_ptr<Ep
                      std::to_string(ep.last_step));
   }
 
-  // Decode and encode the views.
+  // Decode and encode the views (done ahead when the worker took it in a micro-batch).
   std::vector<RgbImage> images;
-  try {
-    images = DecodeObservation(
-        obs, config_.views,
-        ObservationLimits{config_.image_width, config_.image_height, config_.max_image_bytes});
-  } catch (const ObservationError& e) {
-    return Error(obs, e.status(), e.what());
+  MultiViewLatent z;
+  if (job.encoded) {
+    if (job.decode_status != msg::Status::kOk) {
+      return Error(obs, job.decode_status, job.decode_error);
+    }
+    // The latent stays with the job: the observation that starts the plan comes back here
+    // once the plan is ready. Its images go to the plan.
+    z = job.latent;
+    images = std::move(job.images);
+    job.images.clear();
   }
-  std::vector<const RgbImage*> ptrs;
-  for (const RgbImage& im : images) ptrs.push_back(&im);
-  const MultiViewLatent z = encoder_.EncodeViews(ptrs);
+  if (!job.encoded || (images.empty() && !ep.reward)) {
+    try {
+      images = DecodeObservation(
+          obs, config_.views,
+          ObservationLimits{config_.image_width, config_.image_height, config_.max_image_bytes});
+    } catch (const ObservationError& e) {
+      return Error(obs, e.status(), e.what());
+    }
+    if (!job.encoded) {
+      std::vector<const RgbImage*> ptrs;
+      for (const RgbImage& im : images) ptrs.push_back(&im);
+      z = encoder_.EncodeViews(ptrs);
+    }
+  }
 
   // After a restart, the episode's saved plan and pointer (state.dir), if any.
   if (!ep.reward && store_ && !ep.restore_tried) {
@@ -623,7 +788,11 @@ void RewardService::EndEpisode(const std::shared_ptr<Episode>& episode, const st
     }
   }
   spdlog::info("episode {} {}", episode->key.ToString(), reason);
-  if (sinks_.episode_closed) sinks_.episode_closed(episode->key);
+  if (episode->images_pending) {
+    episode->close_pending = true;  // closed after its Plan goes out (Process, plan_images)
+  } else if (sinks_.episode_closed) {
+    sinks_.episode_closed(episode->key);
+  }
 }
 
 int64_t RewardService::TaskDeadline(const Episode& episode) const {
@@ -681,7 +850,8 @@ void RewardService::Drain() {
     }
     {
       std::unique_lock<std::mutex> lock(plan_mutex_);
-      plan_idle_.wait(lock, [this] { return plan_queue_.empty() && plan_busy_ == 0; });
+      plan_idle_.wait(
+          lock, [this] { return plan_queue_.empty() && image_queue_.empty() && plan_busy_ == 0; });
     }
     bool quiet = true;
     for (auto& w : workers_) {

@@ -98,11 +98,24 @@ class RewardService {
     std::string pre_message;
     bool evict = false;   // not an observation: end the idle episode (on its worker, in order)
     bool resume = false;  // not an observation: the episode's plan is ready (or failed)
+    // Not an observation: the plan's images are decoded; publish the Plan (on the worker, so
+    // that it comes before the episode is closed).
+    std::shared_ptr<PlanFrames> plan_images{};
+    // Set when the worker decoded and encoded the observation ahead, in a micro-batch with
+    // others (encoded true): its images and latent, or why its views did not decode.
+    bool encoded = false;
+    std::vector<RgbImage> images{};
+    MultiViewLatent latent{};
+    msg::Status decode_status = msg::Status::kOk;
+    std::string decode_error{};
   };
   struct PlanJob {
     std::shared_ptr<Episode> episode;
     std::vector<RgbImage> images;
     MultiViewLatent latent;
+    // For the image decoding that follows the plan (DecodeImages).
+    std::shared_ptr<PlanFrames> plan{};
+    double plan_s = 0.0;
   };
   struct Worker {
     std::thread thread;
@@ -120,7 +133,14 @@ class RewardService {
   // at least until restart_task_wait_s after the start.
   int64_t TaskDeadline(const Episode& episode) const;
   void WorkerLoop(Worker* worker);
+  // Decodes and encodes the plain observations among `jobs` in one pass of the encoder.
+  void EncodeAhead(std::vector<Job>& jobs);
   void PlanLoop();
+  // Makes the plans of `batch` (one batch of the video model, latents only) and queues each
+  // episode's resume job, then its image decoding.
+  void MakePlans(std::vector<PlanJob>& batch);
+  // Decodes a finished plan's images and queues its publication on the episode's worker.
+  void DecodeImages(PlanJob& job);
   // Processes one job on the episode's worker; a job that must wait for the plan is parked
   // (at the front when it comes from the parked queue itself).
   void Process(Job& job, bool from_parked = false);
@@ -128,10 +148,8 @@ class RewardService {
   void Resume(const std::shared_ptr<Episode>& episode);
   // The answer to one observation of `ep` (never throws; a failure becomes INTERNAL), or none
   // when the observation started the episode's plan and must wait for it.
-  std::optional<msg::Reward> Answer(const std::shared_ptr<Episode>& ep,
-                                    const msg::Observation& obs);
-  std::optional<msg::Reward> ComputeReward(const std::shared_ptr<Episode>& ep,
-                                           const msg::Observation& obs);
+  std::optional<msg::Reward> Answer(const std::shared_ptr<Episode>& ep, Job& job);
+  std::optional<msg::Reward> ComputeReward(const std::shared_ptr<Episode>& ep, Job& job);
   void Enqueue(Job job);
   Worker& WorkerFor(const EpisodeKey& key);
   // An error answer for `obs` (logged once per episode and status).
@@ -173,10 +191,13 @@ class RewardService {
 
   std::vector<std::unique_ptr<Worker>> workers_;
 
-  std::mutex plan_mutex_;  // guards plan_queue_, plan_busy_, plan_stop_
+  std::mutex plan_mutex_;  // guards plan_queue_, image_queue_, plan_busy_, plan_stop_
   std::condition_variable plan_wake_;
   std::condition_variable plan_idle_;
   std::deque<PlanJob> plan_queue_;
+  // Plans whose images are still to be decoded: the plan threads take them when no plan
+  // waits, so an episode never waits for another episode's pictures.
+  std::deque<PlanJob> image_queue_;
   int plan_busy_ = 0;
   // Counts every job handed to a worker or to the plan pool, so that Drain can tell a quiet
   // moment from one between a worker queueing a plan and the plan pool taking it.

@@ -33,4 +33,23 @@ struct ServerBenchOptions {
 /// InvalidArgument for bad options or config, or when tevir-load cannot run.
 nlohmann::json RunServerBench(const ServerBenchOptions& options);
 
+/// What `tevir-server bench-step` does (docs/BENCHMARKS.md, "Where a step's time goes").
+struct StepBenchOptions {
+  std::string config_path = "reward_server/config/default.yaml";
+  std::string encoding = "raw";  ///< views as raw or png
+  int batch = 8;                 ///< observations encoded together (encode_batch)
+  int runs = 300;                ///< timed observations per measurement
+};
+
+/// The CPU cost of one rewarded step inside the server, on the calling thread with the
+/// config's models, split into decoding the views, encoding them (alone and in a micro-batch
+/// of `batch` observations) and the reward core; with the encoder's FLOPs per step and the
+/// GEMM rate of this thread (libtorch's matrix product), so the distance to the compute
+/// limit is a number. The observations are the frames of a plan the config's plan source
+/// makes from a drawn first frame. Returns microseconds per step ("decode_us", "encode_us",
+/// "encode_batched_us", "reward_us", "step_us", "step_batched_us"), "encoder_mflop",
+/// "encoder_gflops" (achieved, batched), "gemm_gflops" {"square_1024", "conv_shaped"} and
+/// "decoder_mflop_per_image". Throws InvalidArgument for a bad config or options.
+nlohmann::json RunStepBench(const StepBenchOptions& options);
+
 }  // namespace tevir

@@ -96,6 +96,12 @@ void ServerConfig::Validate() const {
                      shard_count);
   TEVIR_THROW_UNLESS(plan_workers >= 1 && plan_workers <= 64,
                      "plan_workers must be in [1, 64], got ", plan_workers);
+  TEVIR_THROW_UNLESS(plan_batch >= 1 && plan_batch <= 64, "plan_batch must be in [1, 64], got ",
+                     plan_batch);
+  TEVIR_THROW_UNLESS(encode_batch >= 1 && encode_batch <= 256,
+                     "encode_batch must be in [1, 256], got ", encode_batch);
+  TEVIR_THROW_UNLESS(encode_wait_us >= 0 && encode_wait_us <= 100000,
+                     "encode_wait_us must be in [0, 100000], got ", encode_wait_us);
   TEVIR_THROW_UNLESS(max_episodes >= 1, "max_episodes must be >= 1");
   TEVIR_THROW_UNLESS(max_queue_per_worker >= 1, "max_queue_per_worker must be >= 1");
   TEVIR_THROW_UNLESS(max_pending_per_episode >= 1, "max_pending_per_episode must be >= 1");
@@ -152,16 +158,20 @@ ServerConfig LoadServerConfig(const std::string& path) {
   }
   const std::string where = "'" + path + "'";
   try {
-    CheckYamlKeys(root,
-                  {"server_id", "dds", "views", "image", "encoder", "plan_source", "bundle",
-                   "workers", "plan_workers", "rnd", "state", "shard", "limits", "heartbeat_s",
-                   "log_level", "defaults", "tasks"},
+    CheckYamlKeys(root, {"server_id",    "dds",         "views",        "image",
+                         "encoder",      "plan_source", "bundle",       "workers",
+                         "plan_workers", "plan_batch",  "encode_batch", "encode_wait_us",
+                         "rnd",          "state",       "shard",        "limits",
+                         "heartbeat_s",  "log_level",   "defaults",     "tasks"},
                   where);
     ReadYaml(root, "server_id", &c.server_id, where);
     ReadYaml(root, "heartbeat_s", &c.heartbeat_s, where);
     ReadYaml(root, "log_level", &c.log_level, where);
     ReadYaml(root, "workers", &c.workers, where);
     ReadYaml(root, "plan_workers", &c.plan_workers, where);
+    ReadYaml(root, "plan_batch", &c.plan_batch, where);
+    ReadYaml(root, "encode_batch", &c.encode_batch, where);
+    ReadYaml(root, "encode_wait_us", &c.encode_wait_us, where);
     ReadYaml(root, "views", &c.views, where);
     dds::ReadDdsConfig(root["dds"], "dds", fs::absolute(path).parent_path(), &c.dds);
     if (const YAML::Node image = root["image"]) {

@@ -70,6 +70,16 @@ struct ServerConfig {
   /// Threads that generate plans, so that a plan (≈0.3 s with the default bundle) never holds
   /// up the rewards of other episodes on the same worker.
   int plan_workers = 1;
+  /// Plans made together in one batch of the video model, from the episodes waiting at once.
+  /// On a CPU thread a batch costs as much as its plans one by one (docs/BENCHMARKS.md) and
+  /// makes the first of them wait for the last, so the default is 1; an accelerator gains.
+  int plan_batch = 1;
+  /// Observations a worker takes from its queue at once and encodes in one pass of the
+  /// encoder (micro-batching across episodes); 1 encodes each alone.
+  int encode_batch = 8;
+  /// How long a worker that found fewer than encode_batch observations waits for more before
+  /// encoding them, in microseconds; 0 takes only what is already queued (no added latency).
+  int encode_wait_us = 0;
   /// Limits that keep memory bounded (docs/operations.md).
   int max_episodes = 256;
   int max_queue_per_worker = 1024;

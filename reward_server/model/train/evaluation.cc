@@ -152,14 +152,18 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
                           options.first_seed, bundle->image_size(), "eval", log);
   const auto episodes = ListExpertDataset(data, tasks);
   const auto para = LoadParaphrases(options.paraphrases);
-  const SampleOptions sampling = bundle->default_sampling();
+  SampleOptions sampling = bundle->default_sampling();
+  TEVIR_THROW_UNLESS(options.ddim_steps >= 0, "ddim_steps must be >= 0 (0: the bundle's)");
+  if (options.ddim_steps > 0) sampling.ddim_steps = options.ddim_steps;
 
   nlohmann::json metrics;
   metrics["bundle"] = options.bundle_dir;
   metrics["episodes_per_task"] = options.episodes;
   metrics["first_seed"] = options.first_seed;
   metrics["heldout_text"] = options.heldout_text;
-  metrics["sampler"] = {{"ddim_steps", sampling.ddim_steps}, {"guidance", sampling.guidance}};
+  metrics["sampler"] = {{"ddim_steps", sampling.ddim_steps},
+                        {"guidance", sampling.guidance},
+                        {"noise_seed_offset", options.noise_seed_offset}};
   double plan_ms_sum = 0;
   int plans = 0;
   std::map<std::string, Sums> sums;
@@ -184,7 +188,7 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
     }
     // The plan, seeded by the episode, and its pictures.
     SampleOptions o = sampling;
-    o.seed = e.seed;
+    o.seed = e.seed + options.noise_seed_offset;
     const auto start = Clock::now();
     const auto plan = bundle->GeneratePlan(real[0], text, o);
     std::vector<std::vector<RgbImage>> plan_images{key[0]};
@@ -374,28 +378,46 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   return metrics;
 }
 
-nlohmann::json BenchmarkPlan(const std::string& bundle_dir, int runs) {
-  TEVIR_THROW_UNLESS(runs >= 1, "runs must be >= 1");
-  const auto bundle = ModelBundle::Load(bundle_dir);
-  const SampleOptions sampling = bundle->default_sampling();
-  // A first observation: decoded mean expert frame 0 of the first task, so the input is a
+nlohmann::json BenchmarkPlan(const PlanBenchOptions& options) {
+  TEVIR_THROW_UNLESS(options.runs >= 1, "runs must be >= 1");
+  TEVIR_THROW_UNLESS(options.batch >= 1 && options.batch <= 256, "batch must be in [1, 256]");
+  const auto bundle = ModelBundle::Load(options.bundle_dir);
+  SampleOptions sampling = bundle->default_sampling();
+  if (options.ddim_steps > 0) sampling.ddim_steps = options.ddim_steps;
+  if (options.guidance >= 0) sampling.guidance = options.guidance;
+  // First observations: decoded mean expert frame 0 of the tasks in turn, so the input is a
   // realistic picture without needing the sim.
-  const std::string task = bundle->text_classes().front();
-  const auto images = bundle->DecodeViews((*bundle->mean_expert(task))[0]);
-  std::vector<const RgbImage*> views;
-  for (const RgbImage& im : images) views.push_back(&im);
+  const std::vector<std::string> tasks = bundle->task_names();
+  std::vector<std::vector<RgbImage>> images;
+  std::vector<std::string> texts;
+  for (int i = 0; i < options.batch; ++i) {
+    const std::string& task = tasks[static_cast<size_t>(i) % tasks.size()];
+    images.push_back(bundle->DecodeViews((*bundle->mean_expert(task))[0]));
+    texts.push_back(bundle->manifest()["tasks"][task]["text"].get<std::string>());
+  }
   double encode = 0, sample = 0, decode = 0, worst = 0;
-  for (int r = -1; r < runs; ++r) {
+  for (int r = -1; r < options.runs; ++r) {
     const auto t0 = Clock::now();
-    const MultiViewLatent first = bundle->EncodeViews(views);
+    std::vector<MultiViewLatent> firsts;
+    for (const auto& views : images) {
+      std::vector<const RgbImage*> ptrs;
+      for (const RgbImage& im : views) ptrs.push_back(&im);
+      firsts.push_back(bundle->EncodeViews(ptrs));
+    }
     const double e = Ms(t0);
-    SampleOptions o = sampling;
-    o.seed = static_cast<uint64_t>(r + 1);
+    std::vector<const MultiViewLatent*> first_ptrs;
+    std::vector<uint64_t> seeds;
+    for (size_t i = 0; i < firsts.size(); ++i) {
+      first_ptrs.push_back(&firsts[i]);
+      seeds.push_back(static_cast<uint64_t>((r + 1) * options.batch) + i);
+    }
     const auto t1 = Clock::now();
-    const auto plan = bundle->GeneratePlan(first, bundle->manifest()["tasks"][task]["text"], o);
+    const auto plans = bundle->GeneratePlans(first_ptrs, texts, seeds, sampling);
     const double s = Ms(t1);
     const auto t2 = Clock::now();
-    for (int h = 1; h < bundle->horizon(); ++h) bundle->DecodeViews(plan[h]);
+    for (const auto& plan : plans) {
+      bundle->DecodeFrames(std::vector<MultiViewLatent>(plan.begin() + 1, plan.end()));
+    }
     const double d = Ms(t2);
     if (r < 0) continue;  // warm-up
     encode += e;
@@ -403,15 +425,19 @@ nlohmann::json BenchmarkPlan(const std::string& bundle_dir, int runs) {
     decode += d;
     worst = std::max(worst, e + s + d);
   }
-  return {{"bundle", bundle_dir},
-          {"runs", runs},
+  const double batch_ms = (encode + sample + decode) / options.runs;
+  return {{"bundle", options.bundle_dir},
+          {"runs", options.runs},
+          {"batch", options.batch},
           {"ddim_steps", sampling.ddim_steps},
           {"guidance", sampling.guidance},
-          {"encode_ms", encode / runs},
-          {"sample_ms", sample / runs},
-          {"decode_ms", decode / runs},
-          {"plan_ms", (encode + sample + decode) / runs},
-          {"plan_ms_max", worst}};
+          {"encode_ms", encode / options.runs},
+          {"sample_ms", sample / options.runs},
+          {"decode_ms", decode / options.runs},
+          {"batch_ms", batch_ms},
+          {"batch_ms_max", worst},
+          {"plan_ms", batch_ms / options.batch},
+          {"plans_per_s", 1e3 * options.batch / batch_ms}};
 }
 
 }  // namespace tevir

@@ -30,6 +30,11 @@ struct EvalOptions {
   std::string calibration;
   /// With `calibration`: use its per-frame θ_h (theta_frames); false: its one θ per task.
   bool per_frame_theta = true;
+  /// The sampler's DDIM steps; 0: the manifest's (the quality/time curve of docs/model.md).
+  int ddim_steps = 0;
+  /// Added to each episode's seed to draw the plan's noise: another offset gives other plans
+  /// of the same episodes, which measures the metrics' sampling noise.
+  uint64_t noise_seed_offset = 0;
 };
 
 /// Generates the plan of every held-out episode and compares it with the real expert key
@@ -44,9 +49,19 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log);
 /// identical images give 100 dB).
 double Psnr(const RgbImage& a, const RgbImage& b);
 
-/// Times plan generation with the bundle's default sampler: encoding the first observation,
-/// sampling, decoding the plan frames; `runs` plans after one warm-up. Returns
-/// {"encode_ms", "sample_ms", "decode_ms", "plan_ms", "plan_ms_max", ...}.
-nlohmann::json BenchmarkPlan(const std::string& bundle_dir, int runs);
+/// What BenchmarkPlan times.
+struct PlanBenchOptions {
+  std::string bundle_dir;
+  int runs = 20;         ///< timed batches, after one warm-up
+  int batch = 1;         ///< plans made together (episodes waiting at once)
+  int ddim_steps = 0;    ///< 0: the bundle's
+  double guidance = -1;  ///< < 0: the bundle's
+};
+
+/// Times plan generation: encoding the first observations, sampling a batch of plans with one
+/// pass of the video model per DDIM step, decoding each plan's frames in one pass. Returns
+/// per batch {"encode_ms", "sample_ms", "decode_ms", "batch_ms", "batch_ms_max"}, per plan
+/// {"plan_ms"} and {"plans_per_s"}, with the settings.
+nlohmann::json BenchmarkPlan(const PlanBenchOptions& options);
 
 }  // namespace tevir

@@ -84,6 +84,78 @@ TEST_F(BundleTest, SaveLoadRoundTrip) {
   EXPECT_THROW(bundle->GeneratePlan({first[0]}, "x", o), InvalidArgument);
 }
 
+// The batched paths give what the one-at-a-time ones give: plans of several episodes in one
+// batch of the video model (seeded each by its own episode), the encoder over several
+// observations, the decoder over several frames, the cached text embedding.
+TEST_F(BundleTest, BatchesGiveWhatOneAtATimeGives) {
+  const auto bundle = ModelBundle::Load(dir_.string());
+  std::vector<std::vector<RgbImage>> scenes;
+  for (uint64_t seed : {4, 5, 6}) {
+    scenes.push_back(SyntheticScene(seed).Render(SyntheticScene(seed).ExpertState(0.2)));
+  }
+  std::vector<std::vector<const RgbImage*>> views(scenes.size());
+  for (size_t i = 0; i < scenes.size(); ++i) {
+    for (const RgbImage& im : scenes[i]) views[i].push_back(&im);
+  }
+  const BundleImageEncoder encoder(bundle);
+  const std::vector<MultiViewLatent> together = encoder.EncodeBatch(views);
+  ASSERT_EQ(together.size(), 3u);
+  for (size_t i = 0; i < views.size(); ++i) {
+    const MultiViewLatent alone = encoder.EncodeViews(views[i]);
+    ASSERT_EQ(together[i].size(), 3u);
+    for (size_t v = 0; v < 3; ++v) EXPECT_TRUE(together[i][v].isApprox(alone[v], 1e-5f)) << i;
+  }
+
+  const std::vector<std::string> texts = {"Open a drawer.", "Press the button.", "Open a drawer."};
+  const std::vector<uint64_t> seeds = {7, 8, 9};
+  SampleOptions o = bundle->default_sampling();
+  std::vector<const MultiViewLatent*> firsts;
+  for (const MultiViewLatent& z : together) firsts.push_back(&z);
+  const auto plans = bundle->GeneratePlans(firsts, texts, seeds, o);
+  ASSERT_EQ(plans.size(), 3u);
+  int cells = 0, same = 0;
+  for (size_t i = 0; i < plans.size(); ++i) {
+    o.seed = seeds[i];
+    const auto alone = bundle->GeneratePlan(together[i], texts[i], o);
+    ASSERT_EQ(plans[i].size(), alone.size());
+    EXPECT_EQ(plans[i][0][1], together[i][1]);
+    for (size_t h = 1; h < alone.size(); ++h) {
+      for (size_t v = 0; v < 3; ++v) {
+        // Snapped to the codebook: equal unless rounding moved a cell across a boundary.
+        for (int c = 0; c < alone[h][v].size();
+             c += bundle->autoencoder().config().latent_channels) {
+          ++cells;
+          same += plans[i][h][v][c] == alone[h][v][c];
+        }
+      }
+    }
+  }
+  EXPECT_GE(same, cells * 99 / 100) << same << " of " << cells << " cells equal";
+  // Another episode's seed gives another plan: the batch does not share noise.
+  EXPECT_NE(plans[0][5][0], plans[2][5][0]);
+  EXPECT_THROW(bundle->GeneratePlans(firsts, {"x"}, seeds, o), InvalidArgument);
+  EXPECT_THROW(bundle->video().SampleBatch({}, {}, {}, o), InvalidArgument);
+
+  const auto frames = bundle->DecodeFrames({plans[0][1], plans[1][3]});
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[1][2].pixels, bundle->DecodeViews(plans[1][3])[2].pixels);
+  EXPECT_EQ(bundle->EmbedText("Open a drawer."), bundle->text_encoder().Embed("Open a drawer."));
+  EXPECT_EQ(bundle->EmbedText("Open a drawer."), bundle->EmbedText("Open a drawer."));
+
+  // The plan source: latents first, images later, the same as made at once.
+  const DiffusionPlanSource source(bundle, bundle->default_sampling());
+  PlanRequest request{"drawer-open", "Open a drawer.", 9, &scenes[0], &together[0]};
+  const PlanFrames whole = source.MakePlan(request);
+  request.with_images = false;
+  PlanFrames later = source.MakePlan(request);
+  EXPECT_TRUE(later.images.empty());
+  EXPECT_EQ(later.latents, whole.latents);
+  source.AddImages(request, &later);
+  ASSERT_EQ(later.images.size(), 8u);
+  EXPECT_EQ(later.images[6][1].pixels, whole.images[6][1].pixels);
+  EXPECT_EQ(later.images[0][0].pixels, scenes[0][0].pixels);
+}
+
 // The server adapters: the encoder gives the bundle's latents, the plan source seeds by
 // episode and returns H latents and images.
 TEST_F(BundleTest, ServerAdapters) {

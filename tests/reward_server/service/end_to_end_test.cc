@@ -105,8 +105,15 @@ TEST(EndToEndTest, SimBridgeServerAndClientTwoEpisodes) {
     EXPECT_EQ(answered[key], 1) << key.first << "/" << key.second;
   }
   EXPECT_EQ(answered.size(), observed.size());
+  // A Plan follows its episode's first rewards (its images are decoded after the latents).
   std::vector<msg::Plan> plan_batch;
-  plans.Take(&plan_batch);
+  const auto plan_deadline = std::chrono::steady_clock::now() + 20s;
+  while (plan_batch.size() < 2 && std::chrono::steady_clock::now() < plan_deadline) {
+    std::vector<msg::Plan> more;
+    plans.Take(&more);
+    plan_batch.insert(plan_batch.end(), more.begin(), more.end());
+    if (more.empty()) std::this_thread::sleep_for(5ms);
+  }
   EXPECT_EQ(plan_batch.size(), 2u);
   for (const msg::Plan& plan : plan_batch) {
     EXPECT_EQ(plan.frames.size(), 8u * 3u);

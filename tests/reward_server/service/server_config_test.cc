@@ -103,6 +103,18 @@ TEST(ServerConfigTest, RejectsTyposAndBadValues) {
   EXPECT_NE(message("frames.yaml", demos + "tasks: {x: {theta_frames: [0.9, 0.9]}}\n")
                 .find("theta_frames has 2 values, horizon is 8"),
             std::string::npos);
+  // The batches (issue 17): read, and refused out of range.
+  const ServerConfig batched = LoadServerConfig(
+      WriteConfig("batch.yaml", demos + "plan_batch: 4\nencode_batch: 16\nencode_wait_us: 200\n"));
+  EXPECT_EQ(batched.plan_batch, 4);
+  EXPECT_EQ(batched.encode_batch, 16);
+  EXPECT_EQ(batched.encode_wait_us, 200);
+  EXPECT_NE(message("pb.yaml", demos + "plan_batch: 0\n").find("plan_batch must be in [1, 64]"),
+            std::string::npos);
+  EXPECT_NE(message("eb.yaml", demos + "encode_batch: 1000\n").find("encode_batch"),
+            std::string::npos);
+  EXPECT_NE(message("ew.yaml", demos + "encode_wait_us: -1\n").find("encode_wait_us"),
+            std::string::npos);
   EXPECT_THROW(LoadServerConfig("/nonexistent/tevir.yaml"), InvalidArgument);
 }
 
