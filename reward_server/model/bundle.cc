@@ -1,5 +1,6 @@
 #include "reward_server/model/bundle.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -442,7 +443,15 @@ std::vector<MultiViewLatent> BundleImageEncoder::EncodeBatch(
   for (const auto& views : observations) all.insert(all.end(), views.begin(), views.end());
   std::vector<MultiViewLatent> out;
   if (all.empty()) return std::vector<MultiViewLatent>(observations.size());
-  MultiViewLatent z = bundle_->EncodeViews(all);
+  // At most kMaxImagesPerPass per pass: past about 16 images libtorch's CPU convolution
+  // takes another path that costs 3 to 8 times more per image (tevir-server bench-step).
+  MultiViewLatent z;
+  for (size_t i = 0; i < all.size(); i += kMaxImagesPerPass) {
+    const std::vector<const RgbImage*> part(
+        all.begin() + static_cast<std::ptrdiff_t>(i),
+        all.begin() + static_cast<std::ptrdiff_t>(std::min(all.size(), i + kMaxImagesPerPass)));
+    for (Eigen::VectorXf& v : bundle_->EncodeViews(part)) z.push_back(std::move(v));
+  }
   size_t next = 0;
   for (const auto& views : observations) {
     MultiViewLatent one;

@@ -123,7 +123,8 @@ class BundleImageEncoder final : public ImageEncoder {
   int latent_dim() const override { return bundle_->latent_dim(); }
   Eigen::VectorXf Encode(const RgbImage& image) const override;
   MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views) const override;
-  /// Every view of every observation in one pass of the encoder.
+  /// Every view of every observation in passes of at most kMaxImagesPerPass images.
+  static constexpr size_t kMaxImagesPerPass = 12;
   std::vector<MultiViewLatent> EncodeBatch(
       const std::vector<std::vector<const RgbImage*>>& observations) const override;
 

@@ -75,8 +75,10 @@ struct ServerConfig {
   /// makes the first of them wait for the last, so the default is 1; an accelerator gains.
   int plan_batch = 1;
   /// Observations a worker takes from its queue at once and encodes in one pass of the
-  /// encoder (micro-batching across episodes); 1 encodes each alone.
-  int encode_batch = 8;
+  /// encoder (micro-batching across episodes); 1 encodes each alone. On a CPU thread the VQ
+  /// encoder already runs at the GEMM rate for one observation, so batches gain nothing there
+  /// (docs/BENCHMARKS.md, "Where a step's time goes") and the default is 1.
+  int encode_batch = 1;
   /// How long a worker that found fewer than encode_batch observations waits for more before
   /// encoding them, in microseconds; 0 takes only what is already queued (no added latency).
   int encode_wait_us = 0;
