@@ -169,9 +169,6 @@ if(NOT TEVIR_SANITIZE)
       reward_server/model/video_diffusion_test.cc
       reward_server/model/vq_autoencoder_test.cc
     LIBS tevir_torch_model tevir_clients)
-  # SubPixelTest compares with libtorch's own transposed convolution.
-  find_package(Torch REQUIRED)
-  target_link_libraries(torch_model_test PRIVATE ${TORCH_LIBRARIES})
   tevir_test(server_models_test
     SOURCES reward_server/service/server_models_test.cc
     LIBS tevir_server_models tevir_clients)

@@ -8,7 +8,6 @@
 #include <filesystem>
 
 #include "base/check.h"
-#include "reward_server/model/sub_pixel.h"
 
 namespace tevir {
 namespace {
@@ -78,19 +77,6 @@ struct VqNet : torch::nn::Module {
   }
 
   torch::Tensor Decode(const torch::Tensor& z_q) { return torch::sigmoid(decoder->forward(z_q)); }
-  // Decode without gradients, its transposed convolutions computed by sub-pixel convolution
-  // (sub_pixel.h): the same images, about four times faster on a CPU.
-  torch::Tensor DecodeForInference(const torch::Tensor& z_q) {
-    auto x = z_q;
-    for (auto& m : *decoder) {
-      if (auto* up = m.ptr()->as<torch::nn::ConvTranspose2dImpl>()) {
-        x = TransposedConvBySubPixel(x, up->weight, up->bias);
-      } else {
-        x = m.forward(x);
-      }
-    }
-    return torch::sigmoid(x);
-  }
 
   VqConfig config;
   torch::nn::Sequential encoder{nullptr};
@@ -231,7 +217,7 @@ std::vector<RgbImage> VqAutoencoder::Decode(const std::vector<Eigen::VectorXf>& 
   TEVIR_THROW_UNLESS(!latents.empty(), "no latents");
   torch::NoGradGuard no_grad;
   auto z = ToGrid(latents, config_);
-  auto pixels = impl_->net->DecodeForInference(z)
+  auto pixels = impl_->net->Decode(z)
                     .mul(255.0)
                     .round()
                     .clamp(0, 255)

@@ -1,15 +1,12 @@
 #include "reward_server/model/vq_autoencoder.h"
 
-#include <array>
 #include <filesystem>
 #include <fstream>
-#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "base/check.h"
 #include "clients/synthetic_scene.h"
-#include "reward_server/model/sub_pixel.h"
 
 namespace tevir {
 namespace {
@@ -113,33 +110,6 @@ TEST(VqAutoencoderTest, ImageEncoderAdapter) {
   const MultiViewLatent z = encoder.EncodeViews(Ptrs(images));
   ASSERT_EQ(z.size(), 3u);
   EXPECT_TRUE(z[2].isApprox(encoder.Encode(images[2])));
-}
-
-}  // namespace
-}  // namespace tevir
-
-namespace tevir {
-namespace {
-
-// The decoder's upsampling by sub-pixel convolution is the transposed convolution it replaces.
-TEST(SubPixelTest, EqualsTheTransposedConvolution) {
-  torch::manual_seed(3);
-  for (const auto& [n, in, out, side] : std::vector<std::array<int64_t, 4>>{
-           {1, 4, 4, 3}, {2, 32, 32, 8}, {3, 5, 7, 16}}) {
-    const auto x = torch::randn({n, in, side, side});
-    const auto w = torch::randn({in, out, 4, 4});
-    const auto b = torch::randn({out});
-    const auto expected = torch::conv_transpose2d(x, w, b, 2, 1);
-    const auto got = TransposedConvBySubPixel(x, w, b);
-    ASSERT_EQ(got.sizes(), expected.sizes());
-    EXPECT_LT((got - expected).abs().max().item<double>(), 1e-4) << in << "->" << out;
-    const auto no_bias = TransposedConvBySubPixel(x, w, torch::Tensor());
-    EXPECT_LT((no_bias - torch::conv_transpose2d(x, w, {}, 2, 1)).abs().max().item<double>(),
-              1e-4);
-  }
-  EXPECT_THROW(TransposedConvBySubPixel(torch::randn({1, 2, 4, 4}), torch::randn({2, 2, 3, 3}),
-                                        torch::Tensor()),
-               InvalidArgument);
 }
 
 }  // namespace
