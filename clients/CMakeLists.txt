@@ -127,3 +127,6 @@ tevir_warnings(tevir_cell)
 add_executable(tevir-cell cell/cell_main.cc)
 target_link_libraries(tevir-cell PRIVATE tevir_cell CLI11::CLI11 spdlog::spdlog)
 tevir_warnings(tevir-cell)
+
+# The Python module `tevir` (docs/python.md), when pybind11 is installed.
+add_subdirectory(python)

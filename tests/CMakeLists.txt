@@ -328,3 +328,20 @@ target_compile_definitions(security_test PRIVATE
   TEVIR_SERVER_BIN="$<TARGET_FILE:tevir-server>" TEVIR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   TEVIR_OUTSIDER_BIN="$<TARGET_FILE:outsider>")
 add_dependencies(security_test tevir-server outsider)
+
+# The Python module's tests (pytest), when the module is built and pytest and numpy import.
+if(TARGET tevir_python)
+  execute_process(COMMAND ${TEVIR_PYTHON} -c "import pytest, numpy"
+    RESULT_VARIABLE tevir_pytest_missing OUTPUT_QUIET ERROR_QUIET)
+  if(tevir_pytest_missing)
+    message(STATUS "tevir Python tests: not run (needs python3-pytest and python3-numpy)")
+  else()
+    add_test(NAME PythonTest.RewardClient
+      COMMAND ${TEVIR_PYTHON} -m pytest -q -p no:cacheprovider
+        ${CMAKE_CURRENT_SOURCE_DIR}/clients/python/test_reward_client.py)
+    set_tests_properties(PythonTest.RewardClient PROPERTIES
+      LABELS "dds;python" TIMEOUT 300
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TEVIR_SERVER_BIN=$<TARGET_FILE:tevir-server>;TEVIR_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+    add_dependencies(tevir_python tevir-server)
+  endif()
+endif()
