@@ -335,6 +335,12 @@ void RewardService::WorkerLoop(Worker* w) {
   }
 }
 
+std::vector<RgbImage> RewardService::DecodeViews(const msg::Observation& obs) const {
+  return DecodeObservation(
+      obs, config_.views,
+      ObservationLimits{config_.image_width, config_.image_height, config_.max_image_bytes});
+}
+
 void RewardService::EncodeAhead(std::vector<Job>& jobs) {
   std::vector<Job*> plain;
   std::vector<std::vector<const RgbImage*>> views;
@@ -344,9 +350,7 @@ void RewardService::EncodeAhead(std::vector<Job>& jobs) {
       continue;
     }
     try {
-      job.images = DecodeObservation(
-          job.observation, config_.views,
-          ObservationLimits{config_.image_width, config_.image_height, config_.max_image_bytes});
+      job.images = DecodeViews(job.observation);
     } catch (const ObservationError& e) {
       // Answered in its turn, after the checks that come before decoding.
       job.encoded = true;
@@ -634,9 +638,7 @@ std::optional<msg::Reward> RewardService::ComputeReward(const std::shared_ptr<Ep
   }
   if (!job.encoded || (images.empty() && !ep.reward)) {
     try {
-      images = DecodeObservation(
-          obs, config_.views,
-          ObservationLimits{config_.image_width, config_.image_height, config_.max_image_bytes});
+      images = DecodeViews(obs);
     } catch (const ObservationError& e) {
       return Error(obs, e.status(), e.what());
     }

@@ -133,6 +133,8 @@ class RewardService {
   // at least until restart_task_wait_s after the start.
   int64_t TaskDeadline(const Episode& episode) const;
   void WorkerLoop(Worker* worker);
+  // The observation's views checked against the config and decoded; throws ObservationError.
+  std::vector<RgbImage> DecodeViews(const msg::Observation& obs) const;
   // Decodes and encodes the plain observations among `jobs` in one pass of the encoder.
   void EncodeAhead(std::vector<Job>& jobs);
   void PlanLoop();

@@ -3,13 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <random>
 #include <vector>
 
 #include "base/check.h"
 #include "reward_server/core/episode_reward.h"
+#include "reward_server/model/bundle.h"
 #include "reward_server/model/compute_rate.h"
 #include "reward_server/model/vq_autoencoder.h"
 #include "reward_server/service/observation_decoder.h"
@@ -168,13 +167,8 @@ nlohmann::json RunStepBench(const StepBenchOptions& options) {
   const double square = MatrixProductGflops(1024, 1024, 1024);
   out["gemm_gflops"] = {{"square_1024", square}};
   if (config.encoder == "vq") {
-    std::ifstream in(std::filesystem::path(config.bundle) / "manifest.json");
-    const nlohmann::json m = nlohmann::json::parse(in);
-    VqConfig vq;
-    vq.image_size = m["encoder"]["image_size"].get<int>();
-    vq.channels = m["encoder"]["channels"].get<int>();
-    vq.latent_channels = m["encoder"]["latent_channels"].get<int>();
-    vq.downsamples = m["encoder"]["downsamples"].get<int>();
+    // The loaded bundle's own sizes, rather than the manifest read again by hand.
+    const VqConfig vq = ModelBundle::Load(config.bundle)->autoencoder().config();
     const double per_step = vq.EncoderFlops() * static_cast<double>(config.views.size());
     // The largest layer as im2col makes it: (C_out × C_in·k²) by (C_in·k² × outputs).
     const int64_t side = vq.image_size / 2;
