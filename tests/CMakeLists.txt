@@ -336,12 +336,18 @@ if(TARGET tevir_python)
   if(tevir_pytest_missing)
     message(STATUS "tevir Python tests: not run (needs python3-pytest and python3-numpy)")
   else()
-    add_test(NAME PythonTest.RewardClient
-      COMMAND ${TEVIR_PYTHON} -m pytest -q -p no:cacheprovider
-        ${CMAKE_CURRENT_SOURCE_DIR}/clients/python/test_reward_client.py)
-    set_tests_properties(PythonTest.RewardClient PROPERTIES
-      LABELS "dds;python" TIMEOUT 300
-      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TEVIR_SERVER_BIN=$<TARGET_FILE:tevir-server>;TEVIR_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
-    add_dependencies(tevir_python tevir-server)
+    # One ctest test per file, each with its own server (and bridge) on a private domain.
+    foreach(case RewardClient:test_reward_client Env:test_env Wrapper:test_wrapper)
+      string(REPLACE ":" ";" parts ${case})
+      list(GET parts 0 name)
+      list(GET parts 1 file)
+      add_test(NAME PythonTest.${name}
+        COMMAND ${TEVIR_PYTHON} -m pytest -q -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/clients/python/${file}.py)
+      set_tests_properties(PythonTest.${name} PROPERTIES
+        LABELS "dds;python" TIMEOUT 300
+        ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TEVIR_SERVER_BIN=$<TARGET_FILE:tevir-server>;TEVIR_SIM_BIN=$<TARGET_FILE:tevir-sim>;TEVIR_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+    endforeach()
+    add_dependencies(tevir_python tevir-server tevir-sim)
   endif()
 endif()

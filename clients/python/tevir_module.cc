@@ -1,6 +1,6 @@
-// The Python module `tevir` (docs/python.md): the reward service's client for Python RL code.
-// Views come as numpy H×W×3 uint8 arrays (or encoded PNG/JPEG bytes); every wait on DDS
-// releases the GIL.
+// The extension `_tevir` of the Python package `tevir` (docs/python.md): the reward service's
+// client for Python RL code. Views come as numpy H×W×3 uint8 arrays (or encoded PNG/JPEG bytes);
+// every wait on DDS releases the GIL.
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -15,6 +15,7 @@
 
 #include "base/check.h"
 #include "clients/client_errors.h"
+#include "clients/python/binding.h"
 #include "clients/reward_client.h"
 #include "idl/dds.h"
 #include "idl/messages.h"
@@ -22,12 +23,31 @@
 namespace py = pybind11;
 
 namespace tevir::python {
-namespace {
 
 std::chrono::milliseconds Ms(double seconds) {
   TEVIR_THROW_UNLESS(seconds >= 0 && seconds < 1e7, "timeout must be in [0, 1e7) s, got ", seconds);
   return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1e3));
 }
+
+dds::DdsConfig ConfigOf(uint32_t domain, const std::string& tag, const std::string& interface,
+                        const std::string& keystore, const std::string& enclave,
+                        const std::string& topic_prefix) {
+  dds::DdsConfig c;
+  c.domain_id = domain;
+  c.tag = tag;
+  c.interface = interface;
+  c.keystore = keystore;
+  c.enclave = enclave;
+  c.topic_prefix = topic_prefix;
+  return c;
+}
+
+Reward FromMsg(const msg::Reward& r) {
+  return Reward{r.episode, r.step, r.total,  r.dist,        r.prog,
+                r.expl,    r.m,    r.h_star, r.used_sparse, msg::StatusName(r.status)};
+}
+
+namespace {
 
 // One view from a numpy H×W×3 uint8 array, or from PNG/JPEG bytes (the server decodes them).
 msg::Image ViewOf(const std::string& name, const py::handle& value) {
@@ -75,21 +95,6 @@ std::vector<msg::Image> ViewsOf(const py::object& views) {
   return out;
 }
 
-// The answer as Python sees it.
-struct Reward {
-  uint64_t episode = 0;
-  uint32_t step = 0;
-  double total = 0, dist = 0, prog = 0, expl = 0;
-  uint32_t m = 0, h_star = 0;
-  bool used_sparse = false;
-  std::string status = "OK";
-};
-
-Reward FromMsg(const msg::Reward& r) {
-  return Reward{r.episode, r.step, r.total,  r.dist,        r.prog,
-                r.expl,    r.m,    r.h_star, r.used_sparse, msg::StatusName(r.status)};
-}
-
 // A Reward still to come (RewardClient.send).
 class PendingReward {
  public:
@@ -119,7 +124,7 @@ class Client {
   Client(const std::string& source, uint32_t domain, const std::string& tag,
          const std::string& interface, const std::string& keystore, const std::string& enclave,
          const std::string& topic_prefix)
-      : participant_(Config(domain, tag, interface, keystore, enclave, topic_prefix)),
+      : participant_(ConfigOf(domain, tag, interface, keystore, enclave, topic_prefix)),
         client_(std::make_unique<clients::RewardClient>(participant_, source)) {}
 
   py::dict WaitForServer(double timeout_s) {
@@ -188,18 +193,6 @@ class Client {
   }
 
  private:
-  static dds::DdsConfig Config(uint32_t domain, const std::string& tag,
-                               const std::string& interface, const std::string& keystore,
-                               const std::string& enclave, const std::string& topic_prefix) {
-    dds::DdsConfig c;
-    c.domain_id = domain;
-    c.tag = tag;
-    c.interface = interface;
-    c.keystore = keystore;
-    c.enclave = enclave;
-    c.topic_prefix = topic_prefix;
-    return c;
-  }
   clients::RewardClient& client() {
     TEVIR_THROW_UNLESS(client_ != nullptr, "the client is closed");
     return *client_;
@@ -211,7 +204,7 @@ class Client {
 }  // namespace
 }  // namespace tevir::python
 
-PYBIND11_MODULE(tevir, m) {
+PYBIND11_MODULE(_tevir, m) {
   namespace tp = tevir::python;
   m.doc() = "TeViR rewards from a running tevir-server over DDS (docs/python.md)";
 
@@ -280,4 +273,6 @@ PYBIND11_MODULE(tevir, m) {
            py::arg("last") = false, py::arg("sparse") = py::none(), py::arg("timeout") = 10.0,
            "sends one observation and returns a PendingReward at once")
       .def("close", &tp::Client::Close, "stops the client (also when it is garbage-collected)");
+
+  tp::BindSim(m);
 }

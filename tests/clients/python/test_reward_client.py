@@ -1,62 +1,13 @@
 """The Python module `tevir` against a live tevir-server on a private loopback domain."""
 
-import os
-import struct
-import subprocess
 import threading
 import time
-import zlib
 
 import numpy as np
 import pytest
 
 import tevir
-
-SOURCE_DIR = os.environ.get("TEVIR_SOURCE_DIR", os.getcwd())
-SERVER_BIN = os.environ.get("TEVIR_SERVER_BIN", os.path.join(SOURCE_DIR, "build/bin/tevir-server"))
-DOMAIN = 170 + 2 * (os.getpid() % 20)
-# A domain without a server. Not another tag on DOMAIN: Cyclone keeps one configuration per
-# domain and process, so a second participant on DOMAIN would get the first one's tag.
-EMPTY_DOMAIN = DOMAIN + 1
-TAG = f"pytest-{os.getpid()}"
-VIEWS = ("left", "top", "close")
-
-
-def scene(step, steps=12, side=64):
-    """Three views of a drawn scene in which a box moves with the step."""
-    y, x = np.mgrid[0:side, 0:side]
-    views = {}
-    for v, name in enumerate(VIEWS):
-        img = np.zeros((side, side, 3), np.uint8)
-        img[..., 0] = 60 + 2 * x
-        img[..., 1] = 80 + y
-        img[..., 2] = 120 + 30 * v
-        c = 8 + int((side - 24) * step / max(1, steps - 1))
-        img[20 + v * 4:36 + v * 4, c:c + 12] = (200, 40, 30)
-        views[name] = img
-    return views
-
-
-def png(img):
-    """A PNG file of an H×W×3 uint8 image (stdlib only)."""
-    def chunk(kind, data):
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-    h, w, _ = img.shape
-    raw = b"".join(b"\x00" + img[r].tobytes() for r in range(h))
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-            + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
-
-
-@pytest.fixture(scope="module")
-def server():
-    config = os.path.join(SOURCE_DIR, "reward_server/config/default.yaml")
-    log = open(f"/tmp/tevir-pytest-server-{os.getpid()}.log", "w")
-    proc = subprocess.Popen([SERVER_BIN, "serve", "--config", config, "--domain", str(DOMAIN),
-                             "--tag", TAG, "--log-level", "warn"], stdout=log, stderr=log)
-    yield proc
-    proc.terminate()
-    proc.wait(timeout=30)
-    log.close()
+from peers import DOMAIN, EMPTY_DOMAIN, TAG, png, scene
 
 
 @pytest.fixture
