@@ -337,7 +337,8 @@ if(TARGET tevir_python)
     message(STATUS "tevir Python tests: not run (needs python3-pytest and python3-numpy)")
   else()
     # One ctest test per file, each with its own server (and bridge) on a private domain.
-    foreach(case RewardClient:test_reward_client Env:test_env Wrapper:test_wrapper)
+    foreach(case RewardClient:test_reward_client Env:test_env Wrapper:test_wrapper
+        Examples:test_examples)
       string(REPLACE ":" ";" parts ${case})
       list(GET parts 0 name)
       list(GET parts 1 file)

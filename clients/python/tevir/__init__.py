@@ -6,11 +6,11 @@ rewarded by tevir-server; RewardWrapper gives any env that renders its views TeV
 
 from ._tevir import (InvalidArgument, PendingReward, Reward, RewardClient, SimClient,
                      StatusError, TimeoutError)
-from .env import ACTION_DIM, STATE_DIM, TASKS, VIEWS, Env, register
+from .env import ACTION_DIM, INSTRUCTIONS, STATE_DIM, TASKS, VIEWS, Env, register
 from .wrapper import RewardWrapper
 
-__all__ = ["ACTION_DIM", "Env", "InvalidArgument", "PendingReward", "Reward", "RewardClient",
-           "RewardWrapper", "STATE_DIM", "SimClient", "StatusError", "TASKS", "TimeoutError",
-           "VIEWS", "register"]
+__all__ = ["ACTION_DIM", "Env", "INSTRUCTIONS", "InvalidArgument", "PendingReward", "Reward",
+           "RewardClient", "RewardWrapper", "STATE_DIM", "SimClient", "StatusError", "TASKS",
+           "TimeoutError", "VIEWS", "register"]
 
 register()  # tevir/<task> with Gymnasium, when it imports

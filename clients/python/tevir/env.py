@@ -26,6 +26,16 @@ TASKS = (
     "window-open", "desk-a-drawer-open", "desk-a-window-close", "desk-a-button-press-topdown",
     "desk-b-drawer-close", "desk-b-window-open", "desk-b-button-press",
 )
+# Each task's own instruction (docs/sim.md); a shared-scene task speaks its skill's.
+_SKILL_TEXT = {
+    "button-press-topdown": "Press a button from the top.", "button-press": "Press a button.",
+    "coffee-button": "Push a button on the coffee machine.", "door-close": "Close a door.",
+    "door-open": "Open a door.", "drawer-close": "Close a drawer.",
+    "drawer-open": "Open a drawer.", "handle-press-side": "Press a handle down sideways.",
+    "handle-press": "Press a handle down.", "window-close": "Close a window.",
+    "window-open": "Open a window.",
+}
+INSTRUCTIONS = {t: _SKILL_TEXT[t.split("-", 2)[2] if t.startswith("desk-") else t] for t in TASKS}
 VIEWS = ("left", "top", "close")  # the bridge's three cameras, in the server's order
 STATE_DIM = 11                   # hand xyz, gripper, object xyz, task joint, goal xyz (docs/sim.md)
 ACTION_DIM = 4                   # dx, dy, dz, gripper in [-1, 1]
@@ -41,7 +51,8 @@ class Env(_Base):
     with "state" and the views). reward: "total" (TeViR), "dist", "prog", "expl", "shaped" (the
     sim's hand-written reward), "sparse" (success 0/1), or a callable (tevir.Reward, obs dict)
     -> float. progress_feature: append M_t / horizon (the plan pointer, from the Reward; the
-    served plans have 8 frames) to the state. view_size: the bridge's --size (64 by default). max_steps: 0 for the bridge's.
+    served plans have 8 frames) to the state. view_size: the bridge's --size (64 by default).
+    max_steps: 0 for the bridge's.
     domain, tag, interface, keystore, enclave, topic_prefix: as for RewardClient.
 
     step() returns terminated=False (Meta-World's tasks do not end at success) and

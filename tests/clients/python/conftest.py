@@ -18,7 +18,7 @@ BRIDGE_STEPS = 20
 
 @pytest.fixture(scope="module")
 def bridge():
-    proc = peers.start("sim", [peers.SIM_BIN, "--log-level", "warn", "serve", "--prefix", "pyenv", "--envs", "4",
-                               "--max-steps", str(BRIDGE_STEPS)])
+    proc = peers.start("sim", [peers.SIM_BIN, "--log-level", "warn", "serve", "--prefix", "pyenv",
+                               "--envs", "4", "--max-steps", str(BRIDGE_STEPS)])
     yield proc
     peers.stop(proc)

@@ -55,7 +55,8 @@ def scene(step, steps=12, side=64):
 def png(img):
     """A PNG file of an H×W×3 uint8 image (stdlib only)."""
     def chunk(kind, data):
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        crc = struct.pack(">I", zlib.crc32(kind + data))
+        return struct.pack(">I", len(data)) + kind + data + crc
     h, w, _ = img.shape
     raw = b"".join(b"\x00" + img[r].tobytes() for r in range(h))
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))

@@ -1,5 +1,6 @@
 """tevir.Env and tevir.SimClient against a live tevir-sim bridge and tevir-server."""
 
+import os
 import subprocess
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 
 import tevir
 from conftest import BRIDGE_STEPS
-from peers import DOMAIN, EMPTY_DOMAIN, SIM_BIN, TAG
+from peers import DOMAIN, EMPTY_DOMAIN, SIM_BIN, SOURCE_DIR, TAG
 
 
 def make(source, **kwargs):
@@ -21,6 +22,13 @@ def test_the_task_list_is_the_bridges():
     assert out.returncode != 0
     known = out.stderr.split("known: all, single, shared, or ")[1].split(")")[0]
     assert tuple(known.split(", ")) == tevir.TASKS
+    # The instructions are those of docs/sim.md's task table.
+    with open(os.path.join(SOURCE_DIR, "docs/sim.md")) as f:
+        rows = [line.split("|") for line in f if line.count("|") == 3]
+    table = {r[1].strip(): r[2].strip() for r in rows if r[1].strip() in tevir.TASKS}
+    assert len(table) == 11
+    assert all(tevir.INSTRUCTIONS[t] == text for t, text in table.items())
+    assert tevir.INSTRUCTIONS["desk-b-window-open"] == "Open a window."
 
 
 def test_an_episode_with_gymnasiums_interface(server, bridge):
