@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 
+#include "clients/reward_client.h"
 #include "idl/dds.h"
 #include "idl/messages.h"
 
@@ -20,6 +21,10 @@ std::chrono::milliseconds Ms(double seconds);
 dds::DdsConfig ConfigOf(uint32_t domain, const std::string& tag, const std::string& interface,
                         const std::string& keystore, const std::string& enclave,
                         const std::string& topic_prefix);
+
+/// Waits (without the GIL) for a server's heartbeat and returns it as a dict; throws
+/// clients::TimeoutError.
+pybind11::dict WaitForServer(clients::RewardClient& client, double timeout_s);
 
 /// One step's Reward as Python sees it.
 struct Reward {

@@ -107,18 +107,7 @@ class Sim {
     sim().WaitForBridge(Ms(timeout_s));
   }
 
-  py::dict WaitForServer(double timeout_s) {
-    msg::ServerStatus s;
-    {
-      py::gil_scoped_release release;
-      s = rewards().WaitForServer(Ms(timeout_s));
-    }
-    py::dict d;
-    d["server_id"] = s.server_id;
-    d["model_id"] = s.model_id;
-    d["episodes_active"] = s.episodes_active;
-    return d;
-  }
+  py::dict WaitForServer(double timeout_s) { return python::WaitForServer(rewards(), timeout_s); }
 
   py::dict Reset(const std::string& task, uint64_t seed, uint32_t max_steps,
                  const std::string& text, double timeout_s) {

@@ -42,6 +42,21 @@ dds::DdsConfig ConfigOf(uint32_t domain, const std::string& tag, const std::stri
   return c;
 }
 
+py::dict WaitForServer(clients::RewardClient& client, double timeout_s) {
+  msg::ServerStatus s;
+  {
+    py::gil_scoped_release release;
+    s = client.WaitForServer(Ms(timeout_s));
+  }
+  py::dict d;
+  d["server_id"] = s.server_id;
+  d["model_id"] = s.model_id;
+  d["episodes_active"] = s.episodes_active;
+  d["queue_depth"] = s.queue_depth;
+  d["load"] = s.load;
+  return d;
+}
+
 Reward FromMsg(const msg::Reward& r) {
   return Reward{r.episode, r.step, r.total,  r.dist,        r.prog,
                 r.expl,    r.m,    r.h_star, r.used_sparse, msg::StatusName(r.status)};
@@ -127,20 +142,7 @@ class Client {
       : participant_(ConfigOf(domain, tag, interface, keystore, enclave, topic_prefix)),
         client_(std::make_unique<clients::RewardClient>(participant_, source)) {}
 
-  py::dict WaitForServer(double timeout_s) {
-    msg::ServerStatus s;
-    {
-      py::gil_scoped_release release;
-      s = client().WaitForServer(Ms(timeout_s));
-    }
-    py::dict d;
-    d["server_id"] = s.server_id;
-    d["model_id"] = s.model_id;
-    d["episodes_active"] = s.episodes_active;
-    d["queue_depth"] = s.queue_depth;
-    d["load"] = s.load;
-    return d;
-  }
+  py::dict WaitForServer(double timeout_s) { return python::WaitForServer(client(), timeout_s); }
   uint64_t StartEpisode(const std::string& task, const std::string& text, uint64_t seed) {
     clients::EpisodeSpec spec{task, text, {}};
     spec.overrides.seed = seed;
