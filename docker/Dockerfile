@@ -34,7 +34,12 @@ RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DTEVIR_BUILD_TESTS=
 
 FROM ${BASE} AS runtime
 # The shared libraries the peers load, and Mesa's surfaceless EGL for headless rendering.
-RUN apt-get update -q \
+# Without the packages' documentation, manual pages and translations (about 100 MB; the
+# copyright files stay).
+RUN printf '%s\n' 'path-exclude=/usr/share/doc/*' 'path-include=/usr/share/doc/*/copyright' \
+      'path-exclude=/usr/share/man/*' 'path-exclude=/usr/share/locale/*' \
+      'path-exclude=/usr/share/info/*' > /etc/dpkg/dpkg.cfg.d/90-tevir-slim \
+ && apt-get update -q \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
       libtorch1.13 libopenblas0-pthread libopencv-core406 libopencv-imgproc406 \
       libopencv-imgcodecs406 libmujoco2.2.2 libddsc0debian libyaml-cpp0.7 libspdlog1.10 \
