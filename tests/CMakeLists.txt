@@ -338,7 +338,7 @@ if(TARGET tevir_python)
   else()
     # One ctest test per file, each with its own server (and bridge) on a private domain.
     foreach(case RewardClient:test_reward_client Env:test_env Wrapper:test_wrapper
-        Examples:test_examples)
+        Examples:test_examples Gymnasium:test_gymnasium_path)
       string(REPLACE ":" ";" parts ${case})
       list(GET parts 0 name)
       list(GET parts 1 file)

@@ -6,8 +6,10 @@ import os
 from . import _tevir
 
 try:
+    # A gymnasium.Env, not a gymnasium.Wrapper: Wrapper insists that the wrapped env be a
+    # gymnasium.Env, and this wraps any env with Gymnasium's reset and step.
     import gymnasium as _gym
-    _Base = _gym.Wrapper
+    _Base = _gym.Env
 except ImportError:  # Debian 12 has no Gymnasium package
     _gym = None
     _Base = object
@@ -29,7 +31,8 @@ class RewardWrapper(_Base):
     The env's own reward moves to info["env_reward"]; info also holds the components (total,
     dist, prog, expl, m, h_star). info["is_success"] from the env, when present, is sent as the
     sparse reward (TeViR+). Errors from the server raise tevir.StatusError, no answer in
-    `timeout` raises TimeoutError.
+    `timeout` raises TimeoutError. With Gymnasium installed the wrapper is a gymnasium.Env,
+    with the env's spaces, metadata and render_mode.
     """
 
     def __init__(self, env, views_fn, text, *, task="custom", source=None, client=None,
@@ -37,9 +40,11 @@ class RewardWrapper(_Base):
                  topic_prefix="tevir/", timeout=30.0, wait=60.0):
         if not text:
             raise ValueError("RewardWrapper needs the task's instruction (text)")
-        if _gym is not None:
-            super().__init__(env)
         self.env = env
+        # These are class attributes of gymnasium.Env, so they would hide the env's.
+        for name in ("observation_space", "action_space", "metadata", "render_mode", "spec"):
+            if hasattr(env, name):
+                setattr(self, name, getattr(env, name))
         self.views_fn, self.text, self.task, self.timeout = views_fn, text, task, float(timeout)
         if client is None:
             source = source or f"py-wrap/{os.getpid()}/{next(_COUNTER)}"
@@ -52,7 +57,7 @@ class RewardWrapper(_Base):
         self._step = 0
         self._done = False
 
-    def __getattr__(self, name):  # without Gymnasium, behave like its Wrapper
+    def __getattr__(self, name):  # what the wrapper lacks is the env's, as with gymnasium.Wrapper
         if name.startswith("_") or name == "env":
             raise AttributeError(name)
         return getattr(self.env, name)
