@@ -96,6 +96,7 @@ add_library(tevir_rl STATIC
   rl/run_report.cc
   rl/sac_agent.cc
   rl/study.cc
+  rl/trace.cc
   rl/trainer.cc)
 target_link_libraries(tevir_rl PUBLIC tevir_rl_config tevir_clients tevir_eval tevir_sim_physics
   PRIVATE ${TORCH_LIBRARIES} yaml-cpp nlohmann_json::nlohmann_json opencv_imgcodecs

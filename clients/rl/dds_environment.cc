@@ -72,6 +72,7 @@ StepOutcome DdsEnvironment::Step(const std::vector<double>& action) {
 StepOutcome DdsEnvironment::Outcome(const msg::Observation& obs, bool score) {
   StepOutcome out;
   out.state = obs.state;
+  out.expert_action = obs.expert_action;
   out.last = obs.last;
   out.success = obs.has_sparse && obs.sparse_reward > 0.5;
   if (!score) return out;

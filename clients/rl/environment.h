@@ -23,6 +23,8 @@ struct StepOutcome {
   /// rewarded consistently (a restarted server lost its pointer); end the episode.
   bool lost = false;
   int busy_retries = 0;  ///< BUSY answers retried for this step
+  /// The scripted expert's action for this state, where the environment has one (tracing).
+  std::vector<double> expert_action;
 };
 
 /// One environment instance the worker drives: a sim episode whose every step is rewarded.

@@ -49,6 +49,7 @@ RewardParts PartsOf(const msg::Reward& reward, const msg::Observation& obs) {
   p.prog = reward.prog;
   p.expl = reward.expl;
   p.m = reward.m;
+  p.h_star = reward.h_star;
   p.sparse = obs.has_sparse ? obs.sparse_reward : 0.0;
   p.shaped = obs.has_shaped ? obs.shaped_reward : 0.0;
   return p;

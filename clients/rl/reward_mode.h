@@ -36,6 +36,7 @@ struct RewardParts {
   double prog = 0.0;
   double expl = 0.0;
   uint32_t m = 0;       ///< the server's M_t (before this step's update)
+  uint32_t h_star = 0;  ///< the plan frame that r_dist measured (argmax over the unlocked ones)
   double sparse = 0.0;  ///< the environment's success signal (0 or 1)
   double shaped = 0.0;  ///< the sim's dense reward, [0, 10]
 };

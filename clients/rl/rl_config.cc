@@ -85,6 +85,7 @@ RlConfig LoadRlConfig(const std::string& path) {
                    "eval_every",
                    "eval_episodes",
                    "eval_first_seed",
+                   "eval_trace",
                    "seed",
                    "checkpoint_every",
                    "checkpoint_replay",
@@ -115,6 +116,7 @@ RlConfig LoadRlConfig(const std::string& path) {
     ReadYaml(run, "eval_every", &c.eval_every, where);
     ReadYaml(run, "eval_episodes", &c.eval_episodes, where);
     ReadYaml(run, "eval_first_seed", &c.eval_first_seed, where);
+    ReadYaml(run, "eval_trace", &c.eval_trace, where);
     ReadYaml(run, "seed", &c.seed, where);
     ReadYaml(run, "checkpoint_every", &c.checkpoint_every, where);
     ReadYaml(run, "checkpoint_replay", &c.checkpoint_replay, where);

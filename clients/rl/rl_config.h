@@ -41,7 +41,10 @@ struct RlConfig {
   int64_t eval_every = 10000;  ///< env steps between deterministic evaluations
   int eval_episodes = 10;
   uint64_t eval_first_seed = 5000;  ///< evaluation seeds: eval_first_seed + i (held out)
-  uint64_t seed = 1;                ///< training seeds, exploration noise, networks, sampling
+  /// Write every evaluation step (state, action, the Reward's components, M, h*) to
+  /// OUT/traces/eval-<env steps>.jsonl, one line per episode, for diagnosis (docs/rl.md).
+  bool eval_trace = false;
+  uint64_t seed = 1;  ///< training seeds, exploration noise, networks, sampling
   /// Checkpoint at the first evaluation at or after every checkpoint_every env steps (and
   /// at a stop); the replay buffer too with checkpoint_replay.
   int64_t checkpoint_every = 10000;

@@ -5,6 +5,7 @@
 //   tevir-rl train --task T --mode M --seed S --out DIR [--resume] [--steps N] [--envs N] ...
 //   tevir-rl study --plan FILE --out DIR [--parallel P] [--report-only]
 //   tevir-rl bench --envs 1,4,8 --steps N
+//   tevir-rl trace --task T --policy expert|random|RUN_DIR --episodes N --out FILE.jsonl
 //
 // train and bench start their own tevir-server (the --server-config) and tevir-sim on a
 // private loopback domain, or --connect to running ones.
@@ -33,6 +34,7 @@
 #include "clients/rl/rl_config.h"
 #include "clients/rl/sac_agent.h"
 #include "clients/rl/study.h"
+#include "clients/rl/trace.h"
 #include "clients/rl/trainer.h"
 #include "idl/dds.h"
 #include "idl/stop_signals.h"
@@ -177,7 +179,9 @@ int Train(const rl::RlConfig& config, const PeerOptions& po, const std::string& 
   rl::Trainer trainer(config, out, Log);
   const rl::RunSummary s = trainer.Run(
       // The trainer asks once per environment: hand over the ones the peers were awaited with.
-      [&](int i) -> std::unique_ptr<rl::Environment> { return std::move(made.at(static_cast<size_t>(i))); },
+      [&](int i) -> std::unique_ptr<rl::Environment> {
+        return std::move(made.at(static_cast<size_t>(i)));
+      },
       resume, stop);
   nlohmann::json summary = {{"task", config.task},
                             {"mode", rl::RewardModeName(config.mode)},
@@ -204,6 +208,51 @@ int Train(const rl::RlConfig& config, const PeerOptions& po, const std::string& 
       std::to_string(summary["final_success"].get<double>()) + ", " +
       std::to_string(static_cast<int>(s.wall_s)) + " s; report in " + out + "/report.md");
   return 0;
+}
+
+// Episodes of one policy (the scripted expert, a random one, or a run's trained actor),
+// every step with the Reward's components, to OUT (JSONL, one line per episode: docs/rl.md,
+// "Traces"). One environment; episodes run one after another from first_seed.
+int Trace(const rl::RlConfig& config, const PeerOptions& po, const std::string& policy_arg,
+          int episodes, uint64_t first_seed, const std::string& out, std::atomic<bool>* stop) {
+  sim::ParseTaskList(config.task);
+  TEVIR_THROW_UNLESS(episodes >= 1, "--episodes must be at least 1, not ", episodes);
+  rl::TracePolicy policy;
+  if (policy_arg == "expert" || policy_arg == "random") {
+    policy.kind = policy_arg == "expert" ? rl::TracePolicy::kExpert : rl::TracePolicy::kRandom;
+    policy.name = policy_arg;
+  } else {
+    policy = rl::LoadActorPolicy(policy_arg, config.sac);
+  }
+  policy.horizon = config.horizon;
+  const std::filesystem::path out_path(out);
+  const std::string dir =
+      out_path.has_parent_path() ? out_path.parent_path().string() : std::string(".");
+  std::filesystem::create_directories(dir);
+  Peers peers = StartPeers(po, 1, config.max_episode_steps, dir + "/logs");
+  const dds::Participant participant(peers.dds);
+  rl::DdsPeers dds_peers(participant, peers.prefix);
+  rl::DdsEnvironment env(dds_peers, peers.prefix + "/0", EnvOptions(config));
+  env.set_server_wait(milliseconds(static_cast<int64_t>(config.server_wait_s * 1000)));
+  WaitForPeers(peers, dds_peers, {&env}, po.start_timeout_s);
+  std::ofstream file(out + ".tmp");
+  int successes = 0, written = 0;
+  for (int i = 0; i < episodes && !*stop; ++i) {
+    const uint64_t seed = first_seed + static_cast<uint64_t>(i);
+    const nlohmann::json e = rl::TraceEpisode(&env, policy, seed);
+    file << e.dump() << "\n";
+    ++written;
+    successes += e["success"].get<bool>() ? 1 : 0;
+    const nlohmann::json& last = e["steps"].back();
+    Log("seed " + std::to_string(seed) + ": success " + (e["success"].get<bool>() ? "yes" : "no") +
+        ", final M " + (last.contains("m") ? std::to_string(last["m"].get<int>()) : "?") +
+        (e["lost"].get<bool>() ? " (lost: the server went away)" : ""));
+  }
+  file.close();
+  std::filesystem::rename(out + ".tmp", out);
+  Log(std::to_string(written) + " episodes of " + policy.name + " on " + config.task + ", " +
+      std::to_string(successes) + " successful; trace in " + out);
+  return written == episodes ? 0 : 3;
 }
 
 // Env steps/s of the whole loop at each environment count, and where the time went.
@@ -298,7 +347,7 @@ int main(int argc, char** argv) {
   std::optional<double> utd, beta, reward_scale;
   std::optional<uint64_t> seed;
   std::optional<std::string> task;
-  bool progress_feature = false, normalize_reward = false, no_replay = false;
+  bool progress_feature = false, normalize_reward = false, no_replay = false, eval_trace = false;
 
   auto add_run_options = [&](CLI::App* sub) {
     sub->add_option("--config", config_path, "RL config (run: and sac: sections)");
@@ -319,6 +368,8 @@ int main(int argc, char** argv) {
     sub->add_option("--reward-scale", reward_scale, "reward multiplier");
     sub->add_flag("--progress-feature", progress_feature, "append M_t/H to the agent's state");
     sub->add_flag("--normalize-reward", normalize_reward, "divide rewards by their running std");
+    sub->add_flag("--eval-trace", eval_trace,
+                  "write every evaluation step to OUT/traces/eval-<env steps>.jsonl");
     sub->add_flag("--no-replay-checkpoint", no_replay,
                   "leave the replay buffer out of checkpoints");
     sub->add_option("--server-config", po.server_config, "tevir-server config for our own server");
@@ -348,6 +399,17 @@ int main(int argc, char** argv) {
   add_run_options(bench);
   bench->add_option("--envs-list", envs_list, "environment counts, e.g. 1,4,8");
   bench->add_option("--out", out, "output folder")->default_val("build/rl-bench");
+  CLI::App* trace = app.add_subcommand(
+      "trace", "episodes of the expert, a random policy or a run's actor, step by step");
+  add_run_options(trace);
+  std::string trace_policy = "expert";
+  int trace_episodes = 10;
+  uint64_t trace_first_seed = 5000;
+  trace->add_option("--policy", trace_policy,
+                    "expert, random, or a run folder (its checkpoint's actor, deterministic)");
+  trace->add_option("--episodes", trace_episodes, "episodes");
+  trace->add_option("--first-seed", trace_first_seed, "the first episode's seed");
+  trace->add_option("--out", out, "the trace file (JSONL)")->required();
   CLI::App* bench_learner =
       app.add_subcommand("bench-learner", "SAC updates/s alone, by network width and batch");
   std::string hidden_list = "64,128,256", batch_list = "64,128,256";
@@ -379,12 +441,16 @@ int main(int argc, char** argv) {
     if (progress_feature) config.progress_feature = true;
     if (normalize_reward) config.normalize_reward = true;
     if (no_replay) config.checkpoint_replay = false;
+    if (eval_trace) config.eval_trace = true;
     config.Validate();
 
     std::atomic<bool> stop{false};
     const StopSignals signals([&] { stop = true; });
     if (*train) return Train(config, po, out, resume, &stop);
     if (*bench) return Bench(config, po, envs_list, out, &stop);
+    if (*trace) {
+      return Trace(config, po, trace_policy, trace_episodes, trace_first_seed, out, &stop);
+    }
     rl::StudyOptions so;
     so.plan_path = plan;
     so.out_dir = out;

@@ -19,6 +19,7 @@
 #include "clients/rl/replay_buffer.h"
 #include "clients/rl/run_report.h"
 #include "clients/rl/sac_agent.h"
+#include "clients/rl/trace.h"
 
 namespace tevir::rl {
 namespace {
@@ -70,6 +71,7 @@ struct EvalEpisode {
   double full_unlock_step = 0.0;
   double dist = 0.0, prog = 0.0;  // summed over the rewarded steps
   int rewarded = 0;
+  json trace;  // with config.eval_trace: the episode, step by step
 };
 
 }  // namespace
@@ -135,7 +137,7 @@ struct Trainer::Impl {
   int64_t busy_retries = 0;
   // Welford statistics of the composed rewards added (for normalize_reward).
   double reward_count = 0.0, reward_mean = 0.0, reward_m2 = 0.0;
-  TimeSplit time;  // over resumes
+  TimeSplit time;            // over resumes
   double wall_before = 0.0;  // wall seconds of earlier sessions of this run
   double train_s_before = 0.0;
   UpdateStats last_stats;
@@ -315,6 +317,8 @@ struct Trainer::Impl {
     uint32_t m = 1;
     std::vector<double> s = Feature(first.state, m);
     int steps = 0;
+    json trace_steps = json::array();
+    if (config.eval_trace) trace_steps.push_back(TraceStep(0, nullptr, first));
     for (;;) {
       std::vector<double> a(action_dim);
       if (pi == nullptr) {
@@ -325,6 +329,7 @@ struct Trainer::Impl {
       const StepOutcome out = env->Step(a);
       ++steps;
       e.success = e.success || out.success;
+      if (config.eval_trace) trace_steps.push_back(TraceStep(steps, &a, out));
       if (out.rewarded) {
         m = out.parts.m;
         e.tevir += out.parts.total;
@@ -346,6 +351,9 @@ struct Trainer::Impl {
       s = Feature(out.state, m);
     }
     if (e.full_unlock_step == 0.0) e.full_unlock_step = steps + 1;
+    if (config.eval_trace) {
+      e.trace = {{"seed", job.seed}, {"success", e.success}, {"steps", std::move(trace_steps)}};
+    }
     std::lock_guard<std::mutex> lock(mutex);
     --eval_in_flight;
     if (lost) {
@@ -418,6 +426,7 @@ struct Trainer::Impl {
       std::ofstream out(metrics_path(), std::ios::app);
       out << json(r).dump() << "\n";
     }
+    if (config.eval_trace) WriteTrace(r.env_steps);
     lock.lock();
     ++metrics_rows;
     if (log) {
@@ -439,6 +448,23 @@ struct Trainer::Impl {
     phase = finished ? Phase::kDone : Phase::kTrain;
     phase_start = Clock::now();
     changed.notify_all();
+  }
+
+  // OUT/traces/eval-<env steps>.jsonl: one line per evaluation episode, in seed order. Runs
+  // without the lock while the evaluation's episodes are all done (nothing writes eval_done).
+  void WriteTrace(int64_t at) {
+    std::vector<const EvalEpisode*> episodes;
+    for (const EvalEpisode& e : eval_done) episodes.push_back(&e);
+    std::sort(episodes.begin(), episodes.end(), [](const EvalEpisode* a, const EvalEpisode* b) {
+      return a->trace.value("seed", uint64_t{0}) < b->trace.value("seed", uint64_t{0});
+    });
+    const std::string dir = out_dir + "/traces";
+    std::filesystem::create_directories(dir);
+    const std::string path = dir + "/eval-" + std::to_string(at) + ".jsonl";
+    std::ofstream out(path + ".tmp");
+    for (const EvalEpisode* e : episodes) out << e->trace.dump() << "\n";
+    out.close();
+    std::filesystem::rename(path + ".tmp", path);
   }
 
   // Called with the lock held and no episode in flight; releases it while writing.

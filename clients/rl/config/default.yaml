@@ -18,6 +18,7 @@ run:
   eval_every: 10000
   eval_episodes: 10
   eval_first_seed: 5000
+  eval_trace: false      # true: every evaluation step to OUT/traces/ (docs/rl.md, "Traces")
   seed: 1
   checkpoint_every: 10000
   checkpoint_replay: true

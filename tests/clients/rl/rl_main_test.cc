@@ -109,6 +109,44 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
   EXPECT_GE(rows, 3) << log;  // at 0, 450, 900 (and at the made-up end) env steps
   EXPECT_LE(rows, 4) << log;
   EXPECT_TRUE(fs::exists(dir / "run" / "checkpoint" / "agent.pt"));
+
+  // `tevir-rl trace` replays the run's actor and the scripted expert against the same peers,
+  // one line per episode, every step with the Reward's components.
+  for (const std::string& policy : {(dir / "run").string(), std::string("expert")}) {
+    const fs::path out = dir / (policy == "expert" ? "expert.jsonl" : "actor.jsonl");
+    const std::string cmd = "timeout 120 " + std::string(TEVIR_RL_BIN) +
+                            " trace --connect --domain " + std::to_string(domain) + " --tag " +
+                            tag + " --task drawer-open --max-episode-steps 30 --episodes 2" +
+                            " --policy " + policy + " --out " + out.string() + " > " +
+                            (dir / "trace.log").string() + " 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << Read(dir / "trace.log");
+    std::ifstream in(out);
+    std::vector<nlohmann::json> episodes;
+    for (std::string line; std::getline(in, line);) episodes.push_back(nlohmann::json::parse(line));
+    ASSERT_EQ(episodes.size(), 2u) << policy;
+    EXPECT_EQ(episodes[1]["seed"], 5001);
+    const nlohmann::json& steps = episodes[0]["steps"];
+    ASSERT_EQ(steps.size(), 31u) << policy;  // the reset and 30 steps
+    int rewarded = 0;
+    for (size_t t = 1; t < steps.size(); ++t) {
+      EXPECT_EQ(steps[t]["action"].size(), 4u);
+      EXPECT_EQ(steps[t]["state"].size(), 11u);
+      if (steps[t]["rewarded"].get<bool>()) {
+        ++rewarded;
+        EXPECT_GE(steps[t]["m"].get<int>(), 1);
+        EXPECT_LT(steps[t]["h_star"].get<int>(), steps[t]["m"].get<int>());
+      }
+    }
+    EXPECT_EQ(rewarded, 30) << policy;
+  }
+  // A folder without a checkpoint is refused by name.
+  const std::string bad = std::string(TEVIR_RL_BIN) + " trace --connect --domain " +
+                          std::to_string(domain) + " --tag " + tag + " --policy " +
+                          (dir / "nothing").string() + " --out " + (dir / "x.jsonl").string() +
+                          " > " + (dir / "bad.log").string() + " 2>&1";
+  EXPECT_NE(std::system(bad.c_str()), 0);
+  EXPECT_NE(Read(dir / "bad.log").find("holds no tevir-rl checkpoint"), std::string::npos)
+      << Read(dir / "bad.log");
   fs::remove_all(dir);
 }
 

@@ -103,6 +103,53 @@ TEST(TrainerTest, DroppedAndLostTransitionsAreCountedNotLearned) {
   fs::remove_all(out);
 }
 
+// With eval_trace every evaluation writes one line per episode, in seed order, holding every
+// step: the reset's state, then each action with the state and the Reward's components.
+TEST(TrainerTest, EvalTraceHoldsEveryEvaluationStep) {
+  const fs::path out = TempDir("tevir_trainer_trace");
+  RlConfig c = SmallConfig();
+  c.env_steps = 400;
+  c.eval_trace = true;
+  testing::PointMass::Faults faults;
+  faults.drop_steps = {3};  // in the step-0 evaluation: traced as a step without a Reward
+  c.envs = 1;
+  Trainer t(c, out.string(), nullptr);
+  const RunSummary s =
+      t.Run([&](int) { return std::make_unique<testing::PointMass>(20, faults); }, false, nullptr);
+  ASSERT_TRUE(s.finished);
+  for (const char* name : {"eval-0.jsonl", "eval-400.jsonl"}) {
+    std::ifstream in(out / "traces" / name);
+    ASSERT_TRUE(in.good()) << name;
+    std::string line;
+    std::vector<nlohmann::json> episodes;
+    while (std::getline(in, line)) episodes.push_back(nlohmann::json::parse(line));
+    ASSERT_EQ(episodes.size(), 4u) << name;
+    for (size_t i = 0; i < episodes.size(); ++i) {
+      const nlohmann::json& e = episodes[i];
+      EXPECT_EQ(e.at("seed").get<uint64_t>(), c.eval_first_seed + i);
+      const nlohmann::json& steps = e.at("steps");
+      ASSERT_EQ(steps.size(), 21u);  // the reset and 20 steps
+      EXPECT_EQ(steps[0].at("state").size(), 4u);
+      EXPECT_FALSE(steps[0].contains("action"));
+      for (size_t k = 1; k < steps.size(); ++k) {
+        EXPECT_EQ(steps[k].at("t").get<int>(), static_cast<int>(k));
+        EXPECT_EQ(steps[k].at("action").size(), 2u);
+        if (steps[k].at("rewarded").get<bool>()) {
+          EXPECT_EQ(steps[k].at("m").get<int>(), 1);
+          EXPECT_NEAR(steps[k].at("dist").get<double>(), steps[k].at("total").get<double>(), 1e-12);
+        }
+      }
+    }
+  }
+  std::ifstream first(out / "traces" / "eval-0.jsonl");
+  std::string line;
+  std::getline(first, line);
+  const nlohmann::json dropped = nlohmann::json::parse(line).at("steps")[3];
+  EXPECT_FALSE(dropped.at("rewarded").get<bool>());
+  EXPECT_EQ(dropped.at("status").get<std::string>(), "BUSY");
+  fs::remove_all(out);
+}
+
 // Bad settings are refused with the key's name.
 TEST(TrainerTest, ConfigIsValidated) {
   RlConfig c = SmallConfig();

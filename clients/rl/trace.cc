@@ -1,0 +1,105 @@
+#include "clients/rl/trace.h"
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "base/check.h"
+
+namespace tevir::rl {
+
+using nlohmann::json;
+
+json TraceStep(int t, const std::vector<double>* action, const StepOutcome& out) {
+  json row = {{"t", t}, {"state", out.state}, {"success", out.success}};
+  if (action != nullptr) row["action"] = *action;
+  if (t == 0) return row;  // a reset: no transition into it, no Reward awaited
+  row["rewarded"] = out.rewarded;
+  if (out.rewarded) {
+    row["total"] = out.parts.total;
+    row["dist"] = out.parts.dist;
+    row["prog"] = out.parts.prog;
+    row["expl"] = out.parts.expl;
+    row["m"] = out.parts.m;
+    row["h_star"] = out.parts.h_star;
+    row["shaped"] = out.parts.shaped;
+  } else {
+    row["status"] = out.lost ? "LOST" : msg::StatusName(out.status);
+  }
+  return row;
+}
+
+TracePolicy LoadActorPolicy(const std::string& run_dir, SacConfig sac) {
+  const std::string state_path = run_dir + "/checkpoint/state.json";
+  const std::string agent_path = run_dir + "/checkpoint/agent.pt";
+  TEVIR_THROW_UNLESS(std::filesystem::exists(state_path) && std::filesystem::exists(agent_path),
+                     "'", run_dir, "' holds no tevir-rl checkpoint (checkpoint/state.json, ",
+                     "checkpoint/agent.pt)");
+  json state;
+  try {
+    state = json::parse(std::ifstream(state_path));
+  } catch (const json::exception& e) {
+    TEVIR_THROW_UNLESS(false, "'", state_path, "' is not JSON: ", e.what());
+  }
+  TEVIR_THROW_UNLESS(state.contains("identity"), "'", state_path, "' has no identity");
+  const json& id = state["identity"];
+  TracePolicy p;
+  p.kind = TracePolicy::kActor;
+  p.name = run_dir;
+  try {
+    sac.hidden = id.at("hidden").get<int>();
+    sac.layers = id.at("layers").get<int>();
+    p.progress_feature = id.at("progress_feature").get<bool>();
+    const int state_dim = id.at("state_dim").get<int>() + (p.progress_feature ? 1 : 0);
+    SacAgent agent(sac, state_dim, id.at("action_dim").get<int>());
+    agent.Load(agent_path);
+    p.actor = std::make_shared<const PolicySnapshot>(agent.Snapshot());
+  } catch (const json::exception& e) {
+    TEVIR_THROW_UNLESS(false, "'", state_path, "': ", e.what());
+  }
+  return p;
+}
+
+json TraceEpisode(Environment* env, const TracePolicy& policy, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  json steps = json::array();
+  StepOutcome out = env->Reset(seed);
+  steps.push_back(TraceStep(0, nullptr, out));
+  bool success = out.success, lost = false;
+  uint32_t m = 1;
+  for (int t = 1; !out.last; ++t) {
+    std::vector<double> a(static_cast<size_t>(env->action_dim()));
+    switch (policy.kind) {
+      case TracePolicy::kExpert:
+        TEVIR_THROW_UNLESS(out.expert_action.size() == a.size(),
+                           "the environment publishes no expert action for this task");
+        a = out.expert_action;
+        break;
+      case TracePolicy::kRandom:
+        for (double& v : a) v = uniform(rng);
+        break;
+      case TracePolicy::kActor: {
+        std::vector<double> s = out.state;
+        if (policy.progress_feature) s.push_back(static_cast<double>(m) / policy.horizon);
+        a = policy.actor->Act(s, true, rng);
+        break;
+      }
+    }
+    out = env->Step(a);
+    if (out.rewarded) m = out.parts.m;
+    steps.push_back(TraceStep(t, &a, out));
+    success = success || out.success;
+    if (out.lost) {
+      lost = true;
+      break;
+    }
+  }
+  return {{"seed", seed},
+          {"policy", policy.name},
+          {"success", success},
+          {"lost", lost},
+          {"steps", std::move(steps)}};
+}
+
+}  // namespace tevir::rl
