@@ -9,6 +9,9 @@
 //       plan generation time (encode the first observation, sample, decode).
 //   tevir-train calibrate --bundle DIR --out DIR [--first-seed 0] [--episodes 10] [--data D]
 //       suggests θ per task for the bundle's plans from expert episodes (a server `tasks:` block).
+//   tevir-train distill --bundle DIR --work DIR [--data D] [--steps 3000] [--channels 32]
+//       a fast image encoder distilled from the bundle's autoencoder, written into the bundle
+//       (resumable).
 
 #include <algorithm>
 #include <cstdio>
@@ -83,6 +86,8 @@ int main(int argc, char** argv) {
   eval->add_option("--ddim-steps", eo.ddim_steps, "sampler steps (default: the bundle's)");
   eval->add_option("--noise-seed-offset", eo.noise_seed_offset,
                    "added to each episode's noise seed (another draw of the plans)");
+  eval->add_flag("--fast-encoder", eo.fast_encoder,
+                 "encode frames with the bundle's fast encoder (tevir-train distill)");
 
   auto* bench = app.add_subcommand("bench", "time plan generation");
   tevir::PlanBenchOptions bo;
@@ -109,11 +114,28 @@ int main(int argc, char** argv) {
   cal->add_option("--reach-margin", co.reach_margin, "... minus this margin");
   cal->add_option("--data", co.data_dir, "an existing expert dataset");
 
+  auto* distill = app.add_subcommand(
+      "distill", "distil a fast image encoder from the bundle's autoencoder (resumable)");
+  tevir::DistillConfig dc;
+  std::string distill_tasks = "all";
+  distill->add_option("--bundle", dc.bundle_dir, "bundle folder (the encoder is added to it)")
+      ->required();
+  distill->add_option("--work", dc.work_dir, "checkpoints and the collected dataset")->required();
+  distill->add_option("--data", dc.data_dir, "an existing expert dataset (default: collect one)");
+  distill->add_option("--tasks", distill_tasks, "all or a comma-separated list (to collect)");
+  distill->add_option("--episodes", dc.episodes, "expert episodes per task to collect");
+  distill->add_option("--channels", dc.channels, "the fast encoder's width");
+  distill->add_option("--steps", dc.steps, "training steps");
+  distill->add_option("--batch", dc.batch, "images per step");
+  distill->add_option("--stride", dc.stride, "every stride-th frame trains");
+  distill->add_option("--seed", dc.seed, "initialisation and sampling seed");
+  distill->add_option("--stop-after-steps", dc.stop_after_steps,
+                      "stop after this many training steps (a checkpoint; rerun to resume)");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run) {
-      tevir::TrainConfig c =
-          tiny ? tevir::TrainConfig::Tiny() : tevir::TrainConfig::Named(recipe);
+      tevir::TrainConfig c = tiny ? tevir::TrainConfig::Tiny() : tevir::TrainConfig::Named(recipe);
       c.work_dir = work;
       c.out_dir = out;
       c.data_dir = data;
@@ -138,6 +160,15 @@ int main(int argc, char** argv) {
       eo.heldout_text = !train_text;
       tevir::EvaluateBundle(eo, std::cout);
       std::cout << "metrics in " << eo.out_dir << "/metrics.json\n";
+      return 0;
+    }
+    if (*distill) {
+      dc.tasks = tevir::SplitList(distill_tasks);
+      if (!tevir::RunDistill(dc, std::cout)) {
+        std::cout << "stopped after " << dc.stop_after_steps
+                  << " steps; rerun the same command to resume\n";
+        return 3;
+      }
       return 0;
     }
     if (*cal) {

@@ -164,6 +164,7 @@ if(NOT TEVIR_SANITIZE)
   tevir_test(torch_model_test
     SOURCES
       reward_server/model/bundle_test.cc
+      reward_server/model/fast_encoder_test.cc
       reward_server/model/rnd_test.cc
       reward_server/model/text_encoder_test.cc
       reward_server/model/video_diffusion_test.cc

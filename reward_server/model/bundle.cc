@@ -193,6 +193,22 @@ std::shared_ptr<const ModelBundle> ModelBundle::Load(const std::string& dir) {
   Agree(m, "manifest", "image_size", e.image_size, "encoder.pt");
   b->encoder_ = vq;
 
+  // The fast encoder distilled from it, where there is one (tevir-train distill).
+  if (m.contains("fast_encoder")) {
+    const nlohmann::json& fe = Section(m, "fast_encoder");
+    auto fast = std::make_shared<FastEncoder>(FastEncoder::Load(FileOf(dir, fe, "fast_encoder")));
+    const FastEncoderConfig& f = fast->config();
+    Agree(fe, "fast_encoder", "channels", f.channels, fe.value("file", ""));
+    Agree(fe, "fast_encoder", "downsamples", f.downsamples, fe.value("file", ""));
+    TEVIR_THROW_UNLESS(f.image_size == e.image_size && f.latent_channels == e.latent_channels &&
+                           f.downsamples == e.downsamples,
+                       "bundle: the fast encoder's sizes (", f.image_size, " px, D ",
+                       f.latent_channels, ", ", f.downsamples,
+                       " downsamples) do not fit encoder.pt's (", e.image_size, " px, D ",
+                       e.latent_channels, ", ", e.downsamples, ")");
+    b->fast_encoder_ = fast;
+  }
+
   // The latent statistics.
   const nlohmann::json& lat = Section(m, "latent");
   Agree(lat, "latent", "channels", e.latent_channels, "encoder.pt");
@@ -293,8 +309,13 @@ void ModelBundle::Destandardise(Eigen::VectorXf& v) const {
   for (int i = 0; i < v.size(); ++i) v[i] = v[i] * latent_std_[i % d] + latent_mean_[i % d];
 }
 
-MultiViewLatent ModelBundle::EncodeViews(const std::vector<const RgbImage*>& views) const {
-  MultiViewLatent z = encoder_->Encode(views);
+MultiViewLatent ModelBundle::EncodeViews(const std::vector<const RgbImage*>& views,
+                                         Encoder which) const {
+  TEVIR_THROW_UNLESS(which == Encoder::kFull || fast_encoder_ != nullptr,
+                     "this bundle has no fast encoder (manifest 'fast_encoder'; make one with "
+                     "tevir-train distill)");
+  MultiViewLatent z =
+      which == Encoder::kFast ? fast_encoder_->Encode(views, *encoder_) : encoder_->Encode(views);
   for (Eigen::VectorXf& v : z) Standardise(v);
   return z;
 }
@@ -422,17 +443,22 @@ const std::vector<MultiViewLatent>* ModelBundle::mean_expert(const std::string& 
   return it == mean_expert_.end() ? nullptr : &it->second;
 }
 
-BundleImageEncoder::BundleImageEncoder(std::shared_ptr<const ModelBundle> bundle)
-    : bundle_(std::move(bundle)) {
+BundleImageEncoder::BundleImageEncoder(std::shared_ptr<const ModelBundle> bundle,
+                                       ModelBundle::Encoder which)
+    : bundle_(std::move(bundle)), which_(which) {
   TEVIR_THROW_UNLESS(bundle_ != nullptr, "BundleImageEncoder needs a bundle");
+  TEVIR_THROW_UNLESS(which_ == ModelBundle::Encoder::kFull || bundle_->has_fast_encoder(),
+                     "bundle ", bundle_->id(),
+                     " has no fast encoder (manifest 'fast_encoder'; make one with tevir-train "
+                     "distill)");
 }
 
 Eigen::VectorXf BundleImageEncoder::Encode(const RgbImage& image) const {
-  return bundle_->EncodeViews({&image})[0];
+  return bundle_->EncodeViews({&image}, which_)[0];
 }
 
 MultiViewLatent BundleImageEncoder::EncodeViews(const std::vector<const RgbImage*>& views) const {
-  return bundle_->EncodeViews(views);
+  return bundle_->EncodeViews(views, which_);
 }
 
 std::vector<MultiViewLatent> BundleImageEncoder::EncodeBatch(
@@ -450,7 +476,7 @@ std::vector<MultiViewLatent> BundleImageEncoder::EncodeBatch(
     const std::vector<const RgbImage*> part(
         all.begin() + static_cast<std::ptrdiff_t>(i),
         all.begin() + static_cast<std::ptrdiff_t>(std::min(all.size(), i + kMaxImagesPerPass)));
-    for (Eigen::VectorXf& v : bundle_->EncodeViews(part)) z.push_back(std::move(v));
+    for (Eigen::VectorXf& v : bundle_->EncodeViews(part, which_)) z.push_back(std::move(v));
   }
   size_t next = 0;
   for (const auto& views : observations) {

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "reward_server/core/multi_view.h"
+#include "reward_server/model/fast_encoder.h"
 #include "reward_server/model/image_encoder.h"
 #include "reward_server/model/plan_source.h"
 #include "reward_server/model/rgb_image.h"
@@ -57,8 +58,17 @@ class ModelBundle {
   int latent_dim() const { return encoder_->config().latent_dim(); }
   std::string id() const;
 
-  /// Standardised latents of one observation's views (view order; image_size square).
-  MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views) const;
+  /// Which image encoder maps observations to latents: the autoencoder's own, or the fast
+  /// encoder distilled from it (manifest "fast_encoder", docs/model.md, "Fast encoder"),
+  /// whose output is quantised with the same codebook.
+  enum class Encoder { kFull, kFast };
+  /// Standardised latents of one observation's views (view order; image_size square). kFast
+  /// throws InvalidArgument when the bundle has no fast encoder.
+  MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views,
+                              Encoder which = Encoder::kFull) const;
+  /// True when the bundle carries a fast encoder (its manifest's "fast_encoder" section).
+  bool has_fast_encoder() const { return fast_encoder_ != nullptr; }
+  const FastEncoder* fast_encoder() const { return fast_encoder_.get(); }
   /// Images of one frame's latents (per view), snapped to the codebook first.
   std::vector<RgbImage> DecodeViews(const MultiViewLatent& latent) const;
   /// DecodeViews of several frames in one pass of the decoder: images[f][v].
@@ -99,6 +109,7 @@ class ModelBundle {
   nlohmann::json manifest_;
   std::vector<std::string> views_;
   std::shared_ptr<const VqAutoencoder> encoder_;
+  std::shared_ptr<const FastEncoder> fast_encoder_;  // optional (Load only; Save leaves it out)
   std::vector<float> latent_mean_;
   std::vector<float> latent_std_;
   std::shared_ptr<const LearnedTextEncoder> text_;
@@ -113,11 +124,15 @@ class ModelBundle {
   std::unique_ptr<TextCache> text_cache_ = std::make_unique<TextCache>();
 };
 
-/// The server's "vq" encoder: the bundle's standardised latents.
+/// The server's "vq" encoder: the bundle's standardised latents, from the autoencoder or, with
+/// ModelBundle::Encoder::kFast, from its fast encoder (then the id ends in "+fast").
 class BundleImageEncoder final : public ImageEncoder {
  public:
-  explicit BundleImageEncoder(std::shared_ptr<const ModelBundle> bundle);
-  std::string id() const override { return bundle_->id(); }
+  explicit BundleImageEncoder(std::shared_ptr<const ModelBundle> bundle,
+                              ModelBundle::Encoder which = ModelBundle::Encoder::kFull);
+  std::string id() const override {
+    return bundle_->id() + (which_ == ModelBundle::Encoder::kFast ? "+fast" : "");
+  }
   int input_width() const override { return bundle_->image_size(); }
   int input_height() const override { return bundle_->image_size(); }
   int latent_dim() const override { return bundle_->latent_dim(); }
@@ -130,6 +145,7 @@ class BundleImageEncoder final : public ImageEncoder {
 
  private:
   std::shared_ptr<const ModelBundle> bundle_;
+  ModelBundle::Encoder which_;
 };
 
 /// The server's "diffusion" plan source: the bundle's video model, seeded per episode, with

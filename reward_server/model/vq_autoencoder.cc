@@ -8,26 +8,16 @@
 #include <filesystem>
 
 #include "base/check.h"
+#include "reward_server/model/torch_images.h"
 
 namespace tevir {
 namespace {
 
-constexpr int64_t kCheckpointMagic = 0x7465766972565131;  // "tevirVQ1"
+using torch_images::ToFlat;
+using torch_images::ToTensor;
+using torch_images::ToVectors;
 
-// N×H×W×3 uint8 images → N×3×H×W floats in [0, 1].
-torch::Tensor ToTensor(const std::vector<const RgbImage*>& images, int size) {
-  TEVIR_THROW_UNLESS(!images.empty(), "no images");
-  auto t = torch::empty({static_cast<int64_t>(images.size()), size, size, 3}, torch::kUInt8);
-  for (size_t i = 0; i < images.size(); ++i) {
-    const RgbImage& im = *images[i];
-    TEVIR_THROW_UNLESS(im.width == size && im.height == size &&
-                           im.pixels.size() == static_cast<size_t>(size) * size * 3,
-                       "image ", i, " is ", im.width, "x", im.height, ", the autoencoder takes ",
-                       size, "x", size, " RGB");
-    std::memcpy(t[static_cast<int64_t>(i)].data_ptr<uint8_t>(), im.pixels.data(), im.pixels.size());
-  }
-  return t.permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
-}
+constexpr int64_t kCheckpointMagic = 0x7465766972565131;  // "tevirVQ1"
 
 struct VqNet : torch::nn::Module {
   explicit VqNet(const VqConfig& c) : config(c) {
@@ -115,11 +105,6 @@ void RestartCodes(VqNet& net, const torch::Tensor& z_e, const torch::Tensor& ind
   net.trained_steps.add_(1);
 }
 
-// Latents are cell-major (y, x, channel): N×D×g×g ↔ N×(g·g·D).
-torch::Tensor ToFlat(const torch::Tensor& z) {
-  return z.permute({0, 2, 3, 1}).reshape({z.size(0), -1}).contiguous();
-}
-
 // Cell-major latents (latent_dim() floats each) → N×D×g×g; throws for a wrong size.
 torch::Tensor ToGrid(const std::vector<Eigen::VectorXf>& latents, const VqConfig& c) {
   const int g = c.grid();
@@ -131,18 +116,6 @@ torch::Tensor ToGrid(const std::vector<Eigen::VectorXf>& latents, const VqConfig
                 sizeof(float) * static_cast<size_t>(c.latent_dim()));
   }
   return z.reshape({-1, g, g, c.latent_channels}).permute({0, 3, 1, 2});
-}
-
-// N×(g·g·D) flat latents → one Eigen vector each.
-std::vector<Eigen::VectorXf> ToVectors(const torch::Tensor& flat) {
-  std::vector<Eigen::VectorXf> out;
-  for (int64_t i = 0; i < flat.size(0); ++i) {
-    Eigen::VectorXf v(flat.size(1));
-    std::memcpy(v.data(), flat[i].data_ptr<float>(),
-                sizeof(float) * static_cast<size_t>(flat.size(1)));
-    out.push_back(std::move(v));
-  }
-  return out;
 }
 
 }  // namespace
@@ -213,6 +186,12 @@ std::vector<Eigen::VectorXf> VqAutoencoder::Encode(
   return ToVectors(ToFlat(impl_->net->Quantize(impl_->net->encoder->forward(x)).second));
 }
 
+std::vector<Eigen::VectorXf> VqAutoencoder::EncodeContinuous(
+    const std::vector<const RgbImage*>& images) const {
+  torch::NoGradGuard no_grad;
+  return ToVectors(ToFlat(impl_->net->encoder->forward(ToTensor(images, config_.image_size))));
+}
+
 std::vector<RgbImage> VqAutoencoder::Decode(const std::vector<Eigen::VectorXf>& latents) const {
   TEVIR_THROW_UNLESS(!latents.empty(), "no latents");
   torch::NoGradGuard no_grad;
@@ -251,8 +230,8 @@ VqLosses VqAutoencoder::TrainStep(const std::vector<const RgbImage*>& batch,
   auto weighted = reconstruction;
   if (moving_weight > 0) {
     auto ref = ToTensor(reference, config_.image_size);
-    auto moving = ((x - ref).abs().amax(1, /*keepdim=*/true) > kMovingThreshold)
-                      .to(torch::kFloat32);
+    auto moving =
+        ((x - ref).abs().amax(1, /*keepdim=*/true) > kMovingThreshold).to(torch::kFloat32);
     auto w = 1.0 + moving_weight * moving;  // [B, 1, S, S], broadcast over channels
     weighted = (w * (decoded - x).pow(2)).sum() / (w.sum() * x.size(1));
   }

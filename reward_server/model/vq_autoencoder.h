@@ -57,6 +57,9 @@ class VqAutoencoder {
   /// Quantised latents, one per image (grid² · D floats, cell-major: cell (y, x), then channel).
   /// Images must be image_size square; throws InvalidArgument otherwise.
   std::vector<Eigen::VectorXf> Encode(const std::vector<const RgbImage*>& images) const;
+  /// The encoder's output before quantisation, z_e, one per image (cell-major, like Encode):
+  /// what a distilled encoder learns to reproduce (FastEncoder).
+  std::vector<Eigen::VectorXf> EncodeContinuous(const std::vector<const RgbImage*>& images) const;
   /// Images decoded from latents of latent_dim().
   std::vector<RgbImage> Decode(const std::vector<Eigen::VectorXf>& latents) const;
   /// One Adam step on `batch`; returns its losses. With `moving_weight` > 0 and one `reference`

@@ -86,6 +86,8 @@ void ServerConfig::Validate() const {
                      "space)");
   TEVIR_THROW_UNLESS(encoder != "vq" || !bundle.empty(),
                      "encoder 'vq' needs a model bundle ('bundle:')");
+  TEVIR_THROW_UNLESS(!fast_encoder || encoder == "vq",
+                     "encoder.fast needs encoder kind 'vq' (the bundle's fast encoder)");
   TEVIR_THROW_UNLESS(std::isfinite(guidance), "guidance must be finite");
   TEVIR_THROW_UNLESS(horizon >= 1, "horizon must be >= 1, got ", horizon);
   TEVIR_THROW_UNLESS(plan_source != "demo" || !demos.empty(),
@@ -180,9 +182,10 @@ ServerConfig LoadServerConfig(const std::string& path) {
       ReadYaml(image, "height", &c.image_height, "image");
     }
     if (const YAML::Node enc = root["encoder"]) {
-      CheckYamlKeys(enc, {"kind", "side"}, "encoder");
+      CheckYamlKeys(enc, {"kind", "side", "fast"}, "encoder");
       ReadYaml(enc, "kind", &c.encoder, "encoder");
       ReadYaml(enc, "side", &c.pixel_side, "encoder");
+      ReadYaml(enc, "fast", &c.fast_encoder, "encoder");
     }
     if (const YAML::Node plan = root["plan_source"]) {
       CheckYamlKeys(plan, {"kind", "horizon", "demos", "ddim_steps", "guidance"}, "plan_source");
@@ -232,12 +235,11 @@ ServerConfig LoadServerConfig(const std::string& path) {
       c.bundle = dir.lexically_normal().string();
     }
     if (const YAML::Node limits = root["limits"]) {
-      CheckYamlKeys(
-          limits,
-          {"max_episodes", "max_queue_per_worker", "max_pending_per_episode", "task_wait_s",
-           "restart_task_wait_s",
-           "idle_timeout_s", "max_image_bytes", "ended_memory", "max_name_bytes", "max_text_bytes"},
-          "limits");
+      CheckYamlKeys(limits,
+                    {"max_episodes", "max_queue_per_worker", "max_pending_per_episode",
+                     "task_wait_s", "restart_task_wait_s", "idle_timeout_s", "max_image_bytes",
+                     "ended_memory", "max_name_bytes", "max_text_bytes"},
+                    "limits");
       ReadYaml(limits, "max_episodes", &c.max_episodes, "limits");
       ReadYaml(limits, "max_queue_per_worker", &c.max_queue_per_worker, "limits");
       ReadYaml(limits, "max_pending_per_episode", &c.max_pending_per_episode, "limits");

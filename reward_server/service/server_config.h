@@ -34,6 +34,9 @@ struct ServerConfig {
   /// Encoder: "pixels" (non-learned) with the latent image side, or "vq" (the bundle's).
   std::string encoder = "pixels";
   int pixel_side = 16;
+  /// "vq" only: encode observations with the bundle's fast encoder, distilled from its
+  /// autoencoder (docs/model.md, "Fast encoder"); the bundle must have one.
+  bool fast_encoder = false;
 
   /// Plan source: "demo" (key frames of a recorded demonstration) or "diffusion" (the
   /// bundle's video model, seeded per episode; needs encoder "vq").

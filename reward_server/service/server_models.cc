@@ -40,7 +40,8 @@ ServerModels MakeServerModels(const ServerConfig& config) {
   TEVIR_THROW_UNLESS(bundle->views() == config.views, "bundle '", config.bundle,
                      "' was trained on other views (or another order) than the config's");
   ServerModels m;
-  auto encoder = std::make_unique<BundleImageEncoder>(bundle);
+  auto encoder = std::make_unique<BundleImageEncoder>(
+      bundle, config.fast_encoder ? ModelBundle::Encoder::kFast : ModelBundle::Encoder::kFull);
   if (config.plan_source == "diffusion") {
     TEVIR_THROW_UNLESS(bundle->horizon() == config.horizon, "bundle '", config.bundle,
                        "' makes plans of H = ", bundle->horizon(), ", the config says ",

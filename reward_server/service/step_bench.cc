@@ -168,8 +168,13 @@ nlohmann::json RunStepBench(const StepBenchOptions& options) {
   out["gemm_gflops"] = {{"square_1024", square}};
   if (config.encoder == "vq") {
     // The loaded bundle's own sizes, rather than the manifest read again by hand.
-    const VqConfig vq = ModelBundle::Load(config.bundle)->autoencoder().config();
-    const double per_step = vq.EncoderFlops() * static_cast<double>(config.views.size());
+    const auto bundle = ModelBundle::Load(config.bundle);
+    const VqConfig vq = bundle->autoencoder().config();
+    TEVIR_THROW_UNLESS(!config.fast_encoder || bundle->has_fast_encoder(), "bundle '",
+                       config.bundle, "' has no fast encoder");
+    const double per_image =
+        config.fast_encoder ? bundle->fast_encoder()->config().Flops() : vq.EncoderFlops();
+    const double per_step = per_image * static_cast<double>(config.views.size());
     // The largest layer as im2col makes it: (C_out × C_in·k²) by (C_in·k² × outputs).
     const int64_t side = vq.image_size / 2;
     out["gemm_gflops"]["conv_shaped"] =

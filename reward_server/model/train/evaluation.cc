@@ -125,6 +125,10 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   TEVIR_THROW_UNLESS(!options.out_dir.empty(), "an output folder (--out) is needed");
   TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
   const auto bundle = ModelBundle::Load(options.bundle_dir);
+  const ModelBundle::Encoder which =
+      options.fast_encoder ? ModelBundle::Encoder::kFast : ModelBundle::Encoder::kFull;
+  TEVIR_THROW_UNLESS(!options.fast_encoder || bundle->has_fast_encoder(), "bundle '",
+                     options.bundle_dir, "' has no fast encoder (tevir-train distill)");
   const int horizon = bundle->horizon();
   std::vector<std::string> tasks = options.tasks;
   if (tasks.empty()) tasks = bundle->task_names();
@@ -161,6 +165,7 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   metrics["episodes_per_task"] = options.episodes;
   metrics["first_seed"] = options.first_seed;
   metrics["heldout_text"] = options.heldout_text;
+  metrics["fast_encoder"] = options.fast_encoder;
   metrics["sampler"] = {{"ddim_steps", sampling.ddim_steps},
                         {"guidance", sampling.guidance},
                         {"noise_seed_offset", options.noise_seed_offset}};
@@ -184,7 +189,7 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
     for (const auto& frame : key) {
       std::vector<const RgbImage*> views;
       for (const RgbImage& im : frame) views.push_back(&im);
-      real.push_back(bundle->EncodeViews(views));
+      real.push_back(bundle->EncodeViews(views, which));
     }
     // The plan, seeded by the episode, and its pictures.
     SampleOptions o = sampling;
@@ -218,7 +223,9 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
     if (e.success_step >= 1) {
       const auto frames = LoadEpisodeFrames(e, bundle->views(), e.steps - 1);
       std::vector<MultiViewLatent> z;
-      for (const auto& frame : frames) z.push_back(bundle->EncodeViews(Pointers(frame)));
+      for (const auto& frame : frames) {
+        z.push_back(bundle->EncodeViews(Pointers(frame), which));
+      }
       Inside& in = inside[e.task];
       const bool held_out = i % 2 == 1;
       const ViewRange range = AddExpertEpisode(z, LoadHandTrajectory(e), e.success_step, plan,

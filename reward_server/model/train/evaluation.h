@@ -35,6 +35,9 @@ struct EvalOptions {
   /// Added to each episode's seed to draw the plan's noise: another offset gives other plans
   /// of the same episodes, which measures the metrics' sampling noise.
   uint64_t noise_seed_offset = 0;
+  /// Encode the real frames (and so each plan's first frame) with the bundle's fast encoder
+  /// (docs/model.md, "Fast encoder") instead of its autoencoder.
+  bool fast_encoder = false;
 };
 
 /// Generates the plan of every held-out episode and compares it with the real expert key

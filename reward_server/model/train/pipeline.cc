@@ -413,9 +413,8 @@ struct Pipeline {
             batch.text.insert(batch.text.end(), chosen.begin(), chosen.end());
           }
           const double decay =
-              config.ema_warmup
-                  ? std::min(config.diffusion.ema_decay, (1.0 + step) / (10.0 + step))
-                  : config.diffusion.ema_decay;
+              config.ema_warmup ? std::min(config.diffusion.ema_decay, (1.0 + step) / (10.0 + step))
+                                : config.diffusion.ema_decay;
           return model->TrainStep(batch, rng(), decay);
         },
         [&](const fs::path& model_file, const fs::path& optimizer_file) {
@@ -440,8 +439,8 @@ struct Pipeline {
     const auto pipeline_start = Clock::now();
     Dataset();
     // The recipe's tasks, or every task of the dataset in its own order.
-    tasks = config.tasks.empty() || IsTaskGroup(config.tasks) ? DatasetTasks(DataDir())
-                                                              : config.tasks;
+    tasks =
+        config.tasks.empty() || IsTaskGroup(config.tasks) ? DatasetTasks(DataDir()) : config.tasks;
     const auto episodes = ListExpertDataset(DataDir(), tasks);
     log << "[data] " << episodes.size() << " episodes from " << DataDir() << "\n";
     const auto para = LoadParaphrases(config.paraphrases);
@@ -748,6 +747,200 @@ bool RunPipeline(const TrainConfig& config, std::ostream& log) {
     WriteJson(recipe, config.Recipe());
   }
   return p.Run();
+}
+
+}  // namespace tevir
+
+namespace tevir {
+
+nlohmann::json DistillConfig::Recipe() const {
+  return {{"teacher_encoder_fnv1a64", FileDigest((fs::path(bundle_dir) / "encoder.pt").string())},
+          {"data_dir", data_dir},
+          {"tasks", tasks},
+          {"episodes", episodes},
+          {"first_seed", first_seed},
+          {"views", views},
+          {"channels", channels},
+          {"steps", steps},
+          {"batch", batch},
+          {"stride", stride},
+          {"learning_rate", learning_rate},
+          {"seed", seed}};
+}
+
+void DistillConfig::Validate() const {
+  TEVIR_THROW_UNLESS(!bundle_dir.empty(), "a bundle (--bundle) is needed");
+  TEVIR_THROW_UNLESS(!work_dir.empty(), "a work folder (--work) is needed");
+  TEVIR_THROW_UNLESS(episodes >= 2,
+                     "distill needs at least 2 episodes per task (the last of "
+                     "each task is held out), got ",
+                     episodes);
+  TEVIR_THROW_UNLESS(channels >= 1 && steps >= 1 && batch >= 1 && stride >= 1,
+                     "channels, steps, batch and stride must be >= 1");
+  TEVIR_THROW_UNLESS(std::isfinite(learning_rate) && learning_rate > 0,
+                     "learning_rate must be > 0");
+  TEVIR_THROW_UNLESS(checkpoint_every >= 1 && log_every >= 1,
+                     "checkpoint_every and log_every must be >= 1");
+  TEVIR_THROW_UNLESS(!views.empty(), "no views");
+}
+
+namespace {
+
+// The held-out agreement of a fast encoder with its teacher, in the bundle's latent space:
+// the share of grid cells given the same codebook vector, and the cosine of each image's
+// standardised latents (what the reward compares), mean and 1st percentile.
+nlohmann::json Agreement(const ModelBundle& bundle, const FastEncoder& fast,
+                         const std::vector<RgbImage>& images) {
+  const VqAutoencoder& teacher = bundle.autoencoder();
+  const int d = teacher.config().latent_channels;
+  const auto mean = bundle.manifest().at("latent").at("mean").get<std::vector<float>>();
+  const auto sd = bundle.manifest().at("latent").at("std").get<std::vector<float>>();
+  int64_t cells = 0, same = 0;
+  std::vector<double> cosines;
+  for (size_t i = 0; i < images.size(); i += 24) {
+    std::vector<const RgbImage*> batch;
+    for (size_t j = i; j < std::min(images.size(), i + 24); ++j) batch.push_back(&images[j]);
+    const auto a = teacher.Encode(batch);
+    const auto b = fast.Encode(batch, teacher);
+    for (size_t k = 0; k < a.size(); ++k) {
+      double ab = 0, aa = 0, bb = 0;
+      for (int c = 0; c < a[k].size(); c += d) {
+        ++cells;
+        same += a[k].segment(c, d) == b[k].segment(c, d) ? 1 : 0;
+      }
+      for (int c = 0; c < a[k].size(); ++c) {
+        const double x = (a[k][c] - mean[c % d]) / sd[c % d];
+        const double y = (b[k][c] - mean[c % d]) / sd[c % d];
+        ab += x * y;
+        aa += x * x;
+        bb += y * y;
+      }
+      cosines.push_back(aa > 0 && bb > 0 ? ab / std::sqrt(aa * bb) : 0.0);
+    }
+  }
+  std::sort(cosines.begin(), cosines.end());
+  double sum = 0;
+  for (double c : cosines) sum += c;
+  return {{"images", images.size()},
+          {"code_agreement", cells > 0 ? static_cast<double>(same) / cells : 0.0},
+          {"latent_cosine_mean", cosines.empty() ? 0.0 : sum / cosines.size()},
+          {"latent_cosine_p01", cosines.empty() ? 0.0 : cosines[cosines.size() / 100]}};
+}
+
+}  // namespace
+
+bool RunDistill(const DistillConfig& d, std::ostream& log) {
+  d.Validate();
+  const auto bundle = ModelBundle::Load(d.bundle_dir);
+  TEVIR_THROW_UNLESS(bundle->views() == d.views, "bundle '", d.bundle_dir,
+                     "' has other views than the distillation's");
+  // The pipeline's machinery (the dataset stage, the training loop) with these settings.
+  TrainConfig tc;
+  tc.work_dir = d.work_dir;
+  tc.out_dir = d.bundle_dir;
+  tc.data_dir = d.data_dir;
+  tc.tasks = d.tasks;
+  tc.episodes = d.episodes;
+  tc.first_seed = d.first_seed;
+  tc.views = d.views;
+  tc.vq = bundle->autoencoder().config();
+  tc.checkpoint_every = d.checkpoint_every;
+  tc.log_every = d.log_every;
+  tc.stop_after_steps = d.stop_after_steps;
+  Pipeline p{tc, log, {}, {}, {}, fs::path(d.work_dir)};
+  fs::create_directories(p.work);
+  const fs::path recipe = p.work / "recipe.json";
+  if (fs::exists(recipe)) {
+    TEVIR_THROW_UNLESS(ReadJson(recipe) == d.Recipe(), "work folder '", d.work_dir,
+                       "' was started with another distillation (", recipe.string(),
+                       "); use a fresh --work folder or the same options and bundle");
+  } else {
+    WriteJson(recipe, d.Recipe());
+  }
+  p.Dataset();
+  const std::vector<std::string> tasks =
+      d.tasks.empty() || IsTaskGroup(d.tasks) ? DatasetTasks(p.DataDir()) : d.tasks;
+  const auto episodes = ListExpertDataset(p.DataDir(), tasks);
+  // Every episode but the last of each task trains; the last ones measure the agreement.
+  std::vector<RgbImage> train, heldout;
+  for (size_t i = 0; i < episodes.size(); ++i) {
+    const bool last_of_task = i + 1 == episodes.size() || episodes[i + 1].task != episodes[i].task;
+    auto frames = LoadFrames(episodes[i], d.views, last_of_task ? 2 : d.stride);
+    auto& into = last_of_task ? heldout : train;
+    std::move(frames.begin(), frames.end(), std::back_inserter(into));
+  }
+  TEVIR_THROW_UNLESS(!train.empty() && !heldout.empty(), "the dataset '", p.DataDir(),
+                     "' gives no training or no held-out frames");
+  const VqAutoencoder& teacher = bundle->autoencoder();
+  const FastEncoderConfig fc = [&] {
+    FastEncoderConfig c = FastEncoderConfig::For(teacher.config(), d.channels);
+    c.learning_rate = d.learning_rate;
+    return c;
+  }();
+  log << "[fast-encoder] " << train.size() << " training images, " << heldout.size()
+      << " held-out images; " << fc.Flops() * 1e-6 << " MFLOP an image against the teacher's "
+      << teacher.config().EncoderFlops() * 1e-6 << "\n";
+  const fs::path dir = p.work / "fast-encoder";
+  fs::create_directories(dir);
+  StageState state;
+  std::unique_ptr<FastEncoder> model;
+  if (fs::exists(dir / "state.json")) {
+    state = StageState::FromJson(ReadJson(dir / "state.json"));
+    model = std::make_unique<FastEncoder>(FastEncoder::Load((dir / "model.pt").string()));
+    model->LoadOptimizer((dir / "optimizer.pt").string());
+    log << "[fast-encoder] resuming at step " << state.step << "\n";
+  } else {
+    model = std::make_unique<FastEncoder>(fc, d.seed);
+    log << "[fast-encoder] " << model->parameter_count() << " parameters\n";
+  }
+  const bool finished = p.TrainStage(
+      "fast-encoder", "z_e MSE", d.steps, &state,
+      [&](int step) {
+        auto rng = StepRng(d.seed, 8, static_cast<uint64_t>(step));
+        std::uniform_int_distribution<size_t> pick(0, train.size() - 1);
+        std::vector<const RgbImage*> batch;
+        for (int b = 0; b < d.batch; ++b) batch.push_back(&train[pick(rng)]);
+        return model->DistillStep(batch, teacher);
+      },
+      [&](const fs::path& model_file, const fs::path& optimizer_file) {
+        model->Save(model_file.string());
+        model->SaveOptimizer(optimizer_file.string());
+      });
+  if (!finished) return false;
+  WriteLossPlot((dir / "loss.png").string(), "fast encoder: z_e MSE against the teacher",
+                state.losses);
+  const nlohmann::json agreement = Agreement(*bundle, *model, heldout);
+  log << "[fast-encoder] held-out: code agreement " << agreement["code_agreement"].get<double>()
+      << ", latent cosine mean " << agreement["latent_cosine_mean"].get<double>() << " (1st "
+      << "percentile " << agreement["latent_cosine_p01"].get<double>() << ")\n";
+
+  // Into the bundle: the weights through a rename, then the manifest's section.
+  const fs::path weights = fs::path(d.bundle_dir) / "fast_encoder.pt";
+  model->Save(weights.string() + ".tmp");
+  fs::rename(weights.string() + ".tmp", weights);
+  nlohmann::json manifest = ReadJson(fs::path(d.bundle_dir) / "manifest.json");
+  manifest["fast_encoder"] = {{"file", "fast_encoder.pt"},
+                              {"channels", fc.channels},
+                              {"downsamples", fc.downsamples},
+                              {"parameters", model->parameter_count()},
+                              {"mflop_per_image", fc.Flops() * 1e-6},
+                              {"teacher_mflop_per_image", teacher.config().EncoderFlops() * 1e-6},
+                              {"distill", d.Recipe()},
+                              {"final_loss", state.losses.back()},
+                              {"wall_s", state.wall_s},
+                              {"heldout", agreement}};
+  manifest["fast_encoder"]["distill"].erase("data_dir");
+  WriteJson(fs::path(d.bundle_dir) / "manifest.json", manifest);
+  const auto check = ModelBundle::Load(d.bundle_dir);  // the bundle still loads, with it
+  TEVIR_THROW_UNLESS(check->has_fast_encoder(), "the bundle did not take the fast encoder");
+  const fs::path card = fs::path(d.bundle_dir) / "card";
+  if (fs::is_directory(card))
+    fs::copy_file(dir / "loss.png", card / "fast-encoder-loss.png",
+                  fs::copy_options::overwrite_existing);
+  p.MarkDone("fast-encoder", manifest["fast_encoder"]);
+  log << "[fast-encoder] written into " << d.bundle_dir << " (" << state.wall_s << " s of "
+      << "training)\n";
+  return true;
 }
 
 }  // namespace tevir

@@ -84,4 +84,36 @@ struct TrainConfig {
 /// InvalidArgument for a bad config or data, or when work_dir holds another recipe.
 bool RunPipeline(const TrainConfig& config, std::ostream& log);
 
+/// `tevir-train distill` (docs/model.md, "Fast encoder"): trains a FastEncoder to reproduce
+/// the bundle's autoencoder before quantisation on the frames of an expert dataset, then
+/// writes it into the bundle (fast_encoder.pt and the manifest's "fast_encoder" section, with
+/// its held-out agreement with the teacher). Nothing else of the bundle changes.
+struct DistillConfig {
+  std::string bundle_dir;  ///< read, then fast_encoder.pt and the manifest section added
+  std::string work_dir;    ///< checkpoints; a rerun resumes from here
+  /// Expert dataset; empty: collect one into work_dir/dataset (tasks, episodes, first_seed).
+  std::string data_dir;
+  std::vector<std::string> tasks = {"all"};
+  int episodes = 30;
+  uint64_t first_seed = 0;
+  std::vector<std::string> views = {"left", "top", "close"};
+  int channels = 32;  ///< the fast encoder's width
+  int steps = 3000;
+  int batch = 32;
+  int stride = 1;  ///< every stride-th frame of every episode but each task's last
+  double learning_rate = 1e-3;
+  uint64_t seed = 1;
+  int checkpoint_every = 200;
+  int log_every = 50;
+  int stop_after_steps = -1;  ///< as TrainConfig's
+  /// Everything that changes the result, as recorded in work_dir and the manifest.
+  nlohmann::json Recipe() const;
+  void Validate() const;
+};
+
+/// Returns true when the bundle has its fast encoder, false when the step budget stopped the
+/// run (rerun to resume). Throws InvalidArgument for a bad config, bundle or dataset, or when
+/// work_dir holds another recipe.
+bool RunDistill(const DistillConfig& config, std::ostream& log);
+
 }  // namespace tevir

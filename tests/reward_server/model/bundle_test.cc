@@ -184,6 +184,50 @@ TEST_F(BundleTest, ServerAdapters) {
   EXPECT_THROW(plans.MakePlan(no_latent), InvalidArgument);
 }
 
+// A bundle without a fast encoder refuses the fast path; with one (fast_encoder.pt and the
+// manifest section), kFast encodes through it into the same space: codebook latents,
+// standardised like the autoencoder's, and the server's adapter says so in its id.
+TEST_F(BundleTest, FastEncoderIsOptional) {
+  const auto images = Scene();
+  std::vector<const RgbImage*> views;
+  for (const RgbImage& im : images) views.push_back(&im);
+  {
+    const auto bundle = ModelBundle::Load(dir_.string());
+    EXPECT_FALSE(bundle->has_fast_encoder());
+    EXPECT_THROW(bundle->EncodeViews(views, ModelBundle::Encoder::kFast), InvalidArgument);
+    EXPECT_THROW(BundleImageEncoder(bundle, ModelBundle::Encoder::kFast), InvalidArgument);
+  }
+  const auto plain = ModelBundle::Load(dir_.string());
+  const FastEncoder fast(FastEncoderConfig::For(plain->autoencoder().config(), 8), 4);
+  fast.Save((dir_ / "fast_encoder.pt").string());
+  nlohmann::json m = Manifest();
+  m["fast_encoder"] = {{"file", "fast_encoder.pt"}, {"channels", 8}, {"downsamples", 3}};
+  WriteManifest(m);
+  const auto bundle = ModelBundle::Load(dir_.string());
+  ASSERT_TRUE(bundle->has_fast_encoder());
+  const MultiViewLatent z = bundle->EncodeViews(views, ModelBundle::Encoder::kFast);
+  ASSERT_EQ(z.size(), 3u);
+  // The same as the fast encoder's codebook latents, standardised as the bundle does.
+  const auto raw = fast.Encode(views, bundle->autoencoder());
+  const auto mean = m["latent"]["mean"].get<std::vector<float>>();
+  const auto sd = m["latent"]["std"].get<std::vector<float>>();
+  for (int i = 0; i < z[1].size(); ++i) {
+    ASSERT_NEAR(z[1][i], (raw[1][i] - mean[i % 4]) / sd[i % 4], 1e-5) << i;
+  }
+  const BundleImageEncoder encoder(bundle, ModelBundle::Encoder::kFast);
+  EXPECT_NE(encoder.id().find("+fast"), std::string::npos) << encoder.id();
+  EXPECT_EQ(encoder.EncodeViews(views)[2], z[2]);
+  EXPECT_EQ(BundleImageEncoder(bundle).id().find("+fast"), std::string::npos);
+  // The section must agree with the file.
+  m["fast_encoder"]["channels"] = 16;
+  WriteManifest(m);
+  ExpectRefused("fast_encoder.channels");
+  m["fast_encoder"]["channels"] = 8;
+  m["fast_encoder"]["file"] = "missing.pt";
+  WriteManifest(m);
+  ExpectRefused("missing.pt");
+}
+
 TEST_F(BundleTest, RefusesMissingOrForeignManifest) {
   fs::remove(dir_ / "manifest.json");
   ExpectRefused("has no manifest.json");

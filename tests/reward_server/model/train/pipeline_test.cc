@@ -182,6 +182,51 @@ TEST_F(PipelineTest, SharedSceneTaskSharesItsSkillsTextClass) {
 
 // Calibration suggests a θ per task from expert episodes, within the cosine range, and writes
 // a tasks block the server's config reader accepts.
+// tevir-train distill adds a fast encoder to a finished bundle: an interrupted run resumes,
+// the manifest records its sizes and held-out agreement, the bundle loads with it, and the
+// work folder refuses another distillation.
+TEST_F(PipelineTest, DistillAddsAFastEncoder) {
+  ASSERT_TRUE(finished_) << log_;
+  const fs::path bundle_dir = root_ / "distill" / "bundle";
+  fs::create_directories(bundle_dir.parent_path());
+  fs::copy(root_ / "first" / "bundle", bundle_dir, fs::copy_options::recursive);
+  DistillConfig d;
+  d.bundle_dir = bundle_dir.string();
+  d.work_dir = (root_ / "distill" / "work").string();
+  d.data_dir = (root_ / "first" / "work" / "dataset").string();
+  d.channels = 4;
+  d.steps = 12;
+  d.batch = 4;
+  d.stride = 4;
+  d.checkpoint_every = 4;
+  d.log_every = 4;
+  d.stop_after_steps = 5;
+  std::ostringstream log;
+  EXPECT_FALSE(RunDistill(d, log)) << log.str();
+  EXPECT_FALSE(ModelBundle::Load(bundle_dir.string())->has_fast_encoder());
+  d.stop_after_steps = -1;
+  ASSERT_TRUE(RunDistill(d, log)) << log.str();
+  EXPECT_NE(log.str().find("resuming at step 5"), std::string::npos) << log.str();
+  const auto bundle = ModelBundle::Load(bundle_dir.string());
+  ASSERT_TRUE(bundle->has_fast_encoder());
+  const nlohmann::json& fe = bundle->manifest()["fast_encoder"];
+  EXPECT_EQ(fe["channels"], 4);
+  EXPECT_EQ(fe["distill"]["steps"], 12);
+  const double agreement = fe["heldout"]["code_agreement"].get<double>();
+  EXPECT_GE(agreement, 0.0);
+  EXPECT_LE(agreement, 1.0);
+  EXPECT_GT(fe["heldout"]["images"].get<int>(), 0);
+  EXPECT_LT(fe["mflop_per_image"].get<double>(), fe["teacher_mflop_per_image"].get<double>());
+  const std::vector<RgbImage> frames =
+      LoadFrames(ListExpertDataset(d.data_dir, {"drawer-open"}).front(), bundle->views(), 1000);
+  std::vector<const RgbImage*> views;
+  for (const RgbImage& im : frames) views.push_back(&im);
+  EXPECT_EQ(bundle->EncodeViews(views, ModelBundle::Encoder::kFast).size(), 3u);
+  DistillConfig other = d;
+  other.channels = 6;
+  EXPECT_THROW(RunDistill(other, log), InvalidArgument);
+}
+
 TEST_F(PipelineTest, CalibrationWritesServerTasks) {
   ASSERT_TRUE(finished_) << log_;
   CalibrationOptions o;
