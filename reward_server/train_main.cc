@@ -113,6 +113,10 @@ int main(int argc, char** argv) {
                   "θ_h is capped at this quantile of frame h's reach (0: the lowest) ...");
   cal->add_option("--reach-margin", co.reach_margin, "... minus this margin");
   cal->add_option("--data", co.data_dir, "an existing expert dataset");
+  cal->add_option("--ddim-steps", co.ddim_steps,
+                  "sampler steps of the plans (default: the bundle's; use the server's)");
+  cal->add_flag("--fast-encoder", co.fast_encoder,
+                "encode frames with the bundle's fast encoder (for encoder.fast)");
 
   auto* distill = app.add_subcommand(
       "distill", "distil a fast image encoder from the bundle's autoencoder (resumable)");

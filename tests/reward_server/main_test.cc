@@ -66,5 +66,16 @@ TEST(ServerMainTest, BenchPrintsItsFigures) {
   EXPECT_GE(j["plans"].get<int>(), 2);
 }
 
+// The shipped fast config serves the shipped bundle through its fast encoder (docs/model.md,
+// "Fast encoder"): bench-step reports its arithmetic, a third of the autoencoder's.
+TEST(ServerMainTest, FastConfigUsesTheBundlesFastEncoder) {
+  const Result r = RunCommand(std::string(TEVIR_SERVER_BIN) + " bench-step --runs 10 --json -c " +
+                              TEVIR_SOURCE_DIR + "/reward_server/config/fast.yaml 2>&1");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  ASSERT_TRUE(j.contains("encoder_mflop")) << r.out;
+  EXPECT_NEAR(j["encoder_mflop"].get<double>(), 44.5, 0.1) << r.out;
+}
+
 }  // namespace
 }  // namespace tevir

@@ -51,6 +51,10 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
                          options.reach_quantile >= 0 && options.reach_quantile <= 1,
                      "the quantiles must be in [0, 1]");
   const auto bundle = ModelBundle::Load(options.bundle_dir);
+  TEVIR_THROW_UNLESS(!options.fast_encoder || bundle->has_fast_encoder(), "bundle '",
+                     options.bundle_dir, "' has no fast encoder (tevir-train distill)");
+  const ModelBundle::Encoder which =
+      options.fast_encoder ? ModelBundle::Encoder::kFast : ModelBundle::Encoder::kFull;
   std::vector<std::string> tasks = options.tasks;
   if (tasks.empty()) tasks = bundle->task_names();
   fs::create_directories(options.out_dir);
@@ -58,9 +62,12 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
       ExpertDataOrCollect(options.data_dir, options.out_dir, tasks, options.episodes,
                           options.first_seed, bundle->image_size(), "calibrate", log);
   const auto episodes = ListExpertDataset(data, tasks);
-  const SampleOptions sampling = bundle->default_sampling();
+  SampleOptions sampling = bundle->default_sampling();
+  if (options.ddim_steps > 0) sampling.ddim_steps = options.ddim_steps;
   nlohmann::json out;
   out["bundle"] = options.bundle_dir;
+  out["ddim_steps"] = sampling.ddim_steps;
+  out["fast_encoder"] = options.fast_encoder;
   out["data"] = data;
   std::map<std::string, std::vector<double>> reach, start;
   // Per task and plan frame h: the frame's reach, max_t σ(z_t, ẑ_h) over the episode, and its
@@ -74,7 +81,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
     for (int t = 0; t <= e.last_useful_step(); ++t) {
       std::vector<const RgbImage*> views;
       for (const RgbImage& im : demo.frames[t]) views.push_back(&im);
-      z.push_back(bundle->EncodeViews(views));
+      z.push_back(bundle->EncodeViews(views, which));
     }
     SampleOptions o = sampling;
     o.seed = e.seed;

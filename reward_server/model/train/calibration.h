@@ -27,6 +27,13 @@ struct CalibrationOptions {
   double key_quantile = 0.5;
   double reach_quantile = 0.0;
   double reach_margin = 0.004;
+  /// The sampler's DDIM steps for the plans; 0: the manifest's. Calibrate with the steps the
+  /// server samples with (its plan_source.ddim_steps), since θ_h sit close to what the plans
+  /// reach.
+  int ddim_steps = 0;
+  /// Encode the expert's frames with the bundle's fast encoder (encoder.fast in the server),
+  /// so that θ fit the latents that encoder gives.
+  bool fast_encoder = false;
 };
 
 /// Suggests θ per task for the bundle's generated plans, from expert episodes. Per episode, with

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <random>
 #include <thread>
@@ -937,6 +939,30 @@ bool RunDistill(const DistillConfig& d, std::ostream& log) {
   if (fs::is_directory(card))
     fs::copy_file(dir / "loss.png", card / "fast-encoder-loss.png",
                   fs::copy_options::overwrite_existing);
+  // The model card's section (replacing an earlier distillation's).
+  const fs::path readme = fs::path(d.bundle_dir) / "README.md";
+  if (fs::exists(readme)) {
+    std::ifstream in(readme);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.close();
+    const std::string heading = "\n## Fast encoder (tevir-train distill)\n";
+    if (const size_t at = text.find(heading); at != std::string::npos) text.erase(at);
+    char line[512];
+    std::snprintf(line, sizeof(line),
+                  "%s\nA fast image encoder distilled from `encoder.pt` (`fast_encoder.pt`, %lld "
+                  "parameters, %.1f MFLOP an image against %.1f): %d steps of batch %d on %zu "
+                  "frames, %.0f s. On the %zu held-out frames it picks the teacher's codebook "
+                  "vector in %.1f%% of the grid cells; the cosine of its standardised latents "
+                  "to the teacher's is %.4f on average (1st percentile %.4f). The server uses it "
+                  "with `encoder: {kind: vq, fast: true}` (docs/model.md, \"Fast encoder\").\n",
+                  heading.c_str(), static_cast<long long>(model->parameter_count()),
+                  fc.Flops() * 1e-6, teacher.config().EncoderFlops() * 1e-6, d.steps, d.batch,
+                  train.size(), state.wall_s, heldout.size(),
+                  100.0 * agreement["code_agreement"].get<double>(),
+                  agreement["latent_cosine_mean"].get<double>(),
+                  agreement["latent_cosine_p01"].get<double>());
+    std::ofstream(readme) << text << line;
+  }
   p.MarkDone("fast-encoder", manifest["fast_encoder"]);
   log << "[fast-encoder] written into " << d.bundle_dir << " (" << state.wall_s << " s of "
       << "training)\n";

@@ -122,6 +122,32 @@ TEST_F(ServerModelsTest, RefusesConfigsThatDoNotFit) {
   ExpectRefused(c, "needs encoder 'vq'");
 }
 
+// encoder.fast serves through the bundle's fast encoder (its id says so); it needs a bundle
+// that has one, and the vq encoder kind.
+TEST_F(ServerModelsTest, FastEncoderIsServedWhenTheBundleHasOne) {
+  ServerConfig c = config_;
+  c.fast_encoder = true;
+  ExpectRefused(c, "has no fast encoder");
+  const auto bundle = ModelBundle::Load(config_.bundle);
+  FastEncoder(FastEncoderConfig::For(bundle->autoencoder().config(), 8), 2)
+      .Save((dir_ / "bundle" / "fast_encoder.pt").string());
+  nlohmann::json m = bundle->manifest();
+  m["fast_encoder"] = {{"file", "fast_encoder.pt"}, {"channels", 8}, {"downsamples", 3}};
+  std::ofstream(dir_ / "bundle" / "manifest.json") << m.dump();
+  ServerModels models = MakeServerModels(c);
+  EXPECT_NE(models.encoder->id().find("+fast"), std::string::npos) << models.encoder->id();
+  EXPECT_EQ(MakeServerModels(config_).encoder->id().find("+fast"), std::string::npos);
+  c.encoder = "pixels";
+  c.plan_source = "demo";
+  try {
+    c.Validate();
+    FAIL() << "encoder.fast accepted with the pixel encoder";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("encoder.fast needs encoder kind 'vq'"), std::string::npos)
+        << e.what();
+  }
+}
+
 // β > 0 adds the task's RND novelty to every reward; its state is saved to rnd_dir and a new
 // server restores it (what a restart relies on).
 TEST_F(ServerModelsTest, RndExplorationIsServedSavedAndRestored) {

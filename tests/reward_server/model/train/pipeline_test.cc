@@ -222,6 +222,13 @@ TEST_F(PipelineTest, DistillAddsAFastEncoder) {
   std::vector<const RgbImage*> views;
   for (const RgbImage& im : frames) views.push_back(&im);
   EXPECT_EQ(bundle->EncodeViews(views, ModelBundle::Encoder::kFast).size(), 3u);
+  // The model card says what was added, once, however often the command runs.
+  ASSERT_TRUE(RunDistill(d, log)) << log.str();
+  std::ifstream in(bundle_dir / "README.md");
+  const std::string card((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string heading = "## Fast encoder (tevir-train distill)";
+  ASSERT_NE(card.find(heading), std::string::npos) << card;
+  EXPECT_EQ(card.find(heading), card.rfind(heading)) << card;
   DistillConfig other = d;
   other.channels = 6;
   EXPECT_THROW(RunDistill(other, log), InvalidArgument);
