@@ -296,6 +296,7 @@ struct RewardClient::Impl {
             source, resend.size());
         WriteAll(&resend);
       }
+      RetryBlocked(now);
     }
   }
 
@@ -304,11 +305,47 @@ struct RewardClient::Impl {
     for (const auto& o : *observations) {
       try {
         obs_writer.Write(*o);
+      } catch (const dds::DdsError& e) {
+        spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
+        if (e.timed_out()) {
+          std::lock_guard<std::mutex> lock(mutex);
+          blocked.push_back(o);
+        }
       } catch (const std::exception& e) {
         spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
       }
     }
     observations->clear();
+  }
+
+  // Writes that timed out (a reader that did not acknowledge, such as a killed server's before
+  // its lease ran out) are tried again once a second while their requests are pending, oldest
+  // first; a round stops at the first that times out again, so the loop waits at most one
+  // max-blocking time a round (Loop only).
+  void RetryBlocked(Clock::time_point now) {
+    if (now < blocked_retry_at) return;
+    blocked_retry_at = now + std::chrono::seconds(1);
+    std::vector<std::shared_ptr<const msg::Observation>> todo;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      for (auto& o : blocked) {
+        if (pending.count(Key{o->source, o->episode, o->step}) > 0) todo.push_back(std::move(o));
+      }
+      blocked.clear();
+    }
+    for (size_t i = 0; i < todo.size(); ++i) {
+      try {
+        obs_writer.Write(*todo[i]);
+      } catch (const dds::DdsError& e) {
+        if (e.timed_out()) {
+          std::lock_guard<std::mutex> lock(mutex);
+          blocked.insert(blocked.begin(), todo.begin() + static_cast<std::ptrdiff_t>(i),
+                         todo.end());
+          return;
+        }
+        spdlog::warn("RewardClient '{}': sending again failed: {}", source, e.what());
+      }
+    }
   }
 
   std::string source;
@@ -330,9 +367,11 @@ struct RewardClient::Impl {
   std::optional<msg::ServerStatus> status;
   Clock::time_point status_seen;
   std::map<std::string, int64_t> server_starts;  // server id -> start (system ns); Loop only
-  std::vector<std::shared_ptr<const msg::Observation>> resend;  // Loop only
-  std::vector<std::shared_ptr<const msg::Observation>> late;    // Loop only
-  std::chrono::milliseconds resend_after{10000};                // under mutex
+  std::vector<std::shared_ptr<const msg::Observation>> resend;   // Loop only
+  std::vector<std::shared_ptr<const msg::Observation>> late;     // Loop only
+  std::vector<std::shared_ptr<const msg::Observation>> blocked;  // under mutex: writes timed out
+  Clock::time_point blocked_retry_at;                            // Loop only
+  std::chrono::milliseconds resend_after{10000};                 // under mutex
   std::mutex task_mutex;  // serialises episode numbering and Task writes
   uint64_t episode = 0;   // the last episode started (first_episode - 1 before any)
   uint64_t next_id = 0;
@@ -408,6 +447,21 @@ void RewardClient::Send(const msg::Observation& obs, std::chrono::milliseconds t
   if (!impl_->Register(key, timeout, std::move(callback), &id, copy)) return;  // answered already
   try {
     impl_->obs_writer.Write(obs);
+  } catch (const dds::DdsError& e) {
+    if (!e.timed_out()) {
+      impl_->Withdraw(key, id);  // one outcome: the exception
+      throw;
+    }
+    // A matched reader did not acknowledge within the max-blocking time: most often a server
+    // killed a moment ago, whose reader stays matched until its lease runs out. The request
+    // stays registered, so it is sent again when a new server appears or after resend_after,
+    // and ends in a TimeoutError if nothing answers in time.
+    spdlog::warn(
+        "RewardClient '{}': step {} of episode {} not taken by the readers in time ({}); "
+        "kept to send again",
+        impl_->source, obs.step, obs.episode, e.what());
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->blocked.push_back(copy);
   } catch (...) {
     impl_->Withdraw(key, id);  // one outcome: the exception
     throw;

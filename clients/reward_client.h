@@ -52,7 +52,9 @@ struct RewardResult {
 /// ServerStatus from DDS and completes futures. Callbacks run on that thread (or, for a Reward
 /// that had already arrived, on the thread that registers it), so they must be short and must
 /// not wait on this client; an exception a callback throws is logged and dropped. If the write
-/// of an Observation fails, Send throws and the request is withdrawn (no callback follows).
+/// of an Observation fails, Send throws and the request is withdrawn (no callback follows),
+/// except a write that timed out (a reader that did not acknowledge, such as a server killed a
+/// moment ago): that request stays registered and is sent again as above.
 /// The participant must outlive the client.
 class RewardClient {
  public:

@@ -11,6 +11,9 @@ class DdsError : public std::runtime_error {
  public:
   DdsError(const std::string& call, int return_code);
   int return_code() const { return return_code_; }
+  /// DDS_RETCODE_TIMEOUT: a reliable write waited its max-blocking time for readers that did
+  /// not acknowledge (full, overloaded, or a peer that died and whose lease has not run out).
+  bool timed_out() const;
 
  private:
   int return_code_;

@@ -58,10 +58,12 @@ TEST(VqAutoencoderTest, Shapes) {
   EXPECT_THROW(model.Decode({Eigen::VectorXf::Zero(3)}), InvalidArgument);
 }
 
-// A hundred steps on a small batch lower the reconstruction loss clearly.
+// A hundred steps on a small batch lower the reconstruction loss clearly. (With lr 1e-2 the
+// loss plateaued at 0.82 of its start on an AVX2-only VM, and fell below 0.6 on an AVX-512 one:
+// the step was at the edge of stable. 3e-3 gave 0.35 on the AVX2 VM.)
 TEST(VqAutoencoderTest, TrainingLowersLoss) {
   VqConfig c = Small();
-  c.learning_rate = 1e-2;
+  c.learning_rate = 3e-3;
   c.channels = 32;
   VqAutoencoder model(c, 2);
   const std::vector<RgbImage> images = Frames(3);
