@@ -7,9 +7,11 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iomanip>
 #include <iterator>
 #include <map>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "base/check.h"
@@ -947,21 +949,24 @@ bool RunDistill(const DistillConfig& d, std::ostream& log) {
     in.close();
     const std::string heading = "\n## Fast encoder (tevir-train distill)\n";
     if (const size_t at = text.find(heading); at != std::string::npos) text.erase(at);
-    char line[512];
-    std::snprintf(line, sizeof(line),
-                  "%s\nA fast image encoder distilled from `encoder.pt` (`fast_encoder.pt`, %lld "
-                  "parameters, %.1f MFLOP an image against %.1f): %d steps of batch %d on %zu "
-                  "frames, %.0f s. On the %zu held-out frames it picks the teacher's codebook "
-                  "vector in %.1f%% of the grid cells; the cosine of its standardised latents "
-                  "to the teacher's is %.4f on average (1st percentile %.4f). The server uses it "
-                  "with `encoder: {kind: vq, fast: true}` (docs/model.md, \"Fast encoder\").\n",
-                  heading.c_str(), static_cast<long long>(model->parameter_count()),
-                  fc.Flops() * 1e-6, teacher.config().EncoderFlops() * 1e-6, d.steps, d.batch,
-                  train.size(), state.wall_s, heldout.size(),
-                  100.0 * agreement["code_agreement"].get<double>(),
-                  agreement["latent_cosine_mean"].get<double>(),
-                  agreement["latent_cosine_p01"].get<double>());
-    std::ofstream(readme) << text << line;
+    // A stream, not a fixed buffer: the paragraph is near 500 characters and grows with the
+    // figures.
+    std::ostringstream section;
+    section << std::fixed << heading
+            << "\nA fast image encoder distilled from `encoder.pt` (`fast_encoder.pt`, "
+            << model->parameter_count() << " parameters, " << std::setprecision(1)
+            << fc.Flops() * 1e-6 << " MFLOP an image against "
+            << teacher.config().EncoderFlops() * 1e-6 << "): " << d.steps << " steps of batch "
+            << d.batch << " on " << train.size() << " frames, " << std::setprecision(0)
+            << state.wall_s << " s. On the " << heldout.size()
+            << " held-out frames it picks the teacher's codebook vector in " << std::setprecision(1)
+            << 100.0 * agreement["code_agreement"].get<double>()
+            << "% of the grid cells; the cosine of its standardised latents to the teacher's is "
+            << std::setprecision(4) << agreement["latent_cosine_mean"].get<double>()
+            << " on average (1st percentile " << agreement["latent_cosine_p01"].get<double>()
+            << "). The server uses it with `encoder: {kind: vq, fast: true}` (docs/model.md, "
+               "\"Fast encoder\").\n";
+    std::ofstream(readme) << text << section.str();
   }
   p.MarkDone("fast-encoder", manifest["fast_encoder"]);
   log << "[fast-encoder] written into " << d.bundle_dir << " (" << state.wall_s << " s of "
