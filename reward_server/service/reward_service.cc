@@ -1,5 +1,6 @@
 #include "reward_server/service/reward_service.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <utility>
@@ -27,10 +28,12 @@ constexpr int kTaskOnlyFactor = 4;
 }  // namespace
 
 struct RewardService::Episode {
-  Episode(EpisodeKey k, int64_t now) : key(std::move(k)), created_ns(now), last_seen_ns(now) {}
+  Episode(EpisodeKey k, int64_t now, int w)
+      : key(std::move(k)), created_ns(now), worker(w), last_seen_ns(now) {}
 
   const EpisodeKey key;
   const int64_t created_ns;
+  const int worker;  // the index of the worker thread that processes all of its jobs
   std::atomic<int64_t> last_seen_ns;
 
   // Guarded by RewardService::mutex_.
@@ -50,8 +53,8 @@ struct RewardService::Episode {
 
   // Used only by the episode's worker thread.
   std::unique_ptr<EpisodeReward> reward;
-  bool planning = false;   // a plan job is on the plan pool
-  std::deque<Job> parked;  // jobs that came while planning, in order
+  bool planning = false;        // a plan job is on the plan pool
+  std::deque<Job> parked;       // jobs that came while planning, in order
   bool images_pending = false;  // the plan is in use; its images are still being decoded
   bool close_pending = false;   // ended meanwhile: close it once its Plan is published
 
@@ -121,8 +124,17 @@ RewardService::~RewardService() {
   for (auto& w : workers_) w->thread.join();
 }
 
-RewardService::Worker& RewardService::WorkerFor(const EpisodeKey& key) {
-  return *workers_[EpisodeKeyHash()(key) % workers_.size()];
+RewardService::Worker& RewardService::WorkerFor(const Episode& episode) {
+  return *workers_[static_cast<size_t>(episode.worker)];
+}
+
+int RewardService::LeastLoadedWorker() const {
+  // Episodes are few (max_episodes, a few hundred), so counting them is cheaper than keeping
+  // counts right on every path that forgets one. A hash of the key would not balance: 8 load
+  // generator sources split 6/2 over two workers.
+  std::vector<int> count(workers_.size(), 0);
+  for (const auto& [key, ep] : episodes_) ++count[static_cast<size_t>(ep->worker)];
+  return static_cast<int>(std::min_element(count.begin(), count.end()) - count.begin());
 }
 
 RewardService::Job RewardService::Refusal(std::shared_ptr<Episode> ep, msg::Observation obs,
@@ -167,7 +179,8 @@ void RewardService::OnTask(const msg::Task& task) {
       return;
     }
     refused_.erase(key);
-    it = episodes_.emplace(key, std::make_shared<Episode>(key, clock_())).first;
+    it =
+        episodes_.emplace(key, std::make_shared<Episode>(key, clock_(), LeastLoadedWorker())).first;
   }
   Episode& ep = *it->second;
   if (ep.has_task) {
@@ -258,7 +271,8 @@ void RewardService::OnObservation(msg::Observation observation) {
       return;
     }
     if (it == episodes_.end()) {
-      it = episodes_.emplace(key, std::make_shared<Episode>(key, clock_())).first;
+      it = episodes_.emplace(key, std::make_shared<Episode>(key, clock_(), LeastLoadedWorker()))
+               .first;
       it->second->saved = store_ != nullptr && store_->Has(key);
     }
   }
@@ -281,7 +295,7 @@ void RewardService::OnObservation(msg::Observation observation) {
 }
 
 void RewardService::Enqueue(Job job) {
-  Worker& w = WorkerFor(job.episode->key);
+  Worker& w = WorkerFor(*job.episode);
   {
     std::lock_guard<std::mutex> lock(w.mutex);
     if (static_cast<int>(w.queue.size()) >= config_.max_queue_per_worker &&
@@ -780,7 +794,7 @@ void RewardService::EndEpisode(const std::shared_ptr<Episode>& episode, const st
     if (it != episodes_.end() && it->second == episode) episodes_.erase(it);
     episode->end_reason = reason;
     // Only the key and the reason are kept: a stub routed to the same worker.
-    auto stub = std::make_shared<Episode>(episode->key, episode->created_ns);
+    auto stub = std::make_shared<Episode>(episode->key, episode->created_ns, episode->worker);
     stub->ended = true;
     stub->end_reason = reason;
     if (ended_.emplace(episode->key, std::move(stub)).second) ended_order_.push_back(episode->key);
@@ -831,12 +845,12 @@ void RewardService::Tick() {
       Publish(Error(job.observation, job.pre_status, job.pre_message));
       continue;
     }
-    Publish(Error(job.observation, msg::Status::kUnknownEpisode,
-                  "unknown episode " + job.episode->key.ToString() + ": no Task arrived within " +
-                      std::to_string(static_cast<double>(TaskDeadline(*job.episode) -
-                                                         job.episode->created_ns) *
-                                     1e-9) +
-                      " s"));
+    Publish(Error(
+        job.observation, msg::Status::kUnknownEpisode,
+        "unknown episode " + job.episode->key.ToString() + ": no Task arrived within " +
+            std::to_string(
+                static_cast<double>(TaskDeadline(*job.episode) - job.episode->created_ns) * 1e-9) +
+            " s"));
   }
 }
 
@@ -886,9 +900,11 @@ void RewardService::Shutdown() {
 
 ServiceStats RewardService::stats() {
   ServiceStats s;
+  s.worker_episodes.assign(workers_.size(), 0);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& [key, ep] : episodes_) {
+      ++s.worker_episodes[static_cast<size_t>(ep->worker)];
       if (ep->has_task) {
         ++s.episodes_active;
       } else {

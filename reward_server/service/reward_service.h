@@ -33,7 +33,8 @@ struct ServiceStats {
   uint32_t queue_depth = 0;       ///< observations queued for the workers
   uint32_t plans_pending = 0;     ///< plans queued or being generated
   uint32_t workers = 0;
-  double load = 0.0;  ///< busy fraction of the workers since the previous call
+  std::vector<uint32_t> worker_episodes;  ///< episodes held, per worker thread
+  double load = 0.0;                      ///< busy fraction of the workers since the previous call
   uint64_t rewards_ok = 0;
   uint64_t rewards_error = 0;
   uint64_t plans = 0;
@@ -43,8 +44,9 @@ struct ServiceStats {
 /// Observation with exactly one Reward (in step order per episode) through the reward sink,
 /// and publishes each episode's Plan through the plan sink.
 ///
-/// Episodes are pinned to one of `config.workers` threads by key hash, so one episode is
-/// processed in order by one thread while other episodes proceed on the others. Plans are made
+/// Each episode is pinned to one of `config.workers` threads, the one that held the fewest
+/// episodes when it started, so one episode is processed in order by one thread while other
+/// episodes proceed on the others. Plans are made
 /// on a separate pool of `config.plan_workers` threads: while an episode's plan is being
 /// generated, its observations are parked (in order, bounded by max_pending_per_episode) and
 /// its worker serves other episodes; once the plan is ready they are answered in order. OnTask,
@@ -153,7 +155,9 @@ class RewardService {
   std::optional<msg::Reward> Answer(const std::shared_ptr<Episode>& ep, Job& job);
   std::optional<msg::Reward> ComputeReward(const std::shared_ptr<Episode>& ep, Job& job);
   void Enqueue(Job job);
-  Worker& WorkerFor(const EpisodeKey& key);
+  Worker& WorkerFor(const Episode& episode);
+  // The worker with the fewest episodes held, for a new one (requires mutex_).
+  int LeastLoadedWorker() const;
   // An error answer for `obs` (logged once per episode and status).
   msg::Reward Error(const msg::Observation& obs, msg::Status status, const std::string& message);
   void Publish(msg::Reward reward);

@@ -211,7 +211,7 @@ TEST_F(RewardServiceTest, AfterARestartObservationsWaitLongerForTheirTasks) {
 
   EpisodeStore(state.string()).Save(EpisodeKey{"env", 7}, SavedEpisode{});
   EpisodeStore(state.string()).Save(EpisodeKey{"env", 10}, SavedEpisode{});
-  Start();  // a restart: the folder holds episodes
+  Start();                                        // a restart: the folder holds episodes
   service_->OnObservation(MakeObs("env", 7, 0));  // held before the restart
   service_->OnObservation(MakeObs("env", 8, 0));  // not
   Advance(2.5);
@@ -731,6 +731,51 @@ TEST_F(RewardServiceTest, FullWorkerQueueAnswersBusy) {
     EXPECT_EQ(again[7 + t - 4].status, Status::kOk) << again[7 + t - 4].message;
   }
   EXPECT_EQ(again[10].status, Status::kEpisodeEnded);
+}
+
+}  // namespace
+}  // namespace tevir
+
+namespace tevir {
+namespace {
+
+// New episodes go to the worker holding the fewest, whatever their keys hash to: eight episodes
+// whose keys all hash alike (the old pinning put them on one thread) split 4/4 over two
+// workers, and each is still answered in step order.
+TEST_F(RewardServiceTest, NewEpisodesGoToTheLeastLoadedWorker) {
+  config_.workers = 2;
+  Start();
+  std::vector<EpisodeKey> keys;
+  for (uint64_t e = 0; keys.size() < 8; ++e) {
+    const EpisodeKey key{"balanced", e};
+    if (EpisodeKeyHash()(key) % 2 == 0) keys.push_back(key);
+  }
+  for (const EpisodeKey& k : keys) service_->OnTask(MakeTask(k.source, k.episode));
+  EXPECT_EQ(service_->stats().worker_episodes, (std::vector<uint32_t>{4, 4}));
+  for (uint32_t t = 0; t < 4; ++t) {
+    for (const EpisodeKey& k : keys) service_->OnObservation(MakeObs(k.source, k.episode, t));
+  }
+  const auto rewards = Rewards();
+  ASSERT_EQ(rewards.size(), keys.size() * 4);
+  std::map<uint64_t, std::vector<uint32_t>> steps;
+  for (const auto& r : rewards) {
+    EXPECT_EQ(r.status, Status::kOk) << r.message;
+    steps[r.episode].push_back(r.step);
+  }
+  for (const auto& [episode, seq] : steps) {
+    EXPECT_EQ(seq, (std::vector<uint32_t>{0, 1, 2, 3})) << episode;
+  }
+  // An ended episode's key keeps its worker: the refusal of a late step comes after the steps.
+  msg::Observation last = MakeObs(keys[0].source, keys[0].episode, 4);
+  last.last = true;
+  service_->OnObservation(last);
+  ASSERT_EQ(Rewards().size(), keys.size() * 4 + 1);  // ended now: a late step meets its stub
+  service_->OnObservation(MakeObs(keys[0].source, keys[0].episode, 5));
+  const auto after = Rewards();
+  ASSERT_EQ(after.size(), keys.size() * 4 + 2);
+  EXPECT_EQ(after[after.size() - 2].status, Status::kOk);
+  EXPECT_EQ(after.back().status, Status::kEpisodeEnded);
+  EXPECT_EQ(service_->stats().worker_episodes[0] + service_->stats().worker_episodes[1], 7u);
 }
 
 }  // namespace
