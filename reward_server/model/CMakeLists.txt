@@ -15,7 +15,7 @@ tevir_warnings(tevir_model)
 # The learned models (libtorch). Torch headers stay inside these sources.
 find_package(Torch REQUIRED)
 add_library(tevir_torch_model STATIC bundle.cc compute_rate.cc fast_encoder.cc rnd.cc text_encoder.cc
-  torch_images.cc video_diffusion.cc vq_autoencoder.cc)
+  torch_images.cc torch_util.cc video_diffusion.cc vq_autoencoder.cc)
 target_link_libraries(tevir_torch_model PUBLIC tevir_model PRIVATE ${TORCH_LIBRARIES})
 tevir_warnings(tevir_torch_model)
 

@@ -7,6 +7,7 @@
 
 #include "base/check.h"
 #include "reward_server/model/torch_images.h"
+#include "reward_server/model/torch_util.h"
 
 namespace tevir {
 namespace {
@@ -93,11 +94,7 @@ FastEncoder::~FastEncoder() = default;
 FastEncoder::FastEncoder(FastEncoder&&) noexcept = default;
 FastEncoder& FastEncoder::operator=(FastEncoder&&) noexcept = default;
 
-int64_t FastEncoder::parameter_count() const {
-  int64_t n = 0;
-  for (const auto& p : impl_->net->parameters()) n += p.numel();
-  return n;
-}
+int64_t FastEncoder::parameter_count() const { return torch_util::ParameterCount(*impl_->net); }
 
 std::vector<Eigen::VectorXf> FastEncoder::EncodeContinuous(
     const std::vector<const RgbImage*>& images) const {
@@ -185,16 +182,11 @@ FastEncoder FastEncoder::Load(const std::string& path) {
 }
 
 void FastEncoder::SaveOptimizer(const std::string& path) const {
-  torch::save(impl_->optimizer, path);
+  torch_util::SaveOptimizer(impl_->optimizer, path);
 }
 
 void FastEncoder::LoadOptimizer(const std::string& path) {
-  try {
-    torch::load(impl_->optimizer, path);
-  } catch (const c10::Error& e) {
-    TEVIR_THROW_UNLESS(false, "cannot read optimizer state '", path,
-                       "': ", e.what_without_backtrace());
-  }
+  torch_util::LoadOptimizer(impl_->optimizer, path);
 }
 
 }  // namespace tevir

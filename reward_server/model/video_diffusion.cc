@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "base/check.h"
+#include "reward_server/model/torch_util.h"
 
 namespace tevir {
 namespace {
@@ -294,11 +295,7 @@ VideoDiffusion::~VideoDiffusion() = default;
 VideoDiffusion::VideoDiffusion(VideoDiffusion&&) noexcept = default;
 VideoDiffusion& VideoDiffusion::operator=(VideoDiffusion&&) noexcept = default;
 
-int64_t VideoDiffusion::parameter_count() const {
-  int64_t n = 0;
-  for (const auto& p : impl_->net->parameters()) n += p.numel();
-  return n;
-}
+int64_t VideoDiffusion::parameter_count() const { return torch_util::ParameterCount(*impl_->net); }
 
 double VideoDiffusion::TrainStep(const VideoBatch& batch, uint64_t seed) {
   return TrainStep(batch, seed, diffusion_.ema_decay);
@@ -487,16 +484,11 @@ VideoDiffusion VideoDiffusion::Load(const std::string& path) {
 }
 
 void VideoDiffusion::SaveOptimizer(const std::string& path) const {
-  torch::save(impl_->optimizer, path);
+  torch_util::SaveOptimizer(impl_->optimizer, path);
 }
 
 void VideoDiffusion::LoadOptimizer(const std::string& path) {
-  try {
-    torch::load(impl_->optimizer, path);
-  } catch (const c10::Error& e) {
-    TEVIR_THROW_UNLESS(false, "cannot read optimizer state '", path,
-                       "': ", e.what_without_backtrace());
-  }
+  torch_util::LoadOptimizer(impl_->optimizer, path);
 }
 
 }  // namespace tevir

@@ -9,6 +9,7 @@
 
 #include "base/check.h"
 #include "reward_server/model/torch_images.h"
+#include "reward_server/model/torch_util.h"
 
 namespace tevir {
 namespace {
@@ -173,11 +174,7 @@ VqAutoencoder::~VqAutoencoder() = default;
 VqAutoencoder::VqAutoencoder(VqAutoencoder&&) noexcept = default;
 VqAutoencoder& VqAutoencoder::operator=(VqAutoencoder&&) noexcept = default;
 
-int64_t VqAutoencoder::parameter_count() const {
-  int64_t n = 0;
-  for (const auto& p : impl_->net->parameters()) n += p.numel();
-  return n;
-}
+int64_t VqAutoencoder::parameter_count() const { return torch_util::ParameterCount(*impl_->net); }
 
 std::vector<Eigen::VectorXf> VqAutoencoder::Encode(
     const std::vector<const RgbImage*>& images) const {
@@ -304,16 +301,11 @@ VqAutoencoder VqAutoencoder::Load(const std::string& path) {
 }
 
 void VqAutoencoder::SaveOptimizer(const std::string& path) const {
-  torch::save(impl_->optimizer, path);
+  torch_util::SaveOptimizer(impl_->optimizer, path);
 }
 
 void VqAutoencoder::LoadOptimizer(const std::string& path) {
-  try {
-    torch::load(impl_->optimizer, path);
-  } catch (const c10::Error& e) {
-    TEVIR_THROW_UNLESS(false, "cannot read optimizer state '", path,
-                       "': ", e.what_without_backtrace());
-  }
+  torch_util::LoadOptimizer(impl_->optimizer, path);
 }
 
 std::vector<Eigen::VectorXf> VqAutoencoder::Snap(
