@@ -46,12 +46,12 @@ struct ServiceStats {
 ///
 /// Each episode is pinned to one of `config.workers` threads, the one that held the fewest
 /// episodes when it started, so one episode is processed in order by one thread while other
-/// episodes proceed on the others. Plans are made
-/// on a separate pool of `config.plan_workers` threads: while an episode's plan is being
-/// generated, its observations are parked (in order, bounded by max_pending_per_episode) and
-/// its worker serves other episodes; once the plan is ready they are answered in order. OnTask,
-/// OnObservation and Tick may be called from any thread; sinks are called from the worker
-/// threads and from the caller of OnObservation/Tick, so they must be thread-safe.
+/// episodes proceed on the others. Plans are made on a separate pool of `config.plan_workers`
+/// threads: while an episode's plan is being generated, its observations are parked (in
+/// order, bounded by max_pending_per_episode) and its worker serves other episodes; once the
+/// plan is ready they are answered in order. OnTask, OnObservation and Tick may be called from
+/// any thread; sinks are called from the worker threads and from the caller of
+/// OnObservation/Tick, so they must be thread-safe.
 /// Time comes from the injected monotonic clock (ns), so tests control it.
 class RewardService {
  public:
