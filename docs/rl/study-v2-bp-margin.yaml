@@ -7,4 +7,4 @@
 steps: 50000
 cells:
   - {tasks: [button-press], mode: tevir, seeds: [1, 2, 3, 4, 5, 6]}
-  - {tasks: [button-press], mode: tevir, seeds: [1, 2, 3, 4, 5, 6], progress_feature: true}
+  - {tasks: [button-press], mode: tevir, seeds: [1, 2, 3, 4, 5, 6, 7, 8, 9], progress_feature: true}
