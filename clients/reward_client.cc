@@ -300,17 +300,29 @@ struct RewardClient::Impl {
     }
   }
 
+  // Writes one observation; false when a matched reader did not acknowledge it within the
+  // max-blocking time (the caller keeps it in `blocked`). Any other error is thrown.
+  bool TryWrite(const msg::Observation& o) {
+    try {
+      obs_writer.Write(o);
+      return true;
+    } catch (const dds::DdsError& e) {
+      if (!e.timed_out()) throw;
+      spdlog::debug("RewardClient '{}': step {} of episode {} not taken in time: {}", source,
+                    o.step, o.episode, e.what());
+      return false;
+    }
+  }
+
   // Writes the observations again and empties the list (Loop only).
   void WriteAll(std::vector<std::shared_ptr<const msg::Observation>>* observations) {
     for (const auto& o : *observations) {
       try {
-        obs_writer.Write(*o);
-      } catch (const dds::DdsError& e) {
-        spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
-        if (e.timed_out()) {
-          std::lock_guard<std::mutex> lock(mutex);
-          blocked.push_back(o);
-        }
+        if (TryWrite(*o)) continue;
+        spdlog::warn("RewardClient '{}': resend of step {} of episode {} timed out; kept", source,
+                     o->step, o->episode);
+        std::lock_guard<std::mutex> lock(mutex);
+        blocked.push_back(o);
       } catch (const std::exception& e) {
         spdlog::warn("RewardClient '{}': resend failed: {}", source, e.what());
       }
@@ -335,14 +347,11 @@ struct RewardClient::Impl {
     }
     for (size_t i = 0; i < todo.size(); ++i) {
       try {
-        obs_writer.Write(*todo[i]);
+        if (TryWrite(*todo[i])) continue;
+        std::lock_guard<std::mutex> lock(mutex);
+        blocked.insert(blocked.begin(), todo.begin() + static_cast<std::ptrdiff_t>(i), todo.end());
+        return;
       } catch (const dds::DdsError& e) {
-        if (e.timed_out()) {
-          std::lock_guard<std::mutex> lock(mutex);
-          blocked.insert(blocked.begin(), todo.begin() + static_cast<std::ptrdiff_t>(i),
-                         todo.end());
-          return;
-        }
         spdlog::warn("RewardClient '{}': sending again failed: {}", source, e.what());
       }
     }
@@ -446,22 +455,18 @@ void RewardClient::Send(const msg::Observation& obs, std::chrono::milliseconds t
   auto copy = std::make_shared<const msg::Observation>(obs);  // kept to resend to a new server
   if (!impl_->Register(key, timeout, std::move(callback), &id, copy)) return;  // answered already
   try {
-    impl_->obs_writer.Write(obs);
-  } catch (const dds::DdsError& e) {
-    if (!e.timed_out()) {
-      impl_->Withdraw(key, id);  // one outcome: the exception
-      throw;
+    if (!impl_->TryWrite(obs)) {
+      // A matched reader did not acknowledge within the max-blocking time: most often a server
+      // killed a moment ago, whose reader stays matched until its lease runs out. The request
+      // stays registered, so it is sent again when a new server appears or after resend_after,
+      // and ends in a TimeoutError if nothing answers in time.
+      spdlog::warn(
+          "RewardClient '{}': step {} of episode {} not taken by the readers in time; kept to "
+          "send again",
+          impl_->source, obs.step, obs.episode);
+      std::lock_guard<std::mutex> lock(impl_->mutex);
+      impl_->blocked.push_back(copy);
     }
-    // A matched reader did not acknowledge within the max-blocking time: most often a server
-    // killed a moment ago, whose reader stays matched until its lease runs out. The request
-    // stays registered, so it is sent again when a new server appears or after resend_after,
-    // and ends in a TimeoutError if nothing answers in time.
-    spdlog::warn(
-        "RewardClient '{}': step {} of episode {} not taken by the readers in time ({}); "
-        "kept to send again",
-        impl_->source, obs.step, obs.episode, e.what());
-    std::lock_guard<std::mutex> lock(impl_->mutex);
-    impl_->blocked.push_back(copy);
   } catch (...) {
     impl_->Withdraw(key, id);  // one outcome: the exception
     throw;

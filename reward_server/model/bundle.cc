@@ -309,11 +309,16 @@ void ModelBundle::Destandardise(Eigen::VectorXf& v) const {
   for (int i = 0; i < v.size(); ++i) v[i] = v[i] * latent_std_[i % d] + latent_mean_[i % d];
 }
 
+ModelBundle::Encoder ModelBundle::Checked(Encoder which) const {
+  TEVIR_THROW_UNLESS(which == Encoder::kFull || fast_encoder_ != nullptr, "bundle ", id(),
+                     " has no fast encoder (manifest 'fast_encoder'; make one with tevir-train "
+                     "distill)");
+  return which;
+}
+
 MultiViewLatent ModelBundle::EncodeViews(const std::vector<const RgbImage*>& views,
                                          Encoder which) const {
-  TEVIR_THROW_UNLESS(which == Encoder::kFull || fast_encoder_ != nullptr,
-                     "this bundle has no fast encoder (manifest 'fast_encoder'; make one with "
-                     "tevir-train distill)");
+  Checked(which);
   MultiViewLatent z =
       which == Encoder::kFast ? fast_encoder_->Encode(views, *encoder_) : encoder_->Encode(views);
   for (Eigen::VectorXf& v : z) Standardise(v);
@@ -447,10 +452,7 @@ BundleImageEncoder::BundleImageEncoder(std::shared_ptr<const ModelBundle> bundle
                                        ModelBundle::Encoder which)
     : bundle_(std::move(bundle)), which_(which) {
   TEVIR_THROW_UNLESS(bundle_ != nullptr, "BundleImageEncoder needs a bundle");
-  TEVIR_THROW_UNLESS(which_ == ModelBundle::Encoder::kFull || bundle_->has_fast_encoder(),
-                     "bundle ", bundle_->id(),
-                     " has no fast encoder (manifest 'fast_encoder'; make one with tevir-train "
-                     "distill)");
+  bundle_->Checked(which_);
 }
 
 Eigen::VectorXf BundleImageEncoder::Encode(const RgbImage& image) const {

@@ -68,6 +68,11 @@ class ModelBundle {
                               Encoder which = Encoder::kFull) const;
   /// True when the bundle carries a fast encoder (its manifest's "fast_encoder" section).
   bool has_fast_encoder() const { return fast_encoder_ != nullptr; }
+  /// `which`, checked: throws InvalidArgument naming the bundle for kFast when it has no fast
+  /// encoder.
+  Encoder Checked(Encoder which) const;
+  /// kFast when `fast`, else kFull, checked.
+  Encoder EncoderFor(bool fast) const { return Checked(fast ? Encoder::kFast : Encoder::kFull); }
   const FastEncoder* fast_encoder() const { return fast_encoder_.get(); }
   /// Images of one frame's latents (per view), snapped to the codebook first.
   std::vector<RgbImage> DecodeViews(const MultiViewLatent& latent) const;
@@ -100,11 +105,13 @@ class ModelBundle {
   const LearnedTextEncoder& text_encoder() const { return *text_; }
   const VideoDiffusion& video() const { return *video_; }
   const VqAutoencoder& autoencoder() const { return *encoder_; }
+  /// Raw codebook latent → the standardised space the reward compares, in place (per
+  /// channel, cell-major; the manifest's "latent" mean and std).
+  void Standardise(Eigen::VectorXf& v) const;
 
  private:
   ModelBundle() = default;
-  // Raw codebook latent ↔ the standardised space, in place (per channel, cell-major).
-  void Standardise(Eigen::VectorXf& v) const;
+  // The standardised space → raw codebook latent, in place.
   void Destandardise(Eigen::VectorXf& v) const;
   nlohmann::json manifest_;
   std::vector<std::string> views_;

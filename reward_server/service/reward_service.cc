@@ -128,12 +128,17 @@ RewardService::Worker& RewardService::WorkerFor(const Episode& episode) {
   return *workers_[static_cast<size_t>(episode.worker)];
 }
 
-int RewardService::LeastLoadedWorker() const {
+std::vector<uint32_t> RewardService::EpisodesPerWorker() const {
   // Episodes are few (max_episodes, a few hundred), so counting them is cheaper than keeping
-  // counts right on every path that forgets one. A hash of the key would not balance: 8 load
-  // generator sources split 6/2 over two workers.
-  std::vector<int> count(workers_.size(), 0);
+  // counts right on every path that forgets one.
+  std::vector<uint32_t> count(workers_.size(), 0);
   for (const auto& [key, ep] : episodes_) ++count[static_cast<size_t>(ep->worker)];
+  return count;
+}
+
+int RewardService::LeastLoadedWorker() const {
+  // A hash of the key would not balance: 8 load generator sources split 6/2 over two workers.
+  const std::vector<uint32_t> count = EpisodesPerWorker();
   return static_cast<int>(std::min_element(count.begin(), count.end()) - count.begin());
 }
 
@@ -900,11 +905,10 @@ void RewardService::Shutdown() {
 
 ServiceStats RewardService::stats() {
   ServiceStats s;
-  s.worker_episodes.assign(workers_.size(), 0);
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    s.worker_episodes = EpisodesPerWorker();
     for (const auto& [key, ep] : episodes_) {
-      ++s.worker_episodes[static_cast<size_t>(ep->worker)];
       if (ep->has_task) {
         ++s.episodes_active;
       } else {

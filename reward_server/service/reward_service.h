@@ -156,6 +156,8 @@ class RewardService {
   std::optional<msg::Reward> ComputeReward(const std::shared_ptr<Episode>& ep, Job& job);
   void Enqueue(Job job);
   Worker& WorkerFor(const Episode& episode);
+  // Episodes held, per worker (requires mutex_).
+  std::vector<uint32_t> EpisodesPerWorker() const;
   // The worker with the fewest episodes held, for a new one (requires mutex_).
   int LeastLoadedWorker() const;
   // An error answer for `obs` (logged once per episode and status).

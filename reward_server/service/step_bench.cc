@@ -170,8 +170,7 @@ nlohmann::json RunStepBench(const StepBenchOptions& options) {
     // The loaded bundle's own sizes, rather than the manifest read again by hand.
     const auto bundle = ModelBundle::Load(config.bundle);
     const VqConfig vq = bundle->autoencoder().config();
-    TEVIR_THROW_UNLESS(!config.fast_encoder || bundle->has_fast_encoder(), "bundle '",
-                       config.bundle, "' has no fast encoder");
+    bundle->EncoderFor(config.fast_encoder);  // throws when the bundle has none
     const double per_image =
         config.fast_encoder ? bundle->fast_encoder()->config().Flops() : vq.EncoderFlops();
     const double per_step = per_image * static_cast<double>(config.views.size());

@@ -51,10 +51,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
                          options.reach_quantile >= 0 && options.reach_quantile <= 1,
                      "the quantiles must be in [0, 1]");
   const auto bundle = ModelBundle::Load(options.bundle_dir);
-  TEVIR_THROW_UNLESS(!options.fast_encoder || bundle->has_fast_encoder(), "bundle '",
-                     options.bundle_dir, "' has no fast encoder (tevir-train distill)");
-  const ModelBundle::Encoder which =
-      options.fast_encoder ? ModelBundle::Encoder::kFast : ModelBundle::Encoder::kFull;
+  const ModelBundle::Encoder which = bundle->EncoderFor(options.fast_encoder);
   std::vector<std::string> tasks = options.tasks;
   if (tasks.empty()) tasks = bundle->task_names();
   fs::create_directories(options.out_dir);

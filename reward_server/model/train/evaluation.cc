@@ -125,10 +125,7 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   TEVIR_THROW_UNLESS(!options.out_dir.empty(), "an output folder (--out) is needed");
   TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
   const auto bundle = ModelBundle::Load(options.bundle_dir);
-  const ModelBundle::Encoder which =
-      options.fast_encoder ? ModelBundle::Encoder::kFast : ModelBundle::Encoder::kFull;
-  TEVIR_THROW_UNLESS(!options.fast_encoder || bundle->has_fast_encoder(), "bundle '",
-                     options.bundle_dir, "' has no fast encoder (tevir-train distill)");
+  const ModelBundle::Encoder which = bundle->EncoderFor(options.fast_encoder);
   const int horizon = bundle->horizon();
   std::vector<std::string> tasks = options.tasks;
   if (tasks.empty()) tasks = bundle->task_names();

@@ -797,8 +797,6 @@ nlohmann::json Agreement(const ModelBundle& bundle, const FastEncoder& fast,
                          const std::vector<RgbImage>& images) {
   const VqAutoencoder& teacher = bundle.autoencoder();
   const int d = teacher.config().latent_channels;
-  const auto mean = bundle.manifest().at("latent").at("mean").get<std::vector<float>>();
-  const auto sd = bundle.manifest().at("latent").at("std").get<std::vector<float>>();
   int64_t cells = 0, same = 0;
   std::vector<double> cosines;
   for (size_t i = 0; i < images.size(); i += 24) {
@@ -812,9 +810,11 @@ nlohmann::json Agreement(const ModelBundle& bundle, const FastEncoder& fast,
         ++cells;
         same += a[k].segment(c, d) == b[k].segment(c, d) ? 1 : 0;
       }
-      for (int c = 0; c < a[k].size(); ++c) {
-        const double x = (a[k][c] - mean[c % d]) / sd[c % d];
-        const double y = (b[k][c] - mean[c % d]) / sd[c % d];
+      Eigen::VectorXf sa = a[k], sb = b[k];
+      bundle.Standardise(sa);
+      bundle.Standardise(sb);
+      for (int c = 0; c < sa.size(); ++c) {
+        const double x = sa[c], y = sb[c];
         ab += x * y;
         aa += x * x;
         bb += y * y;
