@@ -23,8 +23,9 @@ using Clock = std::chrono::steady_clock;
 
 constexpr size_t kMaxEarlyRewards = 4096;
 constexpr auto kEarlyRewardLife = std::chrono::seconds(60);
-// Every client reads every source's Plans (WaitForPlan may watch any source), and a plan of
-// 8 frames x 3 views of 64x64 is 288 KiB: 256 kept plans made each soak worker 90 MB.
+// A client made with Plans::kRead reads every source's Plans (WaitForPlan may watch any source),
+// and a plan of 8 frames x 3 views of 64x64 is 288 KiB: 256 kept plans made each soak worker
+// 90 MB.
 constexpr size_t kMaxPlans = 32;
 constexpr auto kStatusFresh = std::chrono::seconds(3);
 constexpr int64_t kWakeToken = 1;
@@ -91,19 +92,21 @@ struct RewardClient::Impl {
   };
 
   Impl(const dds::Participant& p, std::string src, uint64_t first_episode,
-       const std::vector<std::string>& watch)
+       const std::vector<std::string>& watch, RewardClient::Plans plans)
       : source(CheckSource(std::move(src))),
         task_writer(p, dds::kTaskTopic, dds::QosProfile::kTask, p.PartitionsOf(source)),
         obs_writer(p, dds::kObservationTopic, dds::QosProfile::kObservation,
                    p.PartitionsOf(source)),
         reward_reader(p, dds::kRewardTopic, dds::QosProfile::kReward, ReadPartitions(p, watch)),
-        plan_reader(p, dds::kPlanTopic, dds::QosProfile::kPlan, ReadPartitions(p, watch)),
         status_reader(p, dds::kServerStatusTopic, dds::QosProfile::kStatus),
         wake(p),
         waitset(p) {
     episode = first_episode > 0 ? first_episode - 1 : static_cast<uint64_t>(msg::NowNs() / 1000);
     waitset.Attach(reward_reader.read_condition(), kDataToken);
-    waitset.Attach(plan_reader.read_condition(), kDataToken);
+    if (plans == RewardClient::Plans::kRead) {
+      plan_reader.emplace(p, dds::kPlanTopic, dds::QosProfile::kPlan, ReadPartitions(p, watch));
+      waitset.Attach(plan_reader->read_condition(), kDataToken);
+    }
     waitset.Attach(status_reader.read_condition(), kDataToken);
     waitset.Attach(wake.handle(), kWakeToken);
     thread = std::thread([this] { Loop(); });
@@ -192,7 +195,7 @@ struct RewardClient::Impl {
         waitset.Wait(std::chrono::milliseconds(20));
         wake.Reset();
         reward_reader.Take(&rewards, 1024);
-        plan_reader.Take(&plans, 64);
+        if (plan_reader) plan_reader->Take(&plans, 64);
         status_reader.Take(&statuses, 64);
       } catch (const std::exception& e) {
         // Deadlines are still kept below; DDS errors here are not expected to last.
@@ -361,7 +364,7 @@ struct RewardClient::Impl {
   dds::Writer<msg::Task> task_writer;
   dds::Writer<msg::Observation> obs_writer;
   dds::Reader<msg::Reward> reward_reader;
-  dds::Reader<msg::Plan> plan_reader;
+  std::optional<dds::Reader<msg::Plan>> plan_reader;  // with Plans::kRead only
   dds::Reader<msg::ServerStatus> status_reader;
   dds::GuardCondition wake;
   dds::WaitSet waitset;
@@ -390,8 +393,9 @@ struct RewardClient::Impl {
 };
 
 RewardClient::RewardClient(const dds::Participant& participant, std::string source,
-                           uint64_t first_episode, const std::vector<std::string>& watch)
-    : impl_(std::make_unique<Impl>(participant, std::move(source), first_episode, watch)) {}
+                           uint64_t first_episode, const std::vector<std::string>& watch,
+                           Plans plans)
+    : impl_(std::make_unique<Impl>(participant, std::move(source), first_episode, watch, plans)) {}
 
 RewardClient::~RewardClient() = default;
 
@@ -507,6 +511,8 @@ std::future<msg::Reward> RewardClient::Expect(const std::string& source, uint64_
 
 msg::Plan RewardClient::WaitForPlan(const std::string& source, uint64_t episode,
                                     std::chrono::milliseconds timeout) {
+  TEVIR_THROW_UNLESS(impl_->plan_reader.has_value(), "RewardClient '", impl_->source,
+                     "' does not read Plans: make it with Plans::kRead to wait for one");
   std::unique_lock<std::mutex> lock(impl_->mutex);
   const std::pair<std::string, uint64_t> key{source, episode};
   if (!impl_->changed.wait_for(lock, timeout, [&] { return impl_->latest_plans.count(key) > 0; })) {

@@ -65,8 +65,13 @@ class RewardClient {
   /// Expect and WaitForPlan wait for. Only needed with source partitions (DDS Security,
   /// docs/security.md), where a client reads its own source's partition and these; without
   /// them every source is read.
+  /// `plans`: kRead reads the Plans (of this source and the watched ones) for WaitForPlan.
+  /// A client that does not read them makes the server skip their images: the server
+  /// decodes and publishes a plan's images only while some Plan reader is matched
+  /// (docs/operations.md, "Plans nobody reads").
+  enum class Plans { kIgnore, kRead };
   RewardClient(const dds::Participant& participant, std::string source, uint64_t first_episode = 0,
-               const std::vector<std::string>& watch = {});
+               const std::vector<std::string>& watch = {}, Plans plans = Plans::kIgnore);
   ~RewardClient();
   RewardClient(const RewardClient&) = delete;
   RewardClient& operator=(const RewardClient&) = delete;
@@ -114,7 +119,8 @@ class RewardClient {
               std::function<void(const RewardResult&)> callback);
 
   /// Waits for the Plan of (`source`, `episode`); the server publishes it once the plan is
-  /// made (the first observation of the episode asks for it). Throws TimeoutError.
+  /// made (the first observation of the episode asks for it). Throws TimeoutError, and
+  /// InvalidArgument for a client made without Plans::kRead.
   msg::Plan WaitForPlan(const std::string& source, uint64_t episode,
                         std::chrono::milliseconds timeout);
 

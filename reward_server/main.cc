@@ -48,9 +48,9 @@ int Score(const std::string& path) {
 
 // Command-line settings that replace the config file's.
 struct ServeOverrides {
-  int domain = -1;     // dds.domain_id
-  std::string tag;     // dds.tag
-  std::string bundle;  // bundle folder (relative to the working directory)
+  int domain = -1;       // dds.domain_id
+  std::string tag;       // dds.tag
+  std::string bundle;    // bundle folder (relative to the working directory)
   std::string keystore;  // dds.security.keystore (relative to the working directory)
   std::string enclave;   // dds.security.enclave
 };
@@ -162,6 +162,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"raw", "png", "jpeg"}));
   bench->add_option("--rate", bench_options.rate_hz,
                     "open loop: steps per second per worker (0: lockstep)");
+  bench->add_flag("--read-plans", bench_options.read_plans,
+                  "the workers read the Plans (plan ms), as a viewer would");
   bench->add_flag("--json", bench_json, "print JSON");
   tevir::StepBenchOptions step_options;
   bool step_json = false;
@@ -223,15 +225,19 @@ int main(int argc, char** argv) {
       if (bench_json) {
         std::cout << r.dump() << "\n";
       } else {
+        char plans[64] = "Plans not read";
+        if (bench_options.read_plans) {
+          std::snprintf(plans, sizeof(plans), "plan %.1f ms (%d plans)", r["plan_ms"].get<double>(),
+                        r["plans"].get<int>());
+        }
         std::printf(
             "%d workers, %.1f s: %.0f steps/s; reward latency p50 %.2f ms, p99 %.2f ms, p99.9 "
-            "%.2f ms, max %.1f ms; first step of an episode p50 %.1f ms; plan %.1f ms (%d "
-            "plans); %d busy, %d errors; server %.2f cores, RSS %.0f MB\n",
+            "%.2f ms, max %.1f ms; first step of an episode p50 %.1f ms; %s; %d busy, %d "
+            "errors; server %.2f cores, RSS %.0f MB\n",
             r["workers"].get<int>(), r["seconds"].get<double>(), r["steps_per_s"].get<double>(),
             r["p50_ms"].get<double>(), r["p99_ms"].get<double>(), r["p999_ms"].get<double>(),
-            r["max_ms"].get<double>(), r["first_step_p50_ms"].get<double>(),
-            r["plan_ms"].get<double>(), r["plans"].get<int>(), r["busy"].get<int>(),
-            r["errors"].get<int>(), r["server"]["cpu_cores"].get<double>(),
+            r["max_ms"].get<double>(), r["first_step_p50_ms"].get<double>(), plans,
+            r["busy"].get<int>(), r["errors"].get<int>(), r["server"]["cpu_cores"].get<double>(),
             r["rss_mb"].get<double>());
       }
       return 0;

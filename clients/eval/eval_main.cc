@@ -153,7 +153,8 @@ int Run(const Options& o, const std::string& command_line) {
   const StopSignals signals([&] { stop = true; });
   const dds::Participant participant(dds);
   clients::SimClient sim(participant, sim_source);
-  clients::RewardClient rewards(participant, "tevir-eval", 0, {sim_source});
+  clients::RewardClient rewards(participant, "tevir-eval", 0, {sim_source},
+                                clients::RewardClient::Plans::kRead);
   const milliseconds timeout(static_cast<int64_t>(o.timeout_s * 1000));
   std::optional<msg::ServerStatus> status;
   {

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -138,7 +139,8 @@ json RunLoad(const dds::Participant& participant, const LoadOptions& o) {
   const std::vector<std::string> ours = participant.PartitionsMatching(o.source_prefix + "/*");
   dds::Reader<msg::Reward> reward_reader(participant, dds::kRewardTopic, dds::QosProfile::kReward,
                                          ours);
-  dds::Reader<msg::Plan> plan_reader(participant, dds::kPlanTopic, dds::QosProfile::kPlan, ours);
+  std::optional<dds::Reader<msg::Plan>> plan_reader;
+  if (o.read_plans) plan_reader.emplace(participant, dds::kPlanTopic, dds::QosProfile::kPlan, ours);
   dds::Reader<msg::ServerStatus> status_reader(participant, dds::kServerStatusTopic,
                                                dds::QosProfile::kStatus);
 
@@ -214,7 +216,7 @@ json RunLoad(const dds::Participant& participant, const LoadOptions& o) {
         w.answered.notify_all();
       }
       plans.clear();
-      plan_reader.Take(&plans, 64);
+      if (plan_reader) plan_reader->Take(&plans, 64);
       for (const msg::Plan& p : plans) {
         if (p.source.rfind(prefix, 0) == 0) plan_s.push_back(p.generation_s);
       }
@@ -395,6 +397,7 @@ json RunLoad(const dds::Participant& participant, const LoadOptions& o) {
       {"first_step_p50_ms", Percentile(first, 50)},
       {"first_step_p99_ms", Percentile(first, 99)},
       {"episodes", episodes},
+      {"read_plans", o.read_plans},
       {"plans", plan_s.size()},
       {"plan_ms", plan_mean},
       {"busy", busy},

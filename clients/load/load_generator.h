@@ -34,6 +34,10 @@ struct LoadOptions {
   int busy_retries = 50;                ///< lockstep: resends of a step answered BUSY
   double server_wait_s = 20.0;          ///< how long to wait for a server's heartbeat
   bool progress = true;                 ///< a progress line on stderr every 5 s
+  /// Read the Plans (for "plans" and "plan_ms"), as a viewer or recorder would. Off, the
+  /// workers are like RL workers, which read only their Rewards, and the server makes no
+  /// plan images (docs/operations.md, "Plans nobody reads").
+  bool read_plans = false;
 };
 
 /// Plays the workers' episodes and returns the figures:
@@ -42,10 +46,10 @@ struct LoadOptions {
 ///  resends included),
 ///  "steps" (answered OK), "steps_per_s", "p50_ms", "p99_ms", "p999_ms", "max_ms" (observation
 ///  to OK reward, every step but each episode's first), "first_step_p50_ms",
-///  "first_step_p99_ms" (these wait for the plan), "episodes", "plans", "plan_ms" (mean
-///  Plan.generation_s), "busy", "errors" (by status name), "lost" (never answered),
-///  "unmatched" (answers to nothing outstanding: doubled or late), "server" {"server_id",
-///  "model_id", "workers", "cpu_cores" (CPU seconds per second over the run, from its
+///  "first_step_p99_ms" (these wait for the plan), "episodes", "read_plans", "plans", "plan_ms"
+///  (mean Plan.generation_s; 0 without read_plans), "busy", "errors" (by status name), "lost"
+///  (never answered), "unmatched" (answers to nothing outstanding: doubled or late), "server"
+///  {"server_id", "model_id", "workers", "cpu_cores" (CPU seconds per second over the run, from its
 ///  ServerStatus), "rss_mb", "rss_mb_max"}, "load_cpu_cores" (this process)}.
 /// Throws InvalidArgument for bad options or an unreadable demo, TimeoutError when no server is
 /// heard within server_wait_s.

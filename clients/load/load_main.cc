@@ -3,7 +3,7 @@
 // server's CPU and memory from its ServerStatus (docs/BENCHMARKS.md, "Reward service").
 //
 //   tevir-load --domain 0 --workers 8 --seconds 20 --steps 150 [--encoding raw|png|jpeg]
-//              [--rate HZ] [--demo DIR] [--out FILE.json] [--json]
+//              [--rate HZ] [--demo DIR] [--read-plans] [--out FILE.json] [--json]
 //
 // Exit status: 0 when every observation was answered (BUSY and error statuses are answers),
 // 1 for bad options, 3 when no server was heard, 4 when observations were lost.
@@ -49,6 +49,9 @@ int main(int argc, char** argv) {
   app.add_option("--timeout", o.timeout_s, "seconds after which an unanswered step is lost");
   app.add_option("--busy-retries", o.busy_retries, "lockstep: resends of a step answered BUSY");
   app.add_option("--server-wait", o.server_wait_s, "seconds to wait for a server's heartbeat");
+  app.add_flag("--read-plans", o.read_plans,
+               "read the Plans (plan_ms), as a viewer would; without it the server makes no plan "
+               "images, as for RL workers");
   app.add_option("--out", out, "write the figures to this JSON file");
   app.add_flag("--json", json, "print the figures as JSON (no progress lines)");
   CLI11_PARSE(app, argc, argv);

@@ -61,6 +61,7 @@ struct RewardService::Episode {
   // Written by the plan thread before it queues the resume job (the worker queue's mutex
   // orders the two); read by the worker in Resume.
   std::optional<PlanFrames> plan_result;
+  bool plan_unread = false;  // nobody read its Plans: its images are not made nor published
   std::string plan_error;
   double plan_s = 0.0;
   int64_t last_step = -1;
@@ -474,7 +475,9 @@ void RewardService::Resume(const std::shared_ptr<Episode>& episode) {
       if (store_)
         store_->Save(ep.key, SavedEpisode{ep.reward->plan(), ep.reward->m(), ep.last_step});
       ++plans_made_;
-      if (ep.plan_result->images.empty()) {
+      if (ep.plan_unread) {
+        ++plans_unread_;
+      } else if (ep.plan_result->images.empty()) {
         ep.images_pending = true;  // the plan thread decodes them and queues the Plan
       } else {
         PublishPlan(ep, *ep.plan_result, ep.plan_s);
@@ -574,8 +577,12 @@ void RewardService::MakePlans(std::vector<PlanJob>& batch) {
     Episode& ep = *job.episode;
     ep.plan_s = seconds[i];
     std::shared_ptr<PlanFrames> for_images;
+    ep.plan_unread = false;
     if (plans[i]) {
-      if (plans[i]->images.empty()) for_images = std::make_shared<PlanFrames>(*plans[i]);
+      ep.plan_unread = sinks_.plan_wanted && !sinks_.plan_wanted(ep.key.source);
+      if (plans[i]->images.empty() && !ep.plan_unread) {
+        for_images = std::make_shared<PlanFrames>(*plans[i]);
+      }
       ep.plan_result = std::move(plans[i]);
     } else {
       ep.plan_result.reset();
@@ -938,6 +945,7 @@ ServiceStats RewardService::stats() {
   s.rewards_ok = rewards_ok_;
   s.rewards_error = rewards_error_;
   s.plans = plans_made_;
+  s.plans_unread = plans_unread_;
   return s;
 }
 

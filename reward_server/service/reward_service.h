@@ -38,6 +38,7 @@ struct ServiceStats {
   uint64_t rewards_ok = 0;
   uint64_t rewards_error = 0;
   uint64_t plans = 0;
+  uint64_t plans_unread = 0;  ///< plans nobody read (Sinks::plan_wanted): no images, no Plan
 };
 
 /// The reward server's logic, independent of DDS: takes Tasks and Observations, answers every
@@ -61,6 +62,10 @@ class RewardService {
     /// Called once when an episode ends or is evicted, after its last Reward (e.g. to dispose
     /// its DDS instances so that writers do not keep them forever). May be empty.
     std::function<void(const EpisodeKey&)> episode_closed;
+    /// Whether anyone reads the Plans of `source` (e.g. a matched DDS reader). Asked once per
+    /// plan, on the plan thread; when it answers false the plan's images are not decoded and
+    /// no Plan is published (the reward never needs them). May be empty: always true.
+    std::function<bool(const std::string& source)> plan_wanted;
   };
   using Clock = std::function<int64_t()>;
 
@@ -215,6 +220,7 @@ class RewardService {
   std::atomic<uint64_t> rewards_ok_{0};
   std::atomic<uint64_t> rewards_error_{0};
   std::atomic<uint64_t> plans_made_{0};
+  std::atomic<uint64_t> plans_unread_{0};
   int64_t last_stats_ns_ = 0;
   int64_t last_busy_ns_ = 0;
 };

@@ -100,6 +100,7 @@ nlohmann::json RunServerBench(const ServerBenchOptions& options) {
                                    "--prefix",
                                    "bench",
                                    "--json"};
+  if (options.read_plans) argv.push_back("--read-plans");
   if (!options.keystore.empty()) {
     // The server and the load generator both take the keystore's bench enclave.
     config.dds.keystore = options.keystore;

@@ -14,6 +14,9 @@ struct ServerBenchOptions {
   int episode_steps = 100;
   std::string encoding = "raw";  ///< views as raw, png or jpeg
   double rate_hz = 0.0;          ///< 0: lockstep; else open loop at this rate per worker
+  /// The workers read the Plans ("plan_ms"), as a viewer would; otherwise, as RL workers, they
+  /// read only their Rewards and the server makes no plan images.
+  bool read_plans = false;
   /// The load generator to run; empty: $TEVIR_LOAD_BIN, else the tevir-load beside this program.
   std::string load_bin;
   /// DDS Security (docs/security.md): a keystore of scripts/make-keystore; the server and the

@@ -44,29 +44,39 @@ class SourceWriters {
   // reader, so the first samples are not written before the worker's reader has matched it.
   std::shared_ptr<dds::Writer<M>> For(const std::vector<std::string>& partitions,
                                       bool wait = true) {
-    const std::string key = partitions.empty() ? std::string() : partitions.front();
-    std::shared_ptr<dds::Writer<M>> writer;
     int64_t age_ns = 0;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      auto it = writers_.find(key);
-      if (it == writers_.end()) {
-        if (writers_.size() >= kMax) EvictOldest();
-        Entry e{std::make_shared<dds::Writer<M>>(participant_, topic_, profile_, partitions),
-                msg::SteadyNs(), 0};
-        it = writers_.emplace(key, std::move(e)).first;
-      }
-      it->second.used = ++clock_;
-      writer = it->second.writer;
-      age_ns = msg::SteadyNs() - it->second.created_ns;
-    }
-    if (wait && !key.empty() && age_ns < kMatchNs && writer->MatchedReaders() == 0) {
+    std::shared_ptr<dds::Writer<M>> writer = Lookup(partitions, &age_ns);
+    if (wait && !partitions.empty() && age_ns < kMatchNs && writer->MatchedReaders() == 0) {
       writer->WaitForReaders(1, std::chrono::milliseconds((kMatchNs - age_ns) / 1000000));
     }
     return writer;
   }
 
+  // Whether a reader matches the writer for `partitions`, or may yet: a writer made less than
+  // kMatchNs ago counts as read until its readers have had that time to match. Never waits.
+  bool MaybeRead(const std::vector<std::string>& partitions) {
+    int64_t age_ns = 0;
+    std::shared_ptr<dds::Writer<M>> writer = Lookup(partitions, &age_ns);
+    return age_ns < kMatchNs || writer->MatchedReaders() > 0;
+  }
+
  private:
+  std::shared_ptr<dds::Writer<M>> Lookup(const std::vector<std::string>& partitions,
+                                         int64_t* age_ns) {
+    const std::string key = partitions.empty() ? std::string() : partitions.front();
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = writers_.find(key);
+    if (it == writers_.end()) {
+      if (writers_.size() >= kMax) EvictOldest();
+      Entry e{std::make_shared<dds::Writer<M>>(participant_, topic_, profile_, partitions),
+              msg::SteadyNs(), 0};
+      it = writers_.emplace(key, std::move(e)).first;
+    }
+    it->second.used = ++clock_;
+    *age_ns = msg::SteadyNs() - it->second.created_ns;
+    return it->second.writer;
+  }
+
   static constexpr int64_t kMatchNs = 2000000000;
   struct Entry {
     std::shared_ptr<dds::Writer<M>> writer;
@@ -109,7 +119,8 @@ struct ServerNode::Impl {
         service(c, *models.encoder, *models.plans,
                 RewardService::Sinks{[this](const msg::Reward& r) { WriteReward(r); },
                                      [this](const msg::Plan& p) { WritePlan(p); },
-                                     [this](const EpisodeKey& k) { CloseEpisode(k); }},
+                                     [this](const EpisodeKey& k) { CloseEpisode(k); },
+                                     [this](const std::string& s) { return PlanWanted(s); }},
                 &msg::SteadyNs, models.exploration.get()) {
     waitset.Attach(task_reader.read_condition(), kTaskToken);
     waitset.Attach(observation_reader.read_condition(), kObservationToken);
@@ -133,6 +144,18 @@ struct ServerNode::Impl {
       plan_writers.For(participant.PartitionsOf(p.source))->Write(p);
     } catch (const std::exception& e) {
       spdlog::error("cannot publish Plan for {}#{}: {}", p.source, p.episode, e.what());
+    }
+  }
+
+  // Whether a Plan reader of `source`'s partitions is matched (or may yet be): an RL worker
+  // reads only its Rewards, and then the plan's images are not made
+  // (RewardService::Sinks::plan_wanted).
+  bool PlanWanted(const std::string& source) {
+    try {
+      return plan_writers.MaybeRead(participant.PartitionsOf(source));
+    } catch (const std::exception& e) {
+      spdlog::warn("cannot tell whether Plans of {} are read ({}): making them", source, e.what());
+      return true;
     }
   }
 
@@ -241,9 +264,11 @@ struct ServerNode::Impl {
     } catch (const std::exception& e) {
       spdlog::error("cannot publish ServerStatus: {}", e.what());
     }
-    spdlog::debug("status: {} active, {} waiting, queue {}, load {:.2f}, ok {}, errors {}",
-                  s.episodes_active, s.episodes_waiting, s.queue_depth, s.load, s.rewards_ok,
-                  s.rewards_error);
+    spdlog::debug(
+        "status: {} active, {} waiting, queue {}, load {:.2f}, ok {}, errors {}, plans {} ({} "
+        "unread)",
+        s.episodes_active, s.episodes_waiting, s.queue_depth, s.load, s.rewards_ok, s.rewards_error,
+        s.plans, s.plans_unread);
   }
 
   ServerConfig config;
@@ -363,7 +388,9 @@ void ServerNode::Run() {
   s.service.Shutdown();
   if (s.models.exploration) s.models.exploration->Save();
   s.Heartbeat();
-  spdlog::info("stopped");
+  const ServiceStats stats = s.service.stats();
+  spdlog::info("stopped: {} rewards, {} plans ({} unread: no Plan reader, no images made)",
+               stats.rewards_ok + stats.rewards_error, stats.plans, stats.plans_unread);
 }
 
 }  // namespace tevir

@@ -77,13 +77,15 @@ class LoadTest : public ::testing::Test {
   std::unique_ptr<testing::ChildProcess> server_;
 };
 
-// The command line, lockstep, PNG views: every step sent is answered OK once, each worker's
-// first step waits for its plan, and the server's CPU and memory come from its heartbeat.
+// The command line, lockstep, PNG views, reading the Plans: every step sent is answered OK once,
+// each worker's first step waits for its plan, and the server's CPU and memory come from its
+// heartbeat.
 TEST_F(LoadTest, LockstepPngAnswersEveryStepOnceWithTheServersCost) {
   StartServer(std::string(TEVIR_SOURCE_DIR) + "/reward_server/config/default.yaml");
-  const Result r = RunCommand(std::string(TEVIR_LOAD_BIN) + DdsArgs() +
-                              " --workers 2 --seconds 1 --steps 8 --encoding png --json --out " +
-                              (dir_ / "load.json").string() + " 2>&1");
+  const Result r =
+      RunCommand(std::string(TEVIR_LOAD_BIN) + DdsArgs() +
+                 " --workers 2 --seconds 1 --steps 8 --encoding png --read-plans --json --out " +
+                 (dir_ / "load.json").string() + " 2>&1");
   ASSERT_EQ(r.exit_code, 0) << r.out << server_->Log();
   const json f = json::parse(r.out.substr(r.out.find('{')));
   EXPECT_EQ(json::parse(std::ifstream(dir_ / "load.json")), f);
@@ -96,6 +98,7 @@ TEST_F(LoadTest, LockstepPngAnswersEveryStepOnceWithTheServersCost) {
   EXPECT_EQ(f["unmatched"], 0);
   EXPECT_EQ(f["busy"], 0);
   EXPECT_TRUE(f["errors"].empty()) << f.dump(2);
+  EXPECT_EQ(f["read_plans"], true);
   EXPECT_GE(f["plans"].get<int64_t>(), 2);
   for (const char* key :
        {"steps_per_s", "p50_ms", "p99_ms", "p999_ms", "first_step_p50_ms", "plan_ms"}) {
@@ -133,6 +136,8 @@ TEST_F(LoadTest, OpenLoopSendsOnScheduleAndEveryStepIsAnswered) {
   EXPECT_EQ(f["steps"], f["sent"]) << f.dump(2);
   EXPECT_EQ(f["lost"], 0);
   EXPECT_EQ(f["unmatched"], 0);
+  EXPECT_EQ(f["read_plans"], false);  // as RL workers: no Plan reader, no Plans counted
+  EXPECT_EQ(f["plans"], 0);
 }
 
 // A server whose queues hold one observation per worker: open-loop load beyond it is answered

@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "base/check.h"
 #include "clients/observation.h"
 #include "clients/reward_client.h"
 #include "clients/synthetic_scene.h"
@@ -101,7 +102,7 @@ class RewardClientTest : public ::testing::Test {
 };
 
 TEST_F(RewardClientTest, ScoresAnEpisodeByFutureAndCallbackAndReadsThePlan) {
-  RewardClient client(*participant_, "cell-a", /*first_episode=*/1);
+  RewardClient client(*participant_, "cell-a", /*first_episode=*/1, {}, RewardClient::Plans::kRead);
   const msg::ServerStatus status = client.WaitForServer(20s);
   EXPECT_EQ(status.server_id, "rc-server");
   ASSERT_TRUE(client.LatestServerStatus().has_value());
@@ -175,6 +176,8 @@ TEST_F(RewardClientTest, ServerErrorsArriveAsTypedErrors) {
   } catch (const StatusError& e) {
     EXPECT_NE(std::string(e.what()).find("BAD_IMAGE"), std::string::npos) << e.what();
   }
+  // A client made without Plans::kRead does not read Plans, and says so when asked for one.
+  EXPECT_THROW(client.WaitForPlan("cell-b", episode, 100ms), InvalidArgument);
 }
 
 TEST_F(RewardClientTest, RewardsThatArriveBeforeExpectAreKept) {
@@ -324,7 +327,7 @@ TEST(RewardClientNoServerTest, TimesOutWithTypedErrors) {
   dds::DdsConfig config = dds::TestConfig(42);
   config.tag = "tevir-rc-none-" + std::to_string(::getpid());
   const dds::Participant participant(config);
-  RewardClient client(participant, "lonely");
+  RewardClient client(participant, "lonely", 0, {}, RewardClient::Plans::kRead);
   const auto start = std::chrono::steady_clock::now();
   EXPECT_THROW(client.WaitForServer(300ms), TimeoutError);
   EXPECT_FALSE(client.LatestServerStatus().has_value());

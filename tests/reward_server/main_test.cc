@@ -51,10 +51,10 @@ TEST(ServerMainTest, BadInputExitsNonZero) {
 }
 
 // `tevir-server bench` runs the default bundle's server with simulated workers on loopback and
-// prints every figure it promises, with every step answered.
+// prints every figure it promises, with every step answered (reading the Plans, for plan_ms).
 TEST(ServerMainTest, BenchPrintsItsFigures) {
   const Result r = RunCommand(std::string(TEVIR_SERVER_BIN) + " bench --workers 2 --seconds 1 " +
-                              "--steps 5 --json -c " + TEVIR_SOURCE_DIR +
+                              "--steps 5 --read-plans --json -c " + TEVIR_SOURCE_DIR +
                               "/reward_server/config/default.yaml 2>&1");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out.substr(r.out.find('{')));

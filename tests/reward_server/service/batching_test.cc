@@ -1,11 +1,13 @@
 // The reward service's batches (issue 17): observations encoded together across episodes,
-// plans of waiting episodes made together, and plan images decoded after the episode goes on.
+// plans of waiting episodes made together, and plan images decoded after the episode goes on,
+// and only where someone reads the Plans.
 
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <filesystem>
@@ -110,6 +112,7 @@ class TestPlanSource final : public PlanSource {
   }
   void AddImages(const PlanRequest& request, PlanFrames* plan) const override {
     images.Wait();
+    ++images_made;
     PlanRequest whole = request;
     whole.with_images = true;
     plan->images = inner_.MakePlan(whole).images;
@@ -120,6 +123,7 @@ class TestPlanSource final : public PlanSource {
   }
 
   bool defer_images = false;
+  mutable std::atomic<int> images_made{0};
   mutable Gate slow;
   mutable Gate images;
 
@@ -185,7 +189,8 @@ class BatchingTest : public ::testing::Test {
                              [this](const EpisodeKey& k) {
                                std::lock_guard<std::mutex> lock(mutex_);
                                events_.push_back("closed " + k.source);
-                             }},
+                             },
+                             [this](const std::string& s) { return s != unread_source_; }},
         [] { return int64_t{1'000'000'000}; });
   }
 
@@ -228,6 +233,7 @@ class BatchingTest : public ::testing::Test {
   std::unique_ptr<TestPlanSource> plans_;
   std::unique_ptr<RewardService> service_;
   bool defer_images_ = false;
+  std::string unread_source_;  // plan_wanted answers false for this source
   bool block_first_ = false;
   uint32_t block_step_ = 1;
   bool in_sink_ = false;
@@ -373,6 +379,36 @@ TEST_F(BatchingTest, PlanImagesComeLaterAndBeforeTheClose) {
   const std::vector<std::string> expected = {"reward 0", "reward 1", "reward 2", "plan",
                                              "closed e"};
   EXPECT_EQ(events_, expected);
+}
+
+// Nobody reads the Plans of "quiet": its plan's images are never made and no Plan goes out,
+// while those of "viewer" are. Both episodes are answered alike and closed.
+TEST_F(BatchingTest, PlanImagesAreMadeOnlyWhereThePlansAreRead) {
+  defer_images_ = true;
+  unread_source_ = "quiet";
+  Start();
+  plans_->images.Open();
+  for (const std::string source : {"quiet", "viewer"}) {
+    service_->OnTask(TaskOf(source));
+    for (uint32_t t = 0; t < 3; ++t) {
+      msg::Observation o = Obs(source, t);
+      o.last = t == 2;
+      service_->OnObservation(std::move(o));
+    }
+  }
+  ASSERT_TRUE(WaitFor([this] { return rewards_.size() == 6; }));
+  service_->Drain();
+  const ServiceStats stats = service_->stats();
+  EXPECT_EQ(stats.plans, 2u);
+  EXPECT_EQ(stats.plans_unread, 1u);
+  EXPECT_EQ(plans_->images_made.load(), 1);
+  std::lock_guard<std::mutex> lock(mutex_);
+  ASSERT_EQ(plans_seen_.size(), 1u);
+  EXPECT_EQ(plans_seen_[0].source, "viewer");
+  EXPECT_EQ(plans_seen_[0].frames.size(), 8u * 3u);
+  for (const msg::Reward& r : rewards_) EXPECT_EQ(r.status, Status::kOk) << r.message;
+  EXPECT_EQ(std::count(events_.begin(), events_.end(), "closed quiet"), 1);
+  EXPECT_EQ(std::count(events_.begin(), events_.end(), "closed viewer"), 1);
 }
 
 }  // namespace

@@ -58,6 +58,8 @@ TEST(EndToEndTest, SimBridgeServerAndClientTwoEpisodes) {
   dds::Reader<msg::Plan> plans(p, dds::kPlanTopic, dds::QosProfile::kPlan);
   ASSERT_TRUE(resets.WaitForReaders(1, 20s));
   ASSERT_TRUE(rewards.WaitForWriters(1, 30s)) << server.Log();
+  // The server makes a plan's images only while a Plan reader is matched.
+  ASSERT_TRUE(plans.WaitForWriters(1, 20s)) << server.Log();
   ASSERT_TRUE(observations.WaitForWriters(1, 20s));
 
   // Two episodes: reset, then one action per observation until the bridge flags the last.

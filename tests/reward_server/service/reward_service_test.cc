@@ -59,7 +59,8 @@ class RewardServiceTest : public ::testing::Test {
                              [this](const EpisodeKey& k) {
                                std::lock_guard<std::mutex> lock(mutex_);
                                closed_.push_back(k);
-                             }},
+                             },
+                             {}},
         [this] { return now_ns_.load(); });
   }
 
@@ -557,6 +558,7 @@ class PlanPoolTest : public RewardServiceTest {
                                std::lock_guard<std::mutex> lock(mutex_);
                                plans_seen_.push_back(p);
                              },
+                             {},
                              {}},
         [this] { return now_ns_.load(); });
   }
@@ -689,6 +691,7 @@ TEST_F(RewardServiceTest, FullWorkerQueueAnswersBusy) {
                              std::lock_guard<std::mutex> lock(mutex_);
                              rewards_.push_back(r);
                            },
+                           {},
                            {},
                            {}},
       [this] { return now_ns_.load(); });

@@ -80,6 +80,8 @@ TEST_F(ServerIntegrationTest, ServesRewardsAndAnswersBadInput) {
   dds::Reader<msg::ServerStatus> status(p, dds::kServerStatusTopic, dds::QosProfile::kStatus);
   ASSERT_TRUE(obs.WaitForReaders(1, 20s)) << ServerLog();
   ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << ServerLog();
+  // The server makes a plan's images only while a Plan reader is matched.
+  ASSERT_TRUE(plans.WaitForWriters(1, 20s)) << ServerLog();
 
   auto task = [&](uint64_t episode) {
     msg::Task t;

@@ -68,7 +68,8 @@ TEST_F(ServerModelsTest, ServesAnEpisodeWithGeneratedPlans) {
                                                std::lock_guard<std::mutex> lock(mutex);
                                                plans.push_back(p);
                                              },
-                                             [](const EpisodeKey&) {}},
+                                             [](const EpisodeKey&) {},
+                                             {}},
                         [] { return int64_t{1'000'000'000}; });
   msg::Task task;
   task.source = "env";
@@ -163,6 +164,7 @@ TEST_F(ServerModelsTest, RndExplorationIsServedSavedAndRestored) {
                                std::lock_guard<std::mutex> lock(mutex);
                                rewards.push_back(r);
                              },
+                             {},
                              {},
                              {}},
         [] { return int64_t{1'000'000'000}; }, models.exploration.get());
