@@ -17,6 +17,9 @@ plan_source:
   ddim_steps: 5        # the bundle's manifest says 20; 5 plans as well in a quarter of the
                        # time (docs/model.md, "Sampler steps")
 workers: 2
+encode_batch: 8        # the fast encoder's small convolutions run faster in a pass over several
+                       # observations: 1.04-1.11 times the steps/s at 8 workers (docs/BENCHMARKS.md,
+                       # "Plans nobody reads")
 limits:
   max_episodes: 256
   task_wait_s: 5.0     # a plan takes ~0.3 s; observations that arrive first wait in order

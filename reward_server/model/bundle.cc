@@ -341,17 +341,7 @@ std::vector<std::vector<RgbImage>> ModelBundle::DecodeFrames(
     }
   }
   if (raw.empty()) return std::vector<std::vector<RgbImage>>(frames.size());
-  // In passes of kMaxImagesPerDecode images: libtorch's transposed convolutions cost 1.4 times
-  // more per image in one pass of a plan's 21 (tevir-train bench; docs/BENCHMARKS.md).
-  std::vector<RgbImage> images;
-  for (size_t i = 0; i < raw.size(); i += kMaxImagesPerDecode) {
-    const std::vector<Eigen::VectorXf> part(
-        raw.begin() + static_cast<std::ptrdiff_t>(i),
-        raw.begin() + static_cast<std::ptrdiff_t>(std::min(raw.size(), i + kMaxImagesPerDecode)));
-    for (RgbImage& image : encoder_->Decode(encoder_->Snap(part))) {
-      images.push_back(std::move(image));
-    }
-  }
+  std::vector<RgbImage> images = encoder_->Decode(encoder_->Snap(raw));
   std::vector<std::vector<RgbImage>> out;
   size_t next = 0;
   for (const MultiViewLatent& frame : frames) {

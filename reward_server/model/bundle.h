@@ -76,10 +76,8 @@ class ModelBundle {
   const FastEncoder* fast_encoder() const { return fast_encoder_.get(); }
   /// Images of one frame's latents (per view), snapped to the codebook first.
   std::vector<RgbImage> DecodeViews(const MultiViewLatent& latent) const;
-  /// DecodeViews of several frames, in passes of at most kMaxImagesPerDecode images:
-  /// images[f][v].
+  /// DecodeViews of several frames in one pass of the decoder: images[f][v].
   std::vector<std::vector<RgbImage>> DecodeFrames(const std::vector<MultiViewLatent>& frames) const;
-  static constexpr size_t kMaxImagesPerDecode = 3;
   /// The text embedding of an instruction. Embeddings are kept per instruction (at most
   /// kTextCacheSize of them), since an instruction comes back with every episode of its task.
   std::vector<float> EmbedText(const std::string& text) const;
