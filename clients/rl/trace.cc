@@ -1,8 +1,11 @@
 #include "clients/rl/trace.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "base/check.h"
 
@@ -27,6 +30,30 @@ json TraceStep(int t, const std::vector<double>* action, const StepOutcome& out)
     row["status"] = out.lost ? "LOST" : msg::StatusName(out.status);
   }
   return row;
+}
+
+TracePolicy ParseHoldPolicy(const std::string& arg) {
+  const std::string prefix = "hold:";
+  TEVIR_THROW_UNLESS(arg.rfind(prefix, 0) == 0, "a hold policy is 'hold:X,Y,Z', not '", arg, "'");
+  TracePolicy p;
+  p.kind = TracePolicy::kHold;
+  p.name = arg;
+  std::stringstream in(arg.substr(prefix.size()));
+  std::string part;
+  while (std::getline(in, part, ',')) {
+    size_t used = 0;
+    double v = 0.0;
+    try {
+      v = std::stod(part, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    TEVIR_THROW_UNLESS(used == part.size() && !part.empty() && std::isfinite(v), "'", arg, "': '",
+                       part, "' is not a number");
+    p.hold.push_back(v);
+  }
+  TEVIR_THROW_UNLESS(!p.hold.empty(), "'", arg, "' names no target");
+  return p;
 }
 
 TracePolicy LoadActorPolicy(const std::string& run_dir, SacConfig sac) {
@@ -78,6 +105,18 @@ json TraceEpisode(Environment* env, const TracePolicy& policy, uint64_t seed) {
         break;
       case TracePolicy::kRandom:
         for (double& v : a) v = uniform(rng);
+        break;
+      case TracePolicy::kHold:
+        // A proportional move, saturated (TracePolicy::hold_gain).
+        TEVIR_THROW_UNLESS(out.state.size() >= policy.hold.size() && a.size() >= policy.hold.size(),
+                           "a hold policy of ", policy.hold.size(), " numbers needs as many state ",
+                           "and action entries, the environment has ", out.state.size(), " and ",
+                           a.size());
+        for (size_t i = 0; i < a.size(); ++i) {
+          a[i] = i < policy.hold.size()
+                     ? std::clamp(policy.hold_gain * (policy.hold[i] - out.state[i]), -1.0, 1.0)
+                     : -1.0;
+        }
         break;
       case TracePolicy::kActor: {
         std::vector<double> s = out.state;
