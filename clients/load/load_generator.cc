@@ -85,6 +85,9 @@ json RunLoad(const dds::Participant& participant, const LoadOptions& o) {
                      "--encoding must be raw, png or jpeg, not '", o.encoding, "'");
   TEVIR_THROW_UNLESS(std::isfinite(o.rate_hz) && o.rate_hz >= 0 && o.rate_hz <= 10000,
                      "--rate must be in [0, 10000] Hz (0: lockstep)");
+  TEVIR_THROW_UNLESS(std::isfinite(o.think_ms) && o.think_ms >= 0 && o.think_ms <= 10000,
+                     "--think-ms must be in [0, 10000]");
+  TEVIR_THROW_UNLESS(o.think_ms == 0 || o.rate_hz == 0, "--think-ms is for lockstep workers");
   TEVIR_THROW_UNLESS(o.timeout_s > 0 && o.busy_retries >= 0, "bad --timeout or --busy-retries");
   TEVIR_THROW_UNLESS(!o.source_prefix.empty(), "--prefix must not be empty");
 
@@ -259,6 +262,8 @@ json RunLoad(const dds::Participant& participant, const LoadOptions& o) {
     const auto period = o.rate_hz > 0 ? std::chrono::duration_cast<Clock::duration>(
                                             std::chrono::duration<double>(1.0 / o.rate_hz))
                                       : Clock::duration::zero();
+    const auto think = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double, std::milli>(o.think_ms));
     auto next_send = Clock::now();
     // Until the time is up, and at least one whole episode per worker.
     for (uint64_t e = 0; e == 0 || Clock::now() < end; ++e) {
@@ -306,6 +311,8 @@ json RunLoad(const dds::Participant& participant, const LoadOptions& o) {
           std::this_thread::sleep_for(backoff);
           backoff = std::min(backoff * 2, std::chrono::milliseconds(200));
         }
+        if (think > Clock::duration::zero() && !obs.last && !cut)
+          std::this_thread::sleep_for(think);
       }
       task_writer.Dispose(t);
     }
@@ -381,6 +388,7 @@ json RunLoad(const dds::Participant& participant, const LoadOptions& o) {
       {"workers", o.workers},
       {"mode", o.rate_hz > 0 ? "open-loop" : "lockstep"},
       {"rate_hz", o.rate_hz},
+      {"think_ms", o.think_ms},
       {"encoding", o.encoding},
       {"scene", scene},
       {"task", task},

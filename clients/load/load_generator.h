@@ -27,6 +27,9 @@ struct LoadOptions {
   /// backoff, as tevir-rl does). > 0: open loop, each worker sends a step every 1/rate_hz s
   /// whether or not the previous one was answered; BUSY is counted, not retried.
   double rate_hz = 0.0;
+  /// Lockstep: how long a worker waits after each answer before it sends the next step, ms:
+  /// the time a real worker spends on its own step (a sim step and a policy, on its machine).
+  double think_ms = 0.0;
   std::string source_prefix = "load";
   std::string task = "drawer-open";     ///< the Task's task_name (a demo's episode.json wins)
   std::string text = "Open a drawer.";  ///< the instruction (a demo's episode.json wins)
@@ -41,7 +44,8 @@ struct LoadOptions {
 };
 
 /// Plays the workers' episodes and returns the figures:
-/// {"workers", "mode", "rate_hz", "encoding", "scene", "episode_steps", "seconds" (until the
+/// {"workers", "mode", "rate_hz", "think_ms", "encoding", "scene", "episode_steps", "seconds"
+/// (until the
 ///  last answer), "send_seconds" (while steps were sent), "sent" (observations written, BUSY
 ///  resends included),
 ///  "steps" (answered OK), "steps_per_s", "p50_ms", "p99_ms", "p999_ms", "max_ms" (observation

@@ -3,7 +3,7 @@
 // server's CPU and memory from its ServerStatus (docs/BENCHMARKS.md, "Reward service").
 //
 //   tevir-load --domain 0 --workers 8 --seconds 20 --steps 150 [--encoding raw|png|jpeg]
-//              [--rate HZ] [--demo DIR] [--read-plans] [--out FILE.json] [--json]
+//              [--rate HZ | --think-ms MS] [--demo DIR] [--read-plans] [--out FILE.json] [--json]
 //
 // Exit status: 0 when every observation was answered (BUSY and error statuses are answers),
 // 1 for bad options, 3 when no server was heard, 4 when observations were lost.
@@ -39,6 +39,8 @@ int main(int argc, char** argv) {
   app.add_option("--encoding", o.encoding, "views as raw RGB8, png or jpeg")
       ->check(CLI::IsMember({"raw", "png", "jpeg"}));
   app.add_option("--rate", o.rate_hz, "open loop: steps per second per worker (0: lockstep)");
+  app.add_option("--think-ms", o.think_ms,
+                 "lockstep: ms a worker waits after each answer (its own sim step and policy)");
   app.add_option("--demo", o.demo_dir,
                  "play this demonstration folder's recorded frames (tevir-sim collect)")
       ->check(CLI::ExistingDirectory);

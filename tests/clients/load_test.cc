@@ -140,6 +140,28 @@ TEST_F(LoadTest, OpenLoopSendsOnScheduleAndEveryStepIsAnswered) {
   EXPECT_EQ(f["plans"], 0);
 }
 
+// Lockstep workers that think between steps: each sends its next step think_ms after the last
+// answer, so a worker's steps are at least that far apart.
+TEST_F(LoadTest, LockstepWorkersThinkBetweenSteps) {
+  StartServer(std::string(TEVIR_SOURCE_DIR) + "/reward_server/config/default.yaml");
+  dds::Participant participant(dds_);
+  LoadOptions o;
+  o.workers = 2;
+  o.seconds = 1.0;
+  o.episode_steps = 10;
+  o.think_ms = 50.0;
+  o.progress = false;
+  const json f = RunLoad(participant, o);
+  EXPECT_EQ(f["mode"], "lockstep");
+  EXPECT_EQ(f["think_ms"], 50.0);
+  // One whole episode each (9 thoughts, 0.45 s), then steps until 1 s: at most 1 s / 50 ms
+  // and the episode's 10 a worker. Without thinking 1 s gives each worker hundreds.
+  EXPECT_GE(f["steps"].get<int64_t>(), 2 * 10) << f.dump(2);
+  EXPECT_LE(f["steps"].get<int64_t>(), 2 * 21) << f.dump(2);
+  EXPECT_GE(f["seconds"].get<double>(), 0.45) << f.dump(2);
+  EXPECT_EQ(f["lost"], 0);
+}
+
 // A server whose queues hold one observation per worker: open-loop load beyond it is answered
 // BUSY (counted), never lost or queued without bound; a lockstep load retries BUSY and gets
 // every step rewarded.
@@ -180,6 +202,13 @@ TEST_F(LoadTest, BadOptionsAndNoServerAreRefused) {
   o.encoding = "raw";
   o.rate_hz = -1;
   EXPECT_THROW(RunLoad(participant, o), InvalidArgument);
+  o.rate_hz = 0;
+  o.think_ms = -1;
+  EXPECT_THROW(RunLoad(participant, o), InvalidArgument);
+  o.think_ms = 5;
+  o.rate_hz = 20;  // thinking is for lockstep workers
+  EXPECT_THROW(RunLoad(participant, o), InvalidArgument);
+  o.think_ms = 0;
   o.rate_hz = 0;
   o.server_wait_s = 0.5;
   EXPECT_THROW(RunLoad(participant, o), TimeoutError);
