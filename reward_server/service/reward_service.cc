@@ -1,9 +1,16 @@
 #include "reward_server/service/reward_service.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <utility>
+#ifdef __linux__
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
 
 #include <spdlog/spdlog.h>
 
@@ -505,6 +512,22 @@ void RewardService::Resume(const std::shared_ptr<Episode>& episode) {
 }
 
 void RewardService::PlanLoop() {
+  if (config_.plan_nice > 0) {
+#ifdef __linux__
+    // On Linux a thread's nice value is its own: PRIO_PROCESS with a thread id sets only it.
+    // plan_nice is added to the process's, as `nice -n` would (19 at most).
+    const auto tid = static_cast<id_t>(syscall(SYS_gettid));
+    errno = 0;
+    const int base = getpriority(PRIO_PROCESS, tid);
+    const int nice = std::min(19, (errno == 0 ? base : 0) + config_.plan_nice);
+    if (setpriority(PRIO_PROCESS, tid, nice) != 0) {
+      spdlog::warn("plan thread: could not set nice {} ({}); it runs at the default", nice,
+                   std::strerror(errno));
+    }
+#else
+    spdlog::warn("plan_nice is honoured only on Linux; the plan thread runs at the default");
+#endif
+  }
   for (;;) {
     std::vector<PlanJob> batch;
     PlanJob images;

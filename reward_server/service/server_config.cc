@@ -98,6 +98,8 @@ void ServerConfig::Validate() const {
                      shard_count);
   TEVIR_THROW_UNLESS(plan_workers >= 1 && plan_workers <= 64,
                      "plan_workers must be in [1, 64], got ", plan_workers);
+  TEVIR_THROW_UNLESS(plan_nice >= 0 && plan_nice <= 19, "plan_nice must be in [0, 19], got ",
+                     plan_nice);
   TEVIR_THROW_UNLESS(plan_batch >= 1 && plan_batch <= 64, "plan_batch must be in [1, 64], got ",
                      plan_batch);
   TEVIR_THROW_UNLESS(encode_batch >= 1 && encode_batch <= 256,
@@ -160,17 +162,19 @@ ServerConfig LoadServerConfig(const std::string& path) {
   }
   const std::string where = "'" + path + "'";
   try {
-    CheckYamlKeys(root, {"server_id",    "dds",         "views",        "image",
-                         "encoder",      "plan_source", "bundle",       "workers",
-                         "plan_workers", "plan_batch",  "encode_batch", "encode_wait_us",
-                         "rnd",          "state",       "shard",        "limits",
-                         "heartbeat_s",  "log_level",   "defaults",     "tasks"},
-                  where);
+    CheckYamlKeys(
+        root,
+        {"server_id",      "dds",      "views",        "image",     "encoder",    "plan_source",
+         "bundle",         "workers",  "plan_workers", "plan_nice", "plan_batch", "encode_batch",
+         "encode_wait_us", "rnd",      "state",        "shard",     "limits",     "heartbeat_s",
+         "log_level",      "defaults", "tasks"},
+        where);
     ReadYaml(root, "server_id", &c.server_id, where);
     ReadYaml(root, "heartbeat_s", &c.heartbeat_s, where);
     ReadYaml(root, "log_level", &c.log_level, where);
     ReadYaml(root, "workers", &c.workers, where);
     ReadYaml(root, "plan_workers", &c.plan_workers, where);
+    ReadYaml(root, "plan_nice", &c.plan_nice, where);
     ReadYaml(root, "plan_batch", &c.plan_batch, where);
     ReadYaml(root, "encode_batch", &c.encode_batch, where);
     ReadYaml(root, "encode_wait_us", &c.encode_wait_us, where);

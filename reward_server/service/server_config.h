@@ -73,6 +73,11 @@ struct ServerConfig {
   /// Threads that generate plans, so that a plan (≈0.3 s with the default bundle) never holds
   /// up the rewards of other episodes on the same worker.
   int plan_workers = 1;
+  /// How much nicer than the server's other threads its plan threads run (Linux, 0 to 19,
+  /// added to the process's nice value as `nice -n` does). Above 0, a saturated CPU runs the
+  /// reward workers' steps before plan work: steps wait less, first steps more
+  /// (docs/operations.md, the `plan_nice` row). 0 leaves the plan threads as the others.
+  int plan_nice = 0;
   /// Plans made together in one batch of the video model, from the episodes waiting at once.
   /// On a CPU thread a batch costs as much as its plans one by one (docs/BENCHMARKS.md) and
   /// makes the first of them wait for the last, so the default is 1; an accelerator gains.

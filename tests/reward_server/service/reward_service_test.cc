@@ -1,13 +1,22 @@
 #include "reward_server/service/reward_service.h"
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <chrono>
 #include <condition_variable>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include <gtest/gtest.h>
+#ifdef __linux__
+#include <sys/resource.h>
+#endif
 
 #include "base/check.h"
 #include "clients/observation.h"
@@ -535,6 +544,49 @@ class GatedPlanSource final : public PlanSource {
   mutable std::condition_variable opened_;
   bool open_ = false;
 };
+
+#ifdef __linux__
+// The nice value of each of this process's threads (/proc/self/task/*/stat, field 19).
+std::vector<int> ThreadNiceValues() {
+  std::vector<int> values;
+  for (const auto& task : fs::directory_iterator("/proc/self/task")) {
+    std::ifstream in(task.path() / "stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t paren = stat.rfind(')');  // the thread's name may hold spaces
+    if (paren == std::string::npos) continue;
+    std::istringstream fields(stat.substr(paren + 1));
+    std::string field;
+    for (int i = 3; i <= 19 && fields >> field; ++i) {
+      if (i == 19) values.push_back(std::stoi(field));
+    }
+  }
+  return values;
+}
+
+// plan_nice makes the plan threads, and only them, that much nicer than the process.
+TEST_F(RewardServiceTest, PlanNiceLowersOnlyThePlanThreadsPriority) {
+  errno = 0;
+  const int base = getpriority(PRIO_PROCESS, 0);
+  ASSERT_EQ(errno, 0);
+  if (base > 12) GTEST_SKIP() << "the process already runs at nice " << base;
+  config_.plan_workers = 2;
+  config_.plan_nice = 7;
+  const auto nicer = [&] {
+    const std::vector<int> v = ThreadNiceValues();
+    return std::count(v.begin(), v.end(), base + 7);
+  };
+  ASSERT_EQ(nicer(), 0);
+  Start();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (nicer() < 2 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_EQ(nicer(), 2);  // the two plan threads; the two workers and this one keep base
+  const std::vector<int> all = ThreadNiceValues();
+  EXPECT_GE(std::count(all.begin(), all.end(), base), 3);
+  service_.reset();
+}
+#endif
 
 class PlanPoolTest : public RewardServiceTest {
  protected:

@@ -115,6 +115,9 @@ TEST(ServerConfigTest, RejectsTyposAndBadValues) {
             std::string::npos);
   EXPECT_NE(message("ew.yaml", demos + "encode_wait_us: -1\n").find("encode_wait_us"),
             std::string::npos);
+  EXPECT_EQ(LoadServerConfig(WriteConfig("nice.yaml", demos + "plan_nice: 5\n")).plan_nice, 5);
+  EXPECT_NE(message("pn.yaml", demos + "plan_nice: 20\n").find("plan_nice must be in [0, 19]"),
+            std::string::npos);
   EXPECT_THROW(LoadServerConfig("/nonexistent/tevir.yaml"), InvalidArgument);
 }
 
