@@ -9,7 +9,7 @@
 //       plan generation time (encode the first observation, sample, decode).
 //   tevir-train calibrate --bundle DIR --out DIR [--first-seed 0] [--episodes 10] [--data D]
 //       suggests θ per task for the bundle's plans from expert episodes (a server `tasks:` block).
-//   tevir-train distill --bundle DIR --work DIR [--data D] [--steps 3000] [--channels 32]
+//   tevir-train distill --bundle DIR --work DIR [--data D] [--steps 9000] [--channels 16]
 //       a fast image encoder distilled from the bundle's autoencoder, written into the bundle
 //       (resumable).
 

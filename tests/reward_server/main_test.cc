@@ -67,14 +67,20 @@ TEST(ServerMainTest, BenchPrintsItsFigures) {
 }
 
 // The shipped fast config serves the shipped bundle through its fast encoder (docs/model.md,
-// "Fast encoder"): bench-step reports its arithmetic, a third of the autoencoder's.
+// "Fast encoder"): bench-step reports its arithmetic, the manifest's, below the autoencoder's.
 TEST(ServerMainTest, FastConfigUsesTheBundlesFastEncoder) {
   const Result r = RunCommand(std::string(TEVIR_SERVER_BIN) + " bench-step --runs 10 --json -c " +
                               TEVIR_SOURCE_DIR + "/reward_server/config/fast.yaml 2>&1");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
   ASSERT_TRUE(j.contains("encoder_mflop")) << r.out;
-  EXPECT_NEAR(j["encoder_mflop"].get<double>(), 44.5, 0.1) << r.out;
+  // Three views through the bundle's fast encoder, not its autoencoder.
+  std::ifstream in(std::string(TEVIR_SOURCE_DIR) + "/models/default/manifest.json");
+  const nlohmann::json fast = nlohmann::json::parse(in).at("fast_encoder");
+  EXPECT_NEAR(j["encoder_mflop"].get<double>(), 3 * fast.at("mflop_per_image").get<double>(), 0.1)
+      << r.out;
+  EXPECT_LT(j["encoder_mflop"].get<double>(), 3 * fast.at("teacher_mflop_per_image").get<double>())
+      << r.out;
 }
 
 }  // namespace

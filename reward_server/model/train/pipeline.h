@@ -97,8 +97,8 @@ struct DistillConfig {
   int episodes = 30;
   uint64_t first_seed = 0;
   std::vector<std::string> views = {"left", "top", "close"};
-  int channels = 32;  ///< the fast encoder's width
-  int steps = 3000;
+  int channels = 16;  ///< the fast encoder's width (docs/model.md, "Fast encoder": 16 or 32)
+  int steps = 9000;
   int batch = 32;
   int stride = 1;  ///< every stride-th frame of every episode but each task's last
   double learning_rate = 1e-3;
