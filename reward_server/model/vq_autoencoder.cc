@@ -312,8 +312,41 @@ std::vector<Eigen::VectorXf> VqAutoencoder::Snap(
     const std::vector<Eigen::VectorXf>& latents) const {
   TEVIR_THROW_UNLESS(!latents.empty(), "no latents");
   torch::NoGradGuard no_grad;
-  auto z = ToGrid(latents, config_);
-  return ToVectors(ToFlat(impl_->net->Quantize(z).second));
+  // The distances of VqNet::Nearest, term by term and in its order, ‖z‖² − 2 z·e + ‖e‖², with
+  // torch's sums and matrix product; only their combination and the argmin run here, in one
+  // pass over the distance matrix without materialising it three times (the server snaps every
+  // observation of the fast encoder: torch's argmin over 256 codes took half of the snap's
+  // ~110 µs an observation). The first minimum wins, as torch's argmin picks it, so the codes
+  // are the same as Nearest's.
+  const int64_t d = config_.latent_channels;
+  const torch::Tensor flat = ToGrid(latents, config_).permute({0, 2, 3, 1}).reshape({-1, d});
+  const torch::Tensor codebook = impl_->net->codebook.to(torch::kCPU).contiguous();
+  const torch::Tensor z_norms = flat.pow(2).sum(1).contiguous();
+  const torch::Tensor e_norms = codebook.pow(2).sum(1).contiguous();
+  const torch::Tensor dots = flat.matmul(codebook.t()).contiguous();
+  const int64_t rows = dots.size(0);
+  const int64_t k = dots.size(1);
+  const float* zn = z_norms.data_ptr<float>();
+  const float* en = e_norms.data_ptr<float>();
+  const float* dot = dots.data_ptr<float>();
+  const float* code = codebook.data_ptr<float>();
+  const int64_t cells = rows / static_cast<int64_t>(latents.size());
+  std::vector<Eigen::VectorXf> out(latents.size(), Eigen::VectorXf(config_.latent_dim()));
+  for (int64_t r = 0; r < rows; ++r) {
+    const float* row = dot + r * k;
+    int64_t best = 0;
+    float best_distance = (zn[r] - 2.0f * row[0]) + en[0];
+    for (int64_t j = 1; j < k; ++j) {
+      const float distance = (zn[r] - 2.0f * row[j]) + en[j];
+      if (distance < best_distance) {
+        best_distance = distance;
+        best = j;
+      }
+    }
+    std::memcpy(out[static_cast<size_t>(r / cells)].data() + (r % cells) * d, code + best * d,
+                sizeof(float) * static_cast<size_t>(d));
+  }
+  return out;
 }
 
 VqImageEncoder::VqImageEncoder(std::shared_ptr<const VqAutoencoder> model)

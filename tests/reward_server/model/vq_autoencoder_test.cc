@@ -58,6 +58,26 @@ TEST(VqAutoencoderTest, Shapes) {
   EXPECT_THROW(model.Decode({Eigen::VectorXf::Zero(3)}), InvalidArgument);
 }
 
+// Snap picks the codes that Encode's quantisation picks, bit for bit: it computes the same
+// distances outside torch's argmin (vq_autoencoder.cc).
+TEST(VqAutoencoderTest, SnapPicksTheCodesEncodePicks) {
+  const VqAutoencoder model(Small(), 7);
+  const std::vector<RgbImage> images = Frames(12);
+  const auto continuous = model.EncodeContinuous(Ptrs(images));
+  const auto snapped = model.Snap(continuous);
+  const auto encoded = model.Encode(Ptrs(images));
+  ASSERT_EQ(snapped.size(), encoded.size());
+  for (size_t i = 0; i < encoded.size(); ++i) {
+    EXPECT_EQ(snapped[i], encoded[i]) << "image " << i;
+    EXPECT_NE(snapped[i], continuous[i]) << "image " << i;
+  }
+  // Snapped latents are codebook vectors already.
+  const auto again = model.Snap(snapped);
+  for (size_t i = 0; i < snapped.size(); ++i) EXPECT_EQ(again[i], snapped[i]);
+  EXPECT_THROW(model.Snap({}), InvalidArgument);
+  EXPECT_THROW(model.Snap({Eigen::VectorXf::Zero(3)}), InvalidArgument);
+}
+
 // A hundred steps on a small batch lower the reconstruction loss clearly. (With lr 1e-2 the
 // loss plateaued at 0.82 of its start on an AVX2-only VM, and fell below 0.6 on an AVX-512 one:
 // the step was at the edge of stable. 3e-3 gave 0.35 on the AVX2 VM.)
