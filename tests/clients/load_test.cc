@@ -68,6 +68,15 @@ class LoadTest : public ::testing::Test {
                                  "warn"},
         (dir_ / "server.log").string());
   }
+  // Options for an in-process load of `workers` workers, without the progress line.
+  static LoadOptions Options(int workers, double seconds, int episode_steps) {
+    LoadOptions o;
+    o.workers = workers;
+    o.seconds = seconds;
+    o.episode_steps = episode_steps;
+    o.progress = false;
+    return o;
+  }
   std::string DdsArgs() const {
     return " --domain " + std::to_string(dds_.domain_id) + " --tag " + dds_.tag;
   }
@@ -118,13 +127,9 @@ TEST_F(LoadTest, LockstepPngAnswersEveryStepOnceWithTheServersCost) {
 TEST_F(LoadTest, OpenLoopSendsOnScheduleAndEveryStepIsAnswered) {
   StartServer(std::string(TEVIR_SOURCE_DIR) + "/reward_server/config/default.yaml");
   dds::Participant participant(dds_);
-  LoadOptions o;
-  o.workers = 2;
-  o.seconds = 1.0;
-  o.episode_steps = 10;
+  LoadOptions o = Options(2, 1.0, 10);
   o.encoding = "jpeg";
   o.rate_hz = 20.0;
-  o.progress = false;
   const json f = RunLoad(participant, o);
   std::printf("%s\n", LoadSummary(f).c_str());
   EXPECT_EQ(f["mode"], "open-loop");
@@ -145,12 +150,8 @@ TEST_F(LoadTest, OpenLoopSendsOnScheduleAndEveryStepIsAnswered) {
 TEST_F(LoadTest, LockstepWorkersThinkBetweenSteps) {
   StartServer(std::string(TEVIR_SOURCE_DIR) + "/reward_server/config/default.yaml");
   dds::Participant participant(dds_);
-  LoadOptions o;
-  o.workers = 2;
-  o.seconds = 1.0;
-  o.episode_steps = 10;
+  LoadOptions o = Options(2, 1.0, 10);
   o.think_ms = 50.0;
-  o.progress = false;
   const json f = RunLoad(participant, o);
   EXPECT_EQ(f["mode"], "lockstep");
   EXPECT_EQ(f["think_ms"], 50.0);
@@ -168,12 +169,8 @@ TEST_F(LoadTest, LockstepWorkersThinkBetweenSteps) {
 TEST_F(LoadTest, FullQueuesAreAnsweredBusyAndNothingIsLost) {
   StartServer(WriteConfig(dir_, "  max_queue_per_worker: 1\n"));
   dds::Participant participant(dds_);
-  LoadOptions o;
-  o.workers = 6;
-  o.seconds = 0.5;
-  o.episode_steps = 100;
+  LoadOptions o = Options(6, 0.5, 100);
   o.rate_hz = 200.0;
-  o.progress = false;
   const json open = RunLoad(participant, o);
   std::printf("open loop: %s\n", LoadSummary(open).c_str());
   EXPECT_GT(open["busy"].get<int64_t>(), 0) << open.dump(2);
