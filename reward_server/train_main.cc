@@ -117,6 +117,8 @@ int main(int argc, char** argv) {
                   "sampler steps of the plans (default: the bundle's; use the server's)");
   cal->add_flag("--fast-encoder", co.fast_encoder,
                 "encode frames with the bundle's fast encoder (for encoder.fast)");
+  cal->add_flag("--centred", co.centred,
+                "compare latents centred on the plan's mean (the reward's `centred`)");
 
   auto* distill = app.add_subcommand(
       "distill", "distil a fast image encoder from the bundle's autoencoder (resumable)");

@@ -43,6 +43,13 @@ EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, R
                          "' is not finite");
     }
   }
+  if (params_.centred) {
+    centre_ = MeanOfFrames(plan_);
+    compare_.reserve(plan_.size());
+    for (const MultiViewLatent& frame : plan_) compare_.push_back(Subtract(frame, centre_));
+  } else {
+    compare_ = plan_;
+  }
 }
 
 void EpisodeReward::CheckLatent(const MultiViewLatent& z) const {
@@ -62,12 +69,15 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   const int horizon_h = horizon();
   RewardComponents out;
   out.m = m_;
+  MultiViewLatent shifted;
+  if (params_.centred) shifted = Subtract(z, centre_);
+  const MultiViewLatent& zc = params_.centred ? shifted : z;
 
   // h* = argmax over the unlocked frames [0, M-1]; the strict '>' keeps the lowest on ties.
   double best = -2.0;
   double sim_last_unlocked = 0.0;
   for (int h = 0; h < m_; ++h) {
-    const double s = ViewSimilarity(z, plan_[h], views_.weights);
+    const double s = ViewSimilarity(zc, compare_[h], views_.weights);
     if (s > best) {
       best = s;
       out.h_star = h;
@@ -77,7 +87,7 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   out.dist = best;
   out.final_similarity = (m_ == horizon_h)
                              ? sim_last_unlocked
-                             : ViewSimilarity(z, plan_[horizon_h - 1], views_.weights);
+                             : ViewSimilarity(zc, compare_[horizon_h - 1], views_.weights);
 
   // Progress: α h* plus the success term (indicator on the final frame, or the sparse reward).
   out.used_sparse = params_.use_sparse && sparse.has_value();

@@ -28,7 +28,8 @@ struct RewardComponents {
 /// r_prog = α h* + 1[σ(z_t, ẑ_{H-1}) > θ], or α h* + r_spar under TeViR+;
 /// r_expl = β · novelty; then, if σ(z_t, ẑ_{M_t-1}) >= θ and M_t < H, M_{t+1} = M_t + 1.
 /// With per-frame thresholds (RewardParams::theta_frames) the unlock test uses θ_{M_t−1} and
-/// the success term θ_{H−1}.
+/// the success term θ_{H−1}. With RewardParams::centred every σ compares z − c with ẑ_h − c,
+/// c the per-view mean of the plan; the exploration term still sees z itself.
 ///
 /// Not thread-safe: one episode is stepped by one thread at a time.
 class EpisodeReward {
@@ -57,6 +58,9 @@ class EpisodeReward {
 
  private:
   std::vector<MultiViewLatent> plan_;
+  /// What observations are compared with: plan_, or plan_ − centre_ when centred.
+  std::vector<MultiViewLatent> compare_;
+  MultiViewLatent centre_;  ///< the plan's per-view mean when centred, else empty
   ViewSet views_;
   RewardParams params_;
   ExplorationTerm* exploration_;

@@ -19,6 +19,10 @@ struct RewardParams {
   double beta = 0.0;
   /// TeViR+: use the observation's sparse reward in place of the final-frame indicator.
   bool use_sparse = false;
+  /// Compare latents centred on the plan (a departure, docs/reward.md): every σ(z, ẑ_h) is
+  /// taken as σ(z − c, ẑ_h − c), c the per-view mean of the plan's H frames, so that what the
+  /// frames share (the scene's background) no longer dominates the cosine.
+  bool centred = false;
 
   /// The threshold of plan frame h: theta_frames[h] when set, θ otherwise.
   double ThetaAt(int h) const {

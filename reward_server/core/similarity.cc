@@ -38,4 +38,31 @@ double ViewSimilarity(const MultiViewLatent& a, const MultiViewLatent& b,
   return num / den;
 }
 
+MultiViewLatent MeanOfFrames(const std::vector<MultiViewLatent>& frames) {
+  TEVIR_THROW_UNLESS(!frames.empty(), "the mean of no frames");
+  MultiViewLatent mean = frames[0];
+  for (size_t f = 1; f < frames.size(); ++f) {
+    TEVIR_THROW_UNLESS(frames[f].size() == mean.size(), "frame ", f, " has ", frames[f].size(),
+                       " views, frame 0 has ", mean.size());
+    for (size_t v = 0; v < mean.size(); ++v) {
+      TEVIR_THROW_UNLESS(frames[f][v].size() == mean[v].size(), "frame ", f, " view ", v,
+                         " has size ", frames[f][v].size(), ", frame 0's has ", mean[v].size());
+      mean[v] += frames[f][v];
+    }
+  }
+  for (Eigen::VectorXf& m : mean) m /= static_cast<float>(frames.size());
+  return mean;
+}
+
+MultiViewLatent Subtract(const MultiViewLatent& a, const MultiViewLatent& c) {
+  TEVIR_THROW_UNLESS(a.size() == c.size(), "subtracting ", c.size(), " views from ", a.size());
+  MultiViewLatent out(a.size());
+  for (size_t v = 0; v < a.size(); ++v) {
+    TEVIR_THROW_UNLESS(a[v].size() == c[v].size(), "view ", v, ": subtracting size ", c[v].size(),
+                       " from size ", a[v].size());
+    out[v] = a[v] - c[v];
+  }
+  return out;
+}
+
 }  // namespace tevir

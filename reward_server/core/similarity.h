@@ -16,4 +16,11 @@ double Cosine(const Eigen::VectorXf& a, const Eigen::VectorXf& b);
 double ViewSimilarity(const MultiViewLatent& a, const MultiViewLatent& b,
                       const std::vector<double>& weights);
 
+/// The per-view mean of `frames` (at least one; every frame with the same views and per-view
+/// sizes as the first). Throws InvalidArgument otherwise.
+MultiViewLatent MeanOfFrames(const std::vector<MultiViewLatent>& frames);
+
+/// a − c, view by view. Throws InvalidArgument when the views or sizes differ.
+MultiViewLatent Subtract(const MultiViewLatent& a, const MultiViewLatent& c);
+
 }  // namespace tevir

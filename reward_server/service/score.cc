@@ -74,6 +74,10 @@ json ScoreTrajectory(const json& input) {
     TEVIR_THROW_UNLESS(params_j["use_sparse"].is_boolean(), "params.use_sparse must be a boolean");
     params.use_sparse = params_j["use_sparse"].get<bool>();
   }
+  if (params_j.contains("centred")) {
+    TEVIR_THROW_UNLESS(params_j["centred"].is_boolean(), "params.centred must be a boolean");
+    params.centred = params_j["centred"].get<bool>();
+  }
   if (params_j.contains("weights")) {
     const json& w = params_j["weights"];
     TEVIR_THROW_UNLESS(w.is_object() && !w.empty(),

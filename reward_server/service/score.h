@@ -7,7 +7,8 @@ namespace tevir {
 /// Offline scoring (`tevir-server score FILE`): computes the TeViR reward of a trajectory of
 /// precomputed embeddings against a plan of embeddings, with no encoder and no DDS.
 ///
-/// Input: {"params": {"theta", "theta_frames", "alpha", "weights": {view: w, ...}, "use_sparse"},
+/// Input: {"params": {"theta", "theta_frames", "alpha", "weights": {view: w, ...}, "use_sparse",
+///                    "centred"},
 ///         "plan": [{view: [floats], ...} x H], "trajectory": [{view: [floats], ..., "sparse"}]}
 /// Output: one object per step {"step", "dist", "prog", "expl", "total", "h_star", "m"} with m
 /// the progress pointer M_t before the step's update; expl is 0 (no exploration term offline).

@@ -22,12 +22,14 @@ TaskDefaults Paper(double theta, double left, double top, double close) {
 }
 
 void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::string& where) {
-  CheckYamlKeys(node, {"theta", "theta_frames", "alpha", "beta", "use_sparse", "weights"}, where);
+  CheckYamlKeys(node, {"theta", "theta_frames", "alpha", "beta", "use_sparse", "centred", "weights"},
+                where);
   ReadYaml(node, "theta", &out->params.theta, where);
   ReadYaml(node, "theta_frames", &out->params.theta_frames, where);
   ReadYaml(node, "alpha", &out->params.alpha, where);
   ReadYaml(node, "beta", &out->params.beta, where);
   ReadYaml(node, "use_sparse", &out->params.use_sparse, where);
+  ReadYaml(node, "centred", &out->params.centred, where);
   if (node["weights"]) {
     TEVIR_THROW_UNLESS(node["weights"].IsMap(), where, ".weights must map view names to numbers");
     for (const auto& kv : node["weights"]) {

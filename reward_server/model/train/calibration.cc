@@ -65,6 +65,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   out["bundle"] = options.bundle_dir;
   out["ddim_steps"] = sampling.ddim_steps;
   out["fast_encoder"] = options.fast_encoder;
+  out["centred"] = options.centred;
   out["data"] = data;
   std::map<std::string, std::vector<double>> reach, start;
   // Per task and plan frame h: the frame's reach, max_t σ(z_t, ẑ_h) over the episode, and its
@@ -85,7 +86,12 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
     const std::string text = bundle->manifest()["tasks"].contains(e.task)
                                  ? bundle->manifest()["tasks"][e.task]["text"].get<std::string>()
                                  : e.text;
-    const auto plan = bundle->GeneratePlan(z[0], text, o);
+    auto plan = bundle->GeneratePlan(z[0], text, o);
+    if (options.centred) {
+      const MultiViewLatent centre = MeanOfFrames(plan);
+      for (MultiViewLatent& frame : plan) frame = Subtract(frame, centre);
+      for (MultiViewLatent& zt : z) zt = Subtract(zt, centre);
+    }
     const std::vector<int> keys =
         KeyFrameIndices(static_cast<int>(z.size()) - 1, static_cast<int>(plan.size()));
     auto& fr = frame_reach[e.task];
@@ -153,7 +159,8 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
       std::snprintf(line, sizeof(line), "%s%.4f", h ? ", " : "", frames[h]);
       yaml << line;
     }
-    yaml << "]}" << (separable ? "" : "   # start and reach overlap: theta = reach p10 - 0.002")
+    yaml << "]" << (options.centred ? ", centred: true" : "") << "}"
+         << (separable ? "" : "   # start and reach overlap: theta = reach p10 - 0.002")
          << "\n";
     log << "[calibrate] " << task << ": start max " << max_start << ", reach p10 " << low_reach
         << " -> theta " << theta << (separable ? "" : " (overlap)") << "\n";

@@ -253,6 +253,7 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
         params.theta_frames = options.per_frame_theta && c.contains("theta_frames")
                                   ? c["theta_frames"].get<std::vector<double>>()
                                   : std::vector<double>{};
+        params.centred = calibration.value("centred", false);
       }
       EpisodeReward reward(plan, views, params);
       std::vector<uint32_t> m;

@@ -252,5 +252,41 @@ TEST(EpisodeRewardTest, PerFrameThresholdsGateEachUnlockAndTheSuccess) {
   EXPECT_THROW(EpisodeReward(FixturePlan(), FixtureViews(), p), InvalidArgument);
 }
 
+// Centred (RewardParams::centred): every σ compares z − c with ẑ_h − c, c the plan's
+// per-view mean. The plan's frames share a large component (a "background") that makes
+// every raw cosine near 1; centred, the frames point apart.
+TEST(EpisodeRewardTest, CentredComparesLatentsMinusThePlansMean) {
+  const std::vector<MultiViewLatent> plan = {{V(10, 1)}, {V(10, 0)}, {V(10, -1)}};
+  const ViewSet views{{"a"}, {1.0}};
+  RewardParams p;
+  p.theta = 0.9;
+  p.alpha = 0.5;
+
+  EpisodeReward raw(plan, views, p);
+  raw.Step({V(10, 1)});
+  // Raw: σ(z, ẑ_1) = 10 / √101 ≈ 0.995 unlocks frame 2 although z is ẑ_0's opposite side.
+  RewardComponents c = raw.Step({V(10, -1)});
+  EXPECT_NEAR(c.final_similarity, 1.0, kTol);
+  EXPECT_EQ(raw.m(), 3);
+
+  p.centred = true;
+  EpisodeReward centred(plan, views, p);
+  // c = (10, 0): centred frames (0, 1), (0, 0), (0, −1). The first step matches ẑ_0 exactly.
+  c = centred.Step({V(10, 1)});
+  EXPECT_NEAR(c.dist, 1.0, kTol);
+  EXPECT_NEAR(c.final_similarity, -1.0, kTol);
+  EXPECT_EQ(centred.m(), 2);
+  // ẑ_1 − c is the zero vector: cosine 0 with anything, so frame 2 stays locked.
+  c = centred.Step({V(10, -1)});
+  EXPECT_EQ(c.m, 2);
+  EXPECT_EQ(c.h_star, 1);  // σ = 0 against ẑ_0's −1
+  EXPECT_NEAR(c.dist, 0.0, kTol);
+  EXPECT_NEAR(c.final_similarity, 1.0, kTol);
+  EXPECT_NEAR(c.prog, 0.5 * 1 + 1.0, kTol);  // the success term sees the centred final frame
+  EXPECT_EQ(centred.m(), 2);
+  // The plan is kept as given (what a restart saves), not centred.
+  EXPECT_NEAR(centred.plan()[1][0][0], 10.0f, kTol);
+}
+
 }  // namespace
 }  // namespace tevir

@@ -41,5 +41,23 @@ TEST(SimilarityTest, WeightedAverage) {
   EXPECT_NEAR(ViewSimilarity(a, b, {1.0, 0.0, 0.0}), 1.0, 1e-9);
 }
 
+TEST(SimilarityTest, MeanOfFramesAndSubtract) {
+  const std::vector<MultiViewLatent> frames = {{V({1, 2}), V({0})}, {V({3, 0}), V({4})}};
+  const MultiViewLatent mean = MeanOfFrames(frames);
+  ASSERT_EQ(mean.size(), 2u);
+  EXPECT_FLOAT_EQ(mean[0][0], 2.0f);
+  EXPECT_FLOAT_EQ(mean[0][1], 1.0f);
+  EXPECT_FLOAT_EQ(mean[1][0], 2.0f);
+  const MultiViewLatent d = Subtract(frames[0], mean);
+  EXPECT_FLOAT_EQ(d[0][0], -1.0f);
+  EXPECT_FLOAT_EQ(d[0][1], 1.0f);
+  EXPECT_FLOAT_EQ(d[1][0], -2.0f);
+  EXPECT_THROW(MeanOfFrames({}), InvalidArgument);
+  EXPECT_THROW(MeanOfFrames({{V({1})}, {V({1, 2})}}), InvalidArgument);
+  EXPECT_THROW(MeanOfFrames({{V({1})}, {V({1}), V({1})}}), InvalidArgument);
+  EXPECT_THROW(Subtract({V({1})}, {V({1}), V({2})}), InvalidArgument);
+  EXPECT_THROW(Subtract({V({1})}, {V({1, 2})}), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace tevir

@@ -54,6 +54,21 @@ TEST(ScoreTest, TevirPlus) {
   EXPECT_NEAR(ScoreTrajectory(in)[2]["prog"].get<double>(), 1.0, 1e-6);
 }
 
+// With centred every σ compares latents minus the plan's per-view mean.
+TEST(ScoreTest, Centred) {
+  const json in = json::parse(R"({"params": {"theta": 0.9, "centred": true},
+      "plan": [{"a": [10, 1]}, {"a": [10, -1]}],
+      "trajectory": [{"a": [10, 1]}, {"a": [10, -1]}]})");
+  const json out = ScoreTrajectory(in);
+  EXPECT_NEAR(out[0]["dist"].get<double>(), 1.0, 1e-6);
+  EXPECT_NEAR(out[0]["prog"].get<double>(), 0.0, 1e-6);  // centred σ to the final frame: −1
+  EXPECT_NEAR(out[1]["dist"].get<double>(), 1.0, 1e-6);
+  EXPECT_EQ(out[1]["h_star"], 1);
+  json bad = in;
+  bad["params"]["centred"] = 1;
+  EXPECT_THROW(ScoreTrajectory(bad), InvalidArgument);
+}
+
 // Without weights, the plan's views are used with weight 1; any number of views works.
 TEST(ScoreTest, DefaultWeightsAndOneView) {
   const json in = json::parse(R"({"plan": [{"only": [1, 2, 3]}],

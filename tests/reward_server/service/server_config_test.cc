@@ -60,7 +60,7 @@ plan_source: {kind: demo, horizon: 4, demos: {default: demos/any, door-open: /ab
 limits: {task_wait_s: 0.5}
 tasks:
   door-open: {theta: 0.5, weights: {top: 2.0}}
-  my-task: {alpha: 0.3, theta_frames: [0.9, 0.9, 0.95, 0.8]}
+  my-task: {alpha: 0.3, theta_frames: [0.9, 0.9, 0.95, 0.8], centred: true}
 )");
   const ServerConfig c = LoadServerConfig(path);
   EXPECT_EQ(c.server_id, "s1");
@@ -77,6 +77,8 @@ tasks:
   EXPECT_EQ(c.ParamsFor("my-task").theta_frames, (std::vector<double>{0.9, 0.9, 0.95, 0.8}));
   EXPECT_DOUBLE_EQ(c.ParamsFor("my-task").ThetaAt(3), 0.8);
   EXPECT_TRUE(c.ParamsFor("door-open").theta_frames.empty());
+  EXPECT_TRUE(c.ParamsFor("my-task").centred);
+  EXPECT_FALSE(c.ParamsFor("door-open").centred);
 }
 
 // Typos and bad values are errors that name the file and the key.
