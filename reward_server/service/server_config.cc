@@ -22,8 +22,8 @@ TaskDefaults Paper(double theta, double left, double top, double close) {
 }
 
 void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::string& where) {
-  CheckYamlKeys(node, {"theta", "theta_frames", "alpha", "beta", "use_sparse", "centred", "weights"},
-                where);
+  CheckYamlKeys(
+      node, {"theta", "theta_frames", "alpha", "beta", "use_sparse", "centred", "weights"}, where);
   ReadYaml(node, "theta", &out->params.theta, where);
   ReadYaml(node, "theta_frames", &out->params.theta_frames, where);
   ReadYaml(node, "alpha", &out->params.alpha, where);

@@ -160,8 +160,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
       yaml << line;
     }
     yaml << "]" << (options.centred ? ", centred: true" : "") << "}"
-         << (separable ? "" : "   # start and reach overlap: theta = reach p10 - 0.002")
-         << "\n";
+         << (separable ? "" : "   # start and reach overlap: theta = reach p10 - 0.002") << "\n";
     log << "[calibrate] " << task << ": start max " << max_start << ", reach p10 " << low_reach
         << " -> theta " << theta << (separable ? "" : " (overlap)") << "\n";
   }
