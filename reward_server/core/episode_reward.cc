@@ -47,8 +47,6 @@ EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, R
     centre_ = MeanOfFrames(plan_);
     compare_.reserve(plan_.size());
     for (const MultiViewLatent& frame : plan_) compare_.push_back(Subtract(frame, centre_));
-  } else {
-    compare_ = plan_;
   }
 }
 
@@ -72,12 +70,13 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   MultiViewLatent shifted;
   if (params_.centred) shifted = Subtract(z, centre_);
   const MultiViewLatent& zc = params_.centred ? shifted : z;
+  const std::vector<MultiViewLatent>& frames = params_.centred ? compare_ : plan_;
 
   // h* = argmax over the unlocked frames [0, M-1]; the strict '>' keeps the lowest on ties.
   double best = -2.0;
   double sim_last_unlocked = 0.0;
   for (int h = 0; h < m_; ++h) {
-    const double s = ViewSimilarity(zc, compare_[h], views_.weights);
+    const double s = ViewSimilarity(zc, frames[h], views_.weights);
     if (s > best) {
       best = s;
       out.h_star = h;
@@ -87,7 +86,7 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   out.dist = best;
   out.final_similarity = (m_ == horizon_h)
                              ? sim_last_unlocked
-                             : ViewSimilarity(zc, compare_[horizon_h - 1], views_.weights);
+                             : ViewSimilarity(zc, frames[horizon_h - 1], views_.weights);
 
   // Progress: α h* plus the success term (indicator on the final frame, or the sparse reward).
   out.used_sparse = params_.use_sparse && sparse.has_value();

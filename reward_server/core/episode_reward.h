@@ -58,7 +58,7 @@ class EpisodeReward {
 
  private:
   std::vector<MultiViewLatent> plan_;
-  /// What observations are compared with: plan_, or plan_ − centre_ when centred.
+  /// plan_ − centre_ when centred (what observations are compared with), else empty.
   std::vector<MultiViewLatent> compare_;
   MultiViewLatent centre_;  ///< the plan's per-view mean when centred, else empty
   ViewSet views_;
