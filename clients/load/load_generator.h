@@ -44,17 +44,16 @@ struct LoadOptions {
 };
 
 /// Plays the workers' episodes and returns the figures:
-/// {"workers", "mode", "rate_hz", "think_ms", "encoding", "scene", "episode_steps", "seconds"
-/// (until the
-///  last answer), "send_seconds" (while steps were sent), "sent" (observations written, BUSY
-///  resends included),
-///  "steps" (answered OK), "steps_per_s", "p50_ms", "p99_ms", "p999_ms", "max_ms" (observation
-///  to OK reward, every step but each episode's first), "first_step_p50_ms",
-///  "first_step_p99_ms" (these wait for the plan), "episodes", "read_plans", "plans", "plan_ms"
-///  (mean Plan.generation_s; 0 without read_plans), "busy", "errors" (by status name), "lost"
-///  (never answered), "unmatched" (answers to nothing outstanding: doubled or late), "server"
-///  {"server_id", "model_id", "workers", "cpu_cores" (CPU seconds per second over the run, from its
-///  ServerStatus), "rss_mb", "rss_mb_max"}, "load_cpu_cores" (this process)}.
+/// {"workers", "mode", "rate_hz", "think_ms", "encoding", "scene", "episode_steps",
+///  "seconds" (until the last answer), "send_seconds" (while steps were sent), "sent"
+///  (observations written, BUSY resends included), "steps" (answered OK), "steps_per_s",
+///  "p50_ms", "p99_ms", "p999_ms", "max_ms" (observation to OK reward, every step but each
+///  episode's first), "first_step_p50_ms", "first_step_p99_ms" (these wait for the plan),
+///  "episodes", "read_plans", "plans", "plan_ms" (mean Plan.generation_s; 0 without
+///  read_plans), "busy", "errors" (by status name), "lost" (never answered), "unmatched"
+///  (answers to nothing outstanding: doubled or late), "server" {"server_id", "model_id",
+///  "workers", "cpu_cores" (CPU seconds per second over the run, from its ServerStatus),
+///  "rss_mb", "rss_mb_max"}, "load_cpu_cores" (this process)}.
 /// Throws InvalidArgument for bad options or an unreadable demo, TimeoutError when no server is
 /// heard within server_wait_s.
 nlohmann::json RunLoad(const dds::Participant& participant, const LoadOptions& options);
