@@ -20,6 +20,7 @@
 #include "idl/raw_topic.h"
 #include "reward_server/model/demonstration.h"
 #include "tests/support/child_process.h"
+#include "tests/support/heartbeat.h"
 
 namespace tevir::bag {
 namespace {
@@ -102,16 +103,10 @@ class RelabelTest : public ::testing::Test {
       dds::Reader<msg::ServerStatus> status(p, dds::kServerStatusTopic, dds::QosProfile::kStatus);
       EXPECT_TRUE(obs.WaitForReaders(2, 20s)) << server.process->Log();
       EXPECT_TRUE(rewards.WaitForWriters(1, 20s));
-      // Our reader matching the server's Reward writer does not mean the server has matched
-      // our reader (Rewards written before that are lost to it). A heartbeat that reached our
-      // Status reader, made after the Reward reader, means the server has matched both.
-      std::vector<msg::ServerStatus> beats;
-      for (auto until = std::chrono::steady_clock::now() + 20s;
-           beats.empty() && std::chrono::steady_clock::now() < until;) {
-        status.Take(&beats);
-        if (beats.empty()) std::this_thread::sleep_for(10ms);
-      }
-      EXPECT_FALSE(beats.empty()) << "no heartbeat from the live server";
+      // The server has matched our Reward reader once a heartbeat reaches the Status reader
+      // made after it (tests/support/heartbeat.h).
+      EXPECT_FALSE(testing::WaitForHeartbeat(status, 20s).empty())
+          << "no heartbeat from the live server";
       for (int e = 1; e <= episodes; ++e) {
         const uint64_t ep = static_cast<uint64_t>(e);
         tasks.Write(msg::Task{"worker", ep, "drawer-open", "Open a drawer.", {}, msg::NowNs()});

@@ -21,6 +21,7 @@
 #include "reward_server/model/demonstration.h"
 #include "reward_server/model/rgb_image.h"
 #include "tests/support/child_process.h"
+#include "tests/support/heartbeat.h"
 
 namespace tevir {
 namespace {
@@ -87,19 +88,12 @@ class HostileInputTest : public ::testing::Test {
                                                           dds::QosProfile::kReward);
     ASSERT_TRUE(obs_->WaitForReaders(1, 20s)) << server_->Log();
     ASSERT_TRUE(rewards_->WaitForWriters(1, 20s)) << server_->Log();
-    // Our reader seeing the server's writer does not mean the server has matched our reader
-    // yet (discovery is not symmetric), and a Reward written before that is lost. A heartbeat
-    // is what a client waits for (docs/clients.md): the server has then matched the status
-    // reader made after the Reward reader.
+    // The server has matched our Reward reader once a heartbeat reaches a Status reader made
+    // after it (tests/support/heartbeat.h).
     dds::Reader<msg::ServerStatus> status(*participant_, dds::kServerStatusTopic,
                                           dds::QosProfile::kStatus);
-    std::vector<msg::ServerStatus> beats;
-    const auto until = std::chrono::steady_clock::now() + 20s;
-    while (beats.empty() && std::chrono::steady_clock::now() < until) {
-      std::this_thread::sleep_for(20ms);
-      status.Take(&beats);
-    }
-    ASSERT_FALSE(beats.empty()) << "no heartbeat from the server\n" << server_->Log();
+    ASSERT_FALSE(testing::WaitForHeartbeat(status, 20s).empty()) << "no heartbeat from the server\n"
+                                                                 << server_->Log();
   }
   void TearDown() override {
     rewards_.reset(), obs_.reset(), tasks_.reset(), participant_.reset();

@@ -19,6 +19,7 @@
 #include "reward_server/model/demo_plan_source.h"
 #include "reward_server/service/server_config.h"
 #include "tests/support/child_process.h"
+#include "tests/support/heartbeat.h"
 
 namespace tevir {
 namespace {
@@ -219,12 +220,7 @@ TEST_F(ServerIntegrationTest, ServesRewardsAndAnswersBadInput) {
     }
   }
   EXPECT_TRUE(saw_plan);
-  std::vector<msg::ServerStatus> beats;
-  const auto deadline3 = std::chrono::steady_clock::now() + 5s;
-  while (beats.empty() && std::chrono::steady_clock::now() < deadline3) {
-    status.Take(&beats);
-    std::this_thread::sleep_for(10ms);
-  }
+  const std::vector<msg::ServerStatus> beats = testing::WaitForHeartbeat(status, 5s);
   ASSERT_FALSE(beats.empty());
   EXPECT_EQ(beats.back().server_id, "it-server");
   EXPECT_GE(beats.back().rewards_ok, 1u);

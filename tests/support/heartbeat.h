@@ -1,0 +1,31 @@
+#pragma once
+
+// Test support: waiting for a tevir-server's heartbeat (ServerStatus).
+//
+// A test's reader matching the server's Reward writer does not mean the server has matched the
+// test's Reward reader yet (discovery is not symmetric), and a Reward written before that is
+// lost. A heartbeat that reached a Status reader made after the Reward reader means the server
+// has matched both: it is what a client waits for (docs/clients.md).
+
+#include <chrono>
+#include <thread>
+#include <vector>
+
+#include "idl/dds.h"
+
+namespace tevir::testing {
+
+/// Takes from `status` until at least one ServerStatus arrives or `timeout` passes; returns the
+/// samples taken (empty: no heartbeat in time).
+inline std::vector<msg::ServerStatus> WaitForHeartbeat(dds::Reader<msg::ServerStatus>& status,
+                                                       std::chrono::milliseconds timeout) {
+  std::vector<msg::ServerStatus> beats;
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    status.Take(&beats);
+    if (!beats.empty() || std::chrono::steady_clock::now() >= until) return beats;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+}  // namespace tevir::testing
