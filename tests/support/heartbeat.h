@@ -6,6 +6,8 @@
 // test's Reward reader yet (discovery is not symmetric), and a Reward written before that is
 // lost. A heartbeat that reached a Status reader made after the Reward reader means the server
 // has matched both: it is what a client waits for (docs/clients.md).
+// RewardClient::WaitForServer does this for a client's own readers; the tests that drive the
+// raw topics with readers of their own need it for theirs.
 
 #include <chrono>
 #include <thread>
