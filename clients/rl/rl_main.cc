@@ -5,7 +5,8 @@
 //   tevir-rl train --task T --mode M --seed S --out DIR [--resume] [--steps N] [--envs N] ...
 //   tevir-rl study --plan FILE --out DIR [--parallel P] [--report-only]
 //   tevir-rl bench --envs 1,4,8 --steps N
-//   tevir-rl trace --task T --policy expert|random|hold:X,Y,Z|RUN_DIR --episodes N --out FILE.jsonl
+//   tevir-rl trace --task T --policy POLICY --episodes N --out FILE.jsonl
+//       (POLICY: expert, random, hold:X,Y,Z, replay:FILE or RUN_DIR)
 //
 // train and bench start their own tevir-server (the --server-config) and tevir-sim on a
 // private loopback domain, or --connect to running ones.
@@ -223,6 +224,8 @@ int Trace(const rl::RlConfig& config, const PeerOptions& po, const std::string& 
     policy.name = policy_arg;
   } else if (policy_arg.rfind("hold:", 0) == 0) {
     policy = rl::ParseHoldPolicy(policy_arg);
+  } else if (policy_arg.rfind("replay:", 0) == 0) {
+    policy = rl::ParseReplayPolicy(policy_arg);
   } else {
     policy = rl::LoadActorPolicy(policy_arg, config.sac);
   }
@@ -408,8 +411,9 @@ int main(int argc, char** argv) {
   int trace_episodes = 10;
   uint64_t trace_first_seed = 5000;
   trace->add_option("--policy", trace_policy,
-                    "expert, random, hold:X,Y,Z (the hand driven to a point and kept there), or "
-                    "a run folder (its checkpoint's actor, deterministic)");
+                    "expert, random, hold:X,Y,Z (the hand driven to a point and kept there), "
+                    "replay:TRACE.jsonl (a trace's actions, by seed), or a run folder (its "
+                    "checkpoint's actor, deterministic)");
   trace->add_option("--episodes", trace_episodes, "episodes");
   trace->add_option("--first-seed", trace_first_seed, "the first episode's seed");
   trace->add_option("--out", out, "the trace file (JSONL)")->required();

@@ -56,6 +56,36 @@ TracePolicy ParseHoldPolicy(const std::string& arg) {
   return p;
 }
 
+TracePolicy ParseReplayPolicy(const std::string& arg) {
+  const std::string prefix = "replay:";
+  TEVIR_THROW_UNLESS(arg.rfind(prefix, 0) == 0 && arg.size() > prefix.size(),
+                     "a replay policy is 'replay:FILE', not '", arg, "'");
+  const std::string path = arg.substr(prefix.size());
+  std::ifstream in(path);
+  TEVIR_THROW_UNLESS(in.good(), "cannot read the trace '", path, "'");
+  TracePolicy p;
+  p.kind = TracePolicy::kReplay;
+  p.name = arg;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    try {
+      const json e = json::parse(line);
+      const uint64_t seed = e.at("seed").get<uint64_t>();
+      std::vector<std::vector<double>> actions;
+      for (const json& s : e.at("steps")) {
+        if (s.contains("action")) actions.push_back(s["action"].get<std::vector<double>>());
+      }
+      TEVIR_THROW_UNLESS(p.replay.emplace(seed, std::move(actions)).second, "'", path, "' line ", n,
+                         ": seed ", seed, " appears twice");
+    } catch (const json::exception& e) {
+      TEVIR_THROW_UNLESS(false, "'", path, "' line ", n, " is not a trace episode: ", e.what());
+    }
+  }
+  TEVIR_THROW_UNLESS(!p.replay.empty(), "the trace '", path, "' holds no episode");
+  return p;
+}
+
 TracePolicy LoadActorPolicy(const std::string& run_dir, SacConfig sac) {
   const std::string state_path = run_dir + "/checkpoint/state.json";
   const std::string agent_path = run_dir + "/checkpoint/agent.pt";
@@ -95,6 +125,13 @@ json TraceEpisode(Environment* env, const TracePolicy& policy, uint64_t seed) {
   steps.push_back(TraceStep(0, nullptr, out));
   bool success = out.success, lost = false;
   uint32_t m = 1;
+  const std::vector<std::vector<double>>* replay = nullptr;
+  if (policy.kind == TracePolicy::kReplay) {
+    const auto it = policy.replay.find(seed);
+    TEVIR_THROW_UNLESS(it != policy.replay.end(), "'", policy.name, "' has no episode of seed ",
+                       seed);
+    replay = &it->second;
+  }
   for (int t = 1; !out.last; ++t) {
     std::vector<double> a(static_cast<size_t>(env->action_dim()));
     switch (policy.kind) {
@@ -117,6 +154,14 @@ json TraceEpisode(Environment* env, const TracePolicy& policy, uint64_t seed) {
                      ? std::clamp(policy.hold_gain * (policy.hold[i] - out.state[i]), -1.0, 1.0)
                      : -1.0;
         }
+        break;
+      case TracePolicy::kReplay:
+        TEVIR_THROW_UNLESS(static_cast<size_t>(t) <= replay->size(), "'", policy.name,
+                           "' ran out of actions at step ", t, " of seed ", seed);
+        TEVIR_THROW_UNLESS((*replay)[t - 1].size() == a.size(), "'", policy.name, "' step ", t,
+                           " has ", (*replay)[t - 1].size(), " actions, the environment ",
+                           a.size());
+        a = (*replay)[t - 1];
         break;
       case TracePolicy::kActor: {
         std::vector<double> s = out.state;

@@ -1,9 +1,13 @@
-// tevir-rl trace's scripted hold policy: parsed from "hold:X,Y,...", it drives the first state
-// entries to the target and keeps them there.
+// tevir-rl trace's scripted policies: the hold policy, parsed from "hold:X,Y,...", drives the
+// first state entries to the target and keeps them there; the replay policy, "replay:FILE",
+// repeats a trace's actions seed by seed.
 
 #include "clients/rl/trace.h"
 
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "base/check.h"
 #include "tests/clients/rl/point_mass.h"
@@ -36,6 +40,56 @@ TEST(TraceTest, HoldPolicyRefusesWhatIsNotATarget) {
   testing::PointMass env(5);
   // More numbers than the environment has actions.
   EXPECT_THROW(TraceEpisode(&env, ParseHoldPolicy("hold:0,0,0"), 1), InvalidArgument);
+}
+
+// The point mass is deterministic for a seed and actions, so a replayed random episode must
+// retrace the recorded one state for state, and an episode of another seed must be refused.
+TEST(TraceTest, ReplayPolicyRetracesARecordedEpisode) {
+  testing::PointMass env(30);
+  TracePolicy random;
+  random.kind = TracePolicy::kRandom;
+  random.name = "random";
+  const nlohmann::json a = TraceEpisode(&env, random, 11);
+  const nlohmann::json b = TraceEpisode(&env, random, 12);
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "tevir-trace-test-replay.jsonl").string();
+  {
+    std::ofstream out(path);
+    out << a.dump() << "\n" << b.dump() << "\n";
+  }
+  const TracePolicy replay = ParseReplayPolicy("replay:" + path);
+  EXPECT_EQ(replay.kind, TracePolicy::kReplay);
+  EXPECT_EQ(replay.replay.size(), 2u);
+  for (const nlohmann::json* recorded : {&b, &a}) {
+    const nlohmann::json again = TraceEpisode(&env, replay, (*recorded)["seed"].get<uint64_t>());
+    ASSERT_EQ(again["steps"].size(), (*recorded)["steps"].size());
+    for (size_t t = 0; t < again["steps"].size(); ++t) {
+      EXPECT_EQ(again["steps"][t]["state"], (*recorded)["steps"][t]["state"]) << "step " << t;
+    }
+  }
+  EXPECT_THROW(TraceEpisode(&env, replay, 13), InvalidArgument);  // no episode of seed 13
+  // A longer episode than the one recorded runs out of actions.
+  testing::PointMass longer(31);
+  EXPECT_THROW(TraceEpisode(&longer, replay, 11), InvalidArgument);
+  std::filesystem::remove(path);
+}
+
+TEST(TraceTest, ReplayPolicyRefusesWhatIsNotATrace) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  EXPECT_THROW(ParseReplayPolicy("replay:"), InvalidArgument);
+  EXPECT_THROW(ParseReplayPolicy("replay:" + (dir / "tevir-no-such-trace.jsonl").string()),
+               InvalidArgument);
+  const std::string path = (dir / "tevir-trace-test-bad.jsonl").string();
+  const auto write = [&](const std::string& text) { std::ofstream(path) << text; };
+  write("");
+  EXPECT_THROW(ParseReplayPolicy("replay:" + path), InvalidArgument);  // no episode
+  write("{\"seed\": 1}\n");
+  EXPECT_THROW(ParseReplayPolicy("replay:" + path), InvalidArgument);  // no steps
+  write("not json\n");
+  EXPECT_THROW(ParseReplayPolicy("replay:" + path), InvalidArgument);
+  write("{\"seed\": 1, \"steps\": []}\n{\"seed\": 1, \"steps\": []}\n");
+  EXPECT_THROW(ParseReplayPolicy("replay:" + path), InvalidArgument);  // seed twice
+  std::filesystem::remove(path);
 }
 
 }  // namespace
