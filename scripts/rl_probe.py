@@ -1,0 +1,38 @@
+"""What scripts/rl-view-probe and scripts/rl-plan-probe share: a server config copied elsewhere,
+and the per-policy figures of `tevir-rl trace` files (docs/rl.md, "Traces")."""
+import json
+import os
+import re
+
+
+def config_with_absolute_bundle(path):
+    """The text of the server config at `path` with a relative `bundle:` made absolute, so that a
+    copy of it written to another folder names the same bundle."""
+    text = open(path).read()
+    base = os.path.dirname(os.path.abspath(path))
+    return re.sub(r'^bundle: (?!/)(.*)$',
+                  lambda m: 'bundle: ' + os.path.normpath(os.path.join(base, m.group(1))),
+                  text, flags=re.M)
+
+
+def trace_stats(paths, recorded=None):
+    """Means over every episode of the trace files `paths`: success, r_dist over all rewarded
+    steps (`every`) and over steps 50-150 (`late`), final M and TeViR return. With `recorded`
+    (the episodes a replay policy replayed, by seed), `stray` is the largest difference between a
+    replayed state and the recorded one."""
+    every, late, final_m, ret, success, stray = [], [], [], [], [], 0.0
+    for path in paths:
+        for line in open(path):
+            e = json.loads(line)
+            steps = e['steps']
+            every += [s['dist'] for s in steps[1:] if s.get('rewarded')]
+            late += [s['dist'] for s in steps[50:151] if s.get('rewarded')]
+            final_m.append(max([s.get('m', 1) for s in steps[1:]] or [1]))
+            ret.append(sum(s.get('total', 0.0) for s in steps[1:]))
+            success.append(e['success'])
+            if recorded:
+                for a, b in zip(steps, recorded[e['seed']]['steps']):
+                    stray = max(stray, max(abs(x - y) for x, y in zip(a['state'], b['state'])))
+    mean = lambda v: sum(v) / len(v) if v else float('nan')
+    return {'every': mean(every), 'late': mean(late), 'final_m': mean(final_m), 'ret': mean(ret),
+            'success': mean(success), 'stray': stray}
