@@ -12,9 +12,12 @@
 //   tevir-train distill --bundle DIR --work DIR [--data D] [--steps 9000] [--channels 16]
 //       a fast image encoder distilled from the bundle's autoencoder, written into the bundle
 //       (resumable).
+//   tevir-train project --bundle DIR --data D --out FILE.proj [--dims 32] [--bins 8]
+//       a phase projection of the latents fitted on expert episodes (docs/model.md).
 
 #include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 
@@ -26,6 +29,7 @@
 #include "reward_server/model/train/calibration.h"
 #include "reward_server/model/train/evaluation.h"
 #include "reward_server/model/train/pipeline.h"
+#include "reward_server/model/train/projection_fit.h"
 
 namespace {
 
@@ -119,6 +123,22 @@ int main(int argc, char** argv) {
                 "encode frames with the bundle's fast encoder (for encoder.fast)");
   cal->add_flag("--centred", co.centred,
                 "compare latents centred on the plan's mean (the reward's `centred`)");
+  cal->add_option("--projection", co.projection,
+                  "compare latents through this .proj file (the reward's `projection`)");
+
+  auto* proj = app.add_subcommand(
+      "project", "fit a phase projection of the latents on expert episodes (docs/model.md)");
+  tevir::ProjectionFitOptions po;
+  std::string proj_tasks;
+  proj->add_option("--bundle", po.bundle_dir, "bundle folder")->required();
+  proj->add_option("--data", po.data_dir, "an expert dataset (tevir-sim collect)")->required();
+  proj->add_option("--out", po.out_path, "the .proj file to write")->required();
+  proj->add_option("--tasks", proj_tasks, "all or a comma-separated list");
+  proj->add_option("--episodes", po.episodes, "at most this many episodes per task");
+  proj->add_option("--bins", po.fit.bins, "phases per episode");
+  proj->add_option("--dims", po.fit.dims, "output dimensions per view");
+  proj->add_option("--ridge", po.fit.ridge, "within-phase scatter regulariser");
+  proj->add_flag("--fast-encoder", po.fast_encoder, "encode with the bundle's fast encoder");
 
   auto* distill = app.add_subcommand(
       "distill", "distil a fast image encoder from the bundle's autoencoder (resumable)");
@@ -175,6 +195,13 @@ int main(int argc, char** argv) {
                   << " steps; rerun the same command to resume\n";
         return 3;
       }
+      return 0;
+    }
+    if (*proj) {
+      po.tasks = ParseTasks(proj_tasks);
+      const nlohmann::json r = tevir::FitProjectionFromData(po, std::cout);
+      std::ofstream(po.out_path + ".json") << r.dump(1) << "\n";
+      std::cout << "wrote " << po.out_path << " and " << po.out_path << ".json\n";
       return 0;
     }
     if (*cal) {

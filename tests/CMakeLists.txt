@@ -42,6 +42,7 @@ tevir_test(core_test
     reward_server/core/episode_reward_test.cc
     reward_server/core/key_frames_test.cc
     reward_server/core/multi_view_test.cc
+    reward_server/core/projection_test.cc
     reward_server/core/similarity_test.cc
   LIBS tevir_core)
 

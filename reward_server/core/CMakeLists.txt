@@ -4,6 +4,8 @@ add_library(tevir_core STATIC
   episode_reward.cc
   key_frames.cc
   multi_view.cc
+  phase_projection.cc
+  projection.cc
   similarity.cc)
 target_link_libraries(tevir_core PUBLIC Eigen3::Eigen)
 tevir_warnings(tevir_core)

@@ -1,5 +1,6 @@
 #include "reward_server/core/episode_reward.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -43,11 +44,28 @@ EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, R
                          "' is not finite");
     }
   }
-  if (params_.centred) {
-    centre_ = MeanOfFrames(plan_);
-    compare_.reserve(plan_.size());
-    for (const MultiViewLatent& frame : plan_) compare_.push_back(Subtract(frame, centre_));
+  if (params_.projection) {
+    std::vector<int> dims;
+    for (const Eigen::VectorXf& v : plan_[0]) dims.push_back(static_cast<int>(v.size()));
+    params_.projection->CheckFits(views_.names, dims);
   }
+  if (params_.centred) centre_ = MeanOfFrames(plan_);
+  if (transformed()) {
+    compare_.reserve(plan_.size());
+    for (const MultiViewLatent& frame : plan_) compare_.push_back(Compared(frame));
+  }
+  if (params_.progress_between) {
+    const std::vector<MultiViewLatent>& frames = transformed() ? compare_ : plan_;
+    for (size_t h = 0; h + 1 < frames.size(); ++h) {
+      neighbour_similarity_.push_back(ViewSimilarity(frames[h], frames[h + 1], views_.weights));
+    }
+  }
+}
+
+MultiViewLatent EpisodeReward::Compared(const MultiViewLatent& z) const {
+  MultiViewLatent out = params_.centred ? Subtract(z, centre_) : z;
+  if (params_.projection) out = params_.projection->Apply(out);
+  return out;
 }
 
 void EpisodeReward::CheckLatent(const MultiViewLatent& z) const {
@@ -68,9 +86,9 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   RewardComponents out;
   out.m = m_;
   MultiViewLatent shifted;
-  if (params_.centred) shifted = Subtract(z, centre_);
-  const MultiViewLatent& zc = params_.centred ? shifted : z;
-  const std::vector<MultiViewLatent>& frames = params_.centred ? compare_ : plan_;
+  if (transformed()) shifted = Compared(z);
+  const MultiViewLatent& zc = transformed() ? shifted : z;
+  const std::vector<MultiViewLatent>& frames = transformed() ? compare_ : plan_;
 
   // h* = argmax over the unlocked frames [0, M-1]; the strict '>' keeps the lowest on ties.
   double best = -2.0;
@@ -94,6 +112,13 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
                              ? *sparse
                              : (out.final_similarity > params_.ThetaAt(horizon_h - 1) ? 1.0 : 0.0);
   out.prog = params_.alpha * out.h_star + success;
+  if (params_.progress_between && out.h_star + 1 < horizon_h) {
+    // How far from ẑ_{h*} toward ẑ_{h*+1}: 0 at ẑ_{h*}'s similarity to it, 1 at ẑ_{h*+1}.
+    const double b = neighbour_similarity_[static_cast<size_t>(out.h_star)];
+    const double s = ViewSimilarity(zc, frames[out.h_star + 1], views_.weights);
+    const double f = b < 1.0 ? std::clamp((s - b) / (1.0 - b), 0.0, 1.0) : 0.0;
+    out.prog += params_.alpha * f;
+  }
 
   // Exploration: β · novelty, skipped entirely when β is 0.
   if (params_.beta > 0.0 && exploration_ != nullptr) {
@@ -102,7 +127,19 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   out.total = out.dist + out.prog + out.expl;
 
   // Unlock the next plan frame once the farthest unlocked one is reached.
+  const int m_before = m_;
   if (sim_last_unlocked >= params_.ThetaAt(m_ - 1) && m_ < horizon_h) ++m_;
+  if (params_.unlock_ahead) {
+    // A locked frame h reached unlocks the frames up to h + 1 (h + 1 = H: all of them).
+    for (int h = horizon_h - 1; h >= m_before && h + 2 > m_; --h) {
+      const double s =
+          h == horizon_h - 1 ? out.final_similarity : ViewSimilarity(zc, frames[h], views_.weights);
+      if (s >= params_.ThetaAt(h)) {
+        m_ = std::min(h + 2, horizon_h);
+        break;
+      }
+    }
+  }
   return out;
 }
 

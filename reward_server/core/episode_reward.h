@@ -29,7 +29,12 @@ struct RewardComponents {
 /// r_expl = β · novelty; then, if σ(z_t, ẑ_{M_t-1}) >= θ and M_t < H, M_{t+1} = M_t + 1.
 /// With per-frame thresholds (RewardParams::theta_frames) the unlock test uses θ_{M_t−1} and
 /// the success term θ_{H−1}. With RewardParams::centred every σ compares z − c with ẑ_h − c,
-/// c the per-view mean of the plan; the exploration term still sees z itself.
+/// c the per-view mean of the plan; with RewardParams::projection every σ compares P z with
+/// P ẑ_h (P(z − c) with P(ẑ_h − c) when also centred). The exploration term still sees z itself.
+/// With RewardParams::unlock_ahead, reaching a locked frame h (σ(z_t, ẑ_h) ≥ θ_h, h ≥ M_t) also
+/// unlocks the frames up to h + 1: M_{t+1} = max(M_{t+1}, min(h + 2, H)). With
+/// RewardParams::progress_between, r_prog also gains α·f, f the fraction of the way from ẑ_{h*}
+/// to ẑ_{h*+1} (reward_params.h).
 ///
 /// Not thread-safe: one episode is stepped by one thread at a time.
 class EpisodeReward {
@@ -58,9 +63,15 @@ class EpisodeReward {
 
  private:
   std::vector<MultiViewLatent> plan_;
-  /// plan_ − centre_ when centred (what observations are compared with), else empty.
+  /// What observations are compared with: plan_ centred and/or projected, else empty.
   std::vector<MultiViewLatent> compare_;
   MultiViewLatent centre_;  ///< the plan's per-view mean when centred, else empty
+  /// σ(ẑ_h, ẑ_{h+1}) as compared, for h < H − 1 (progress_between), else empty.
+  std::vector<double> neighbour_similarity_;
+
+  /// z as it is compared: centred and/or projected like compare_.
+  MultiViewLatent Compared(const MultiViewLatent& z) const;
+  bool transformed() const { return params_.centred || params_.projection != nullptr; }
   ViewSet views_;
   RewardParams params_;
   ExplorationTerm* exploration_;

@@ -1,7 +1,10 @@
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "reward_server/core/projection.h"
 
 namespace tevir {
 
@@ -23,6 +26,20 @@ struct RewardParams {
   /// taken as σ(z − c, ẑ_h − c), c the per-view mean of the plan's H frames, so that what the
   /// frames share (the scene's background) no longer dominates the cosine.
   bool centred = false;
+  /// Compare latents through a linear map per view (a departure, docs/reward.md, "Projected
+  /// latents"): σ(z, ẑ_h) is taken on P_v z^v and P_v ẑ_h^v (after centring, when centred).
+  /// Null: the latents themselves (the paper's rule). Shared, read-only, by every episode.
+  std::shared_ptr<const LatentProjection> projection;
+  /// Let the pointer jump (a departure, docs/reward.md, "Unlocking ahead"): besides the paper's
+  /// rule, an observation that reaches a locked frame h (σ(z_t, ẑ_h) ≥ θ_h) unlocks every frame
+  /// up to h + 1, so a policy that gets to a later key frame by another path is not held to
+  /// the frames it went round. false: the paper's rule (one frame at a time, in order).
+  bool unlock_ahead = false;
+  /// Pay progress between key frames (a departure, docs/reward.md, "Progress between key
+  /// frames"): r_prog gains α·f, f ∈ [0, 1] how far z has gone from ẑ_{h*} toward ẑ_{h*+1},
+  /// f = clip((σ(z, ẑ_{h*+1}) − b) / (1 − b), 0, 1) with b = σ(ẑ_{h*}, ẑ_{h*+1}); 0 when h* is
+  /// the last frame. false: the paper's α·h* (a staircase, flat between key frames).
+  bool progress_between = false;
 
   /// The threshold of plan frame h: theta_frames[h] when set, θ otherwise.
   double ThetaAt(int h) const {

@@ -27,6 +27,7 @@ add_library(tevir_train STATIC
   train/expert_dataset.cc
   train/loss_plot.cc
   train/model_card.cc
-  train/pipeline.cc)
+  train/pipeline.cc
+  train/projection_fit.cc)
 target_link_libraries(tevir_train PUBLIC tevir_torch_model)
 tevir_warnings(tevir_train)

@@ -78,6 +78,16 @@ json ScoreTrajectory(const json& input) {
     TEVIR_THROW_UNLESS(params_j["centred"].is_boolean(), "params.centred must be a boolean");
     params.centred = params_j["centred"].get<bool>();
   }
+  if (params_j.contains("unlock_ahead")) {
+    TEVIR_THROW_UNLESS(params_j["unlock_ahead"].is_boolean(),
+                       "params.unlock_ahead must be a boolean");
+    params.unlock_ahead = params_j["unlock_ahead"].get<bool>();
+  }
+  if (params_j.contains("progress_between")) {
+    TEVIR_THROW_UNLESS(params_j["progress_between"].is_boolean(),
+                       "params.progress_between must be a boolean");
+    params.progress_between = params_j["progress_between"].get<bool>();
+  }
   if (params_j.contains("weights")) {
     const json& w = params_j["weights"];
     TEVIR_THROW_UNLESS(w.is_object() && !w.empty(),

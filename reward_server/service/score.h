@@ -8,7 +8,8 @@ namespace tevir {
 /// precomputed embeddings against a plan of embeddings, with no encoder and no DDS.
 ///
 /// Input: {"params": {"theta", "theta_frames", "alpha", "weights": {view: w, ...}, "use_sparse",
-///                    "centred"},
+///                    "centred", "unlock_ahead",
+///                    "progress_between"},
 ///         "plan": [{view: [floats], ...} x H], "trajectory": [{view: [floats], ..., "sparse"}]}
 /// Output: one object per step {"step", "dist", "prog", "expl", "total", "h_star", "m"} with m
 /// the progress pointer M_t before the step's update; expl is 0 (no exploration term offline).

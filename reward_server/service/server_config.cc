@@ -21,15 +21,32 @@ TaskDefaults Paper(double theta, double left, double top, double close) {
   return d;
 }
 
-void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::string& where) {
-  CheckYamlKeys(
-      node, {"theta", "theta_frames", "alpha", "beta", "use_sparse", "centred", "weights"}, where);
+// `dir`: the config file's folder, against which a relative `projection` path is read.
+void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::string& where,
+                      const std::filesystem::path& dir) {
+  CheckYamlKeys(node,
+                {"theta", "theta_frames", "alpha", "beta", "use_sparse", "centred", "projection",
+                 "unlock_ahead", "progress_between", "weights"},
+                where);
   ReadYaml(node, "theta", &out->params.theta, where);
   ReadYaml(node, "theta_frames", &out->params.theta_frames, where);
   ReadYaml(node, "alpha", &out->params.alpha, where);
   ReadYaml(node, "beta", &out->params.beta, where);
   ReadYaml(node, "use_sparse", &out->params.use_sparse, where);
   ReadYaml(node, "centred", &out->params.centred, where);
+  ReadYaml(node, "unlock_ahead", &out->params.unlock_ahead, where);
+  ReadYaml(node, "progress_between", &out->params.progress_between, where);
+  if (node["projection"]) {
+    std::string file;
+    ReadYaml(node, "projection", &file, where);
+    std::filesystem::path path = file;
+    if (path.is_relative()) path = dir / path;
+    try {
+      out->params.projection = LoadProjection(path.lexically_normal().string());
+    } catch (const InvalidArgument& e) {
+      TEVIR_THROW_UNLESS(false, where, ".projection: ", e.what());
+    }
+  }
   if (node["weights"]) {
     TEVIR_THROW_UNLESS(node["weights"].IsMap(), where, ".weights must map view names to numbers");
     for (const auto& kv : node["weights"]) {
@@ -135,12 +152,18 @@ void ServerConfig::Validate() const {
         params.theta_frames.empty() || static_cast<int>(params.theta_frames.size()) == horizon, key,
         " has ", params.theta_frames.size(), " values, horizon is ", horizon);
   };
+  // A projection must map exactly the server's views (its latent size is checked per plan).
+  const auto check_projection = [this](const RewardParams& params) {
+    if (params.projection) params.projection->CheckFits(views, {});
+  };
   defaults.params.Validate();
   check_frames(defaults.params, "defaults.theta_frames");
+  check_projection(defaults.params);
   for (const auto& [name, task] : tasks) {
     try {
       task.params.Validate();
       check_frames(task.params, "theta_frames");
+      check_projection(task.params);
       ViewSet{views, WeightsFor(name)}.Validate();
     } catch (const InvalidArgument& e) {
       TEVIR_THROW_UNLESS(false, "task '", name, "': ", e.what());
@@ -257,13 +280,15 @@ ServerConfig LoadServerConfig(const std::string& path) {
       ReadYaml(limits, "max_name_bytes", &c.max_name_bytes, "limits");
       ReadYaml(limits, "max_text_bytes", &c.max_text_bytes, "limits");
     }
-    if (const YAML::Node d = root["defaults"]) ReadTaskDefaults(d, &c.defaults, "defaults");
+    const fs::path config_dir = fs::absolute(path).parent_path();
+    if (const YAML::Node d = root["defaults"])
+      ReadTaskDefaults(d, &c.defaults, "defaults", config_dir);
     if (const YAML::Node tasks = root["tasks"]) {
       TEVIR_THROW_UNLESS(tasks.IsMap(), "tasks must map task names to parameters");
       for (const auto& kv : tasks) {
         const std::string name = kv.first.as<std::string>();
         TaskDefaults t = c.tasks.count(name) ? c.tasks[name] : TaskDefaults{c.defaults.params, {}};
-        ReadTaskDefaults(kv.second, &t, "tasks." + name);
+        ReadTaskDefaults(kv.second, &t, "tasks." + name, config_dir);
         c.tasks[name] = t;
       }
     }

@@ -11,6 +11,7 @@
 
 #include "base/check.h"
 #include "reward_server/core/key_frames.h"
+#include "reward_server/core/projection.h"
 #include "reward_server/core/similarity.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/demonstration.h"
@@ -59,6 +60,11 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
       ExpertDataOrCollect(options.data_dir, options.out_dir, tasks, options.episodes,
                           options.first_seed, bundle->image_size(), "calibrate", log);
   const auto episodes = ListExpertDataset(data, tasks);
+  std::shared_ptr<const LatentProjection> projection;
+  if (!options.projection.empty()) {
+    projection = LoadProjection(options.projection);
+    projection->CheckFits(bundle->views(), {});
+  }
   SampleOptions sampling = bundle->default_sampling();
   if (options.ddim_steps > 0) sampling.ddim_steps = options.ddim_steps;
   nlohmann::json out;
@@ -66,6 +72,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   out["ddim_steps"] = sampling.ddim_steps;
   out["fast_encoder"] = options.fast_encoder;
   out["centred"] = options.centred;
+  if (projection) out["projection"] = fs::absolute(options.projection).lexically_normal().string();
   out["data"] = data;
   std::map<std::string, std::vector<double>> reach, start;
   // Per task and plan frame h: the frame's reach, max_t σ(z_t, ẑ_h) over the episode, and its
@@ -91,6 +98,10 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
       const MultiViewLatent centre = MeanOfFrames(plan);
       for (MultiViewLatent& frame : plan) frame = Subtract(frame, centre);
       for (MultiViewLatent& zt : z) zt = Subtract(zt, centre);
+    }
+    if (projection) {
+      for (MultiViewLatent& frame : plan) frame = projection->Apply(frame);
+      for (MultiViewLatent& zt : z) zt = projection->Apply(zt);
     }
     const std::vector<int> keys =
         KeyFrameIndices(static_cast<int>(z.size()) - 1, static_cast<int>(plan.size()));
@@ -159,7 +170,8 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
       std::snprintf(line, sizeof(line), "%s%.4f", h ? ", " : "", frames[h]);
       yaml << line;
     }
-    yaml << "]" << (options.centred ? ", centred: true" : "") << "}"
+    yaml << "]" << (options.centred ? ", centred: true" : "")
+         << (projection ? ", projection: " + out["projection"].get<std::string>() : "") << "}"
          << (separable ? "" : "   # start and reach overlap: theta = reach p10 - 0.002") << "\n";
     log << "[calibrate] " << task << ": start max " << max_start << ", reach p10 " << low_reach
         << " -> theta " << theta << (separable ? "" : " (overlap)") << "\n";

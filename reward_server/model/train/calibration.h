@@ -37,6 +37,9 @@ struct CalibrationOptions {
   /// Compare latents centred on each plan's per-view mean, as the reward does with `centred`
   /// (docs/reward.md); tasks.yaml then sets `centred: true` for every task.
   bool centred = false;
+  /// Compare latents through this projection file (.proj), as the reward does with
+  /// `projection` (after centring when centred); tasks.yaml then names it for every task.
+  std::string projection;
 };
 
 /// Suggests θ per task for the bundle's generated plans, from expert episodes. Per episode, with

@@ -14,6 +14,7 @@
 #include "base/check.h"
 #include "reward_server/core/episode_metrics.h"
 #include "reward_server/core/episode_reward.h"
+#include "reward_server/core/projection.h"
 #include "reward_server/core/similarity.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/paraphrases.h"
@@ -147,6 +148,11 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
                          options.calibration, " has no θ for '", task, "'");
     }
   }
+  // A calibration made with --projection compares projected latents; so does the evaluation.
+  std::shared_ptr<const LatentProjection> projection;
+  if (calibration.contains("projection")) {
+    projection = LoadProjection(calibration["projection"].get<std::string>());
+  }
   fs::create_directories(options.out_dir);
   const std::string data =
       ExpertDataOrCollect(options.data_dir, options.out_dir, tasks, options.episodes,
@@ -254,6 +260,7 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
                                   ? c["theta_frames"].get<std::vector<double>>()
                                   : std::vector<double>{};
         params.centred = calibration.value("centred", false);
+        params.projection = projection;
       }
       EpisodeReward reward(plan, views, params);
       std::vector<uint32_t> m;

@@ -288,5 +288,127 @@ TEST(EpisodeRewardTest, CentredComparesLatentsMinusThePlansMean) {
   EXPECT_NEAR(centred.plan()[1][0][0], 10.0f, kTol);
 }
 
+TEST(EpisodeRewardTest, UnlockAheadLetsALaterFrameOpenThePlan) {
+  // Four frames on a quarter circle; θ 0.99, so only a near-exact match unlocks.
+  const std::vector<MultiViewLatent> plan = {
+      {V(1, 0)}, {V(0.8f, 0.6f)}, {V(0.6f, 0.8f)}, {V(0, 1)}};
+  const ViewSet views{{"a"}, {1.0}};
+  RewardParams p;
+  p.theta = 0.99;
+  p.alpha = 0.5;
+
+  // The paper's rule: reaching ẑ_2 while only ẑ_0, ẑ_1 are unlocked unlocks nothing.
+  EpisodeReward ordered(plan, views, p);
+  ordered.Step({V(1, 0)});
+  EXPECT_EQ(ordered.m(), 2);
+  RewardComponents c = ordered.Step({V(0.6f, 0.8f)});
+  EXPECT_EQ(c.h_star, 1);
+  EXPECT_EQ(ordered.m(), 2);
+
+  p.unlock_ahead = true;
+  EpisodeReward ahead(plan, views, p);
+  ahead.Step({V(1, 0)});
+  c = ahead.Step({V(0.6f, 0.8f)});
+  // This step is still scored against the unlocked frames; then frames up to 3 unlock.
+  EXPECT_EQ(c.h_star, 1);
+  EXPECT_EQ(ahead.m(), 4);
+  c = ahead.Step({V(0.6f, 0.8f)});
+  EXPECT_EQ(c.h_star, 2);
+  EXPECT_NEAR(c.dist, 1.0, kTol);
+
+  // Reaching the final frame unlocks the whole plan, and never beyond H.
+  EpisodeReward last(plan, views, p);
+  last.Step({V(0, 1)});
+  EXPECT_EQ(last.m(), 4);
+  // A step that reaches no frame leaves M where it is.
+  EpisodeReward none(plan, views, p);
+  none.Step({V(-1, 0)});
+  EXPECT_EQ(none.m(), 1);
+}
+
+TEST(EpisodeRewardTest, ProgressBetweenPaysTheWayToTheNextFrame) {
+  // ẑ_0 = (1, 0), ẑ_1 = (0.8, 0.6), ẑ_2 = (0.6, 0.8): σ(ẑ_0, ẑ_1) = 0.8, σ(ẑ_1, ẑ_2) = 0.96.
+  const std::vector<MultiViewLatent> plan = {{V(1, 0)}, {V(0.8f, 0.6f)}, {V(0.6f, 0.8f)}};
+  const ViewSet views{{"a"}, {1.0}};
+  RewardParams p;
+  p.theta = 0.999;
+  p.alpha = 0.5;
+  p.progress_between = true;
+  EpisodeReward r(plan, views, p);
+  // At ẑ_0 itself: h* 0, σ(z, ẑ_1) = b, so f = 0.
+  RewardComponents c = r.Step({V(1, 0)});
+  EXPECT_NEAR(c.prog, 0.0, kTol);
+  // Part of the way: σ(z, ẑ_0) ≈ 0.979 > σ(z, ẑ_1) ≈ 0.906, so h* 0 and
+  // f = (σ(z, ẑ_1) − 0.8) / 0.2, r_prog = α f.
+  c = r.Step({V(0.95f, 0.2f)});
+  EXPECT_EQ(c.h_star, 0);
+  const double f = ((0.8 * 0.95 + 0.6 * 0.2) / std::hypot(0.95, 0.2) - 0.8) / 0.2;
+  EXPECT_NEAR(c.prog, 0.5 * f, 1e-5);
+  // At ẑ_1 (h* 1, the farthest unlocked), f measures the way on to ẑ_2 and is 0 there.
+  c = r.Step({V(0.8f, 0.6f)});
+  EXPECT_EQ(c.h_star, 1);
+  EXPECT_NEAR(c.prog, 0.5 * 1, kTol);
+  // Reaching ẑ_1 unlocked ẑ_2: from a point between them, h* is 1 and f the way to ẑ_2.
+  c = r.Step({V(0.75f, 0.66f)});
+  EXPECT_EQ(c.h_star, 1);  // σ(z, ẑ_1) ≈ 0.997 > σ(z, ẑ_2) ≈ 0.979
+  const double s2 = (0.6 * 0.75 + 0.8 * 0.66) / std::hypot(0.75, 0.66);
+  EXPECT_NEAR(c.prog, 0.5 * 1 + 0.5 * (s2 - 0.96) / 0.04, 1e-4);
+  // Moving away from the next frame is clipped to f = 0, never below: here h* is 0 and
+  // σ(z, ẑ_1) = 0.5 / √1.25 < b = 0.8.
+  c = r.Step({V(1, -0.5f)});
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.prog, 0.0, kTol);
+  // The last frame has no next one.
+  EpisodeReward at_end(plan, views, p);
+  at_end.RestorePointer(3);
+  c = at_end.Step({V(0.6f, 0.8f)});
+  EXPECT_EQ(c.h_star, 2);
+  EXPECT_NEAR(c.prog, 0.5 * 2 + 1.0, kTol);  // α h* and the success term, no f
+  // Off: the paper's staircase.
+  p.progress_between = false;
+  EpisodeReward paper(plan, views, p);
+  paper.Step({V(1, 0)});
+  EXPECT_NEAR(paper.Step({V(0.95f, 0.2f)}).prog, 0.0, kTol);
+}
+
+TEST(EpisodeRewardTest, ProjectionComparesMappedLatents) {
+  // The second coordinate carries the task; the first (the scene) dominates raw cosines.
+  const std::vector<MultiViewLatent> plan = {{V(10, 1)}, {V(10, 0)}, {V(10, -1)}};
+  const ViewSet views{{"a"}, {1.0}};
+  auto projection = std::make_shared<LatentProjection>();
+  projection->views = {"a"};
+  projection->maps = {(Eigen::MatrixXf(1, 2) << 0, 2).finished()};
+  RewardParams p;
+  p.theta = 0.9;
+  p.alpha = 0.5;
+  p.projection = projection;
+
+  EpisodeReward projected(plan, views, p);
+  // P z = 2 z_2: frames map to 2, 0, −2. z = (3, 1) maps to 2: ẑ_0 exactly, against ẑ_2 −1.
+  RewardComponents c = projected.Step({V(3, 1)});
+  EXPECT_NEAR(c.dist, 1.0, kTol);
+  EXPECT_NEAR(c.final_similarity, -1.0, kTol);
+  EXPECT_EQ(projected.m(), 2);
+  // ẑ_1 maps to 0 (cosine 0), so frame 2 stays locked although raw σ(z, ẑ_1) ≈ 0.995.
+  c = projected.Step({V(10, -1)});
+  EXPECT_EQ(projected.m(), 2);
+  EXPECT_NEAR(c.final_similarity, 1.0, kTol);
+  EXPECT_NEAR(c.dist, 0.0, kTol);
+  EXPECT_NEAR(c.prog, 0.5 * 1 + 1.0, kTol);
+
+  // Centred and projected: P(z − c) with c = (10, 0); the same as above for this map.
+  p.centred = true;
+  EpisodeReward both(plan, views, p);
+  c = both.Step({V(-4, 1)});
+  EXPECT_NEAR(c.dist, 1.0, kTol);
+
+  // A projection for other views or latent sizes is refused when the episode starts.
+  projection->maps = {Eigen::MatrixXf::Ones(1, 3)};
+  EXPECT_THROW(EpisodeReward(plan, views, p), InvalidArgument);
+  projection->maps = {Eigen::MatrixXf::Ones(1, 2)};
+  projection->views = {"b"};
+  EXPECT_THROW(EpisodeReward(plan, views, p), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace tevir

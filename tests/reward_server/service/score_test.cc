@@ -69,6 +69,24 @@ TEST(ScoreTest, Centred) {
   EXPECT_THROW(ScoreTrajectory(bad), InvalidArgument);
 }
 
+// With unlock_ahead, reaching a locked frame unlocks the plan up to it.
+TEST(ScoreTest, UnlockAhead) {
+  json in = json::parse(R"({"params": {"theta": 0.99},
+      "plan": [{"a": [1, 0]}, {"a": [0.8, 0.6]}, {"a": [0, 1]}],
+      "trajectory": [{"a": [1, 0]}, {"a": [0, 1]}, {"a": [0, 1]}]})");
+  // The paper's rule: M reaches 2 and stays; the last step compares with ẑ_0 and ẑ_1 only.
+  json out = ScoreTrajectory(in);
+  EXPECT_EQ(out[2]["m"], 2);
+  EXPECT_EQ(out[2]["h_star"], 1);
+  in["params"]["unlock_ahead"] = true;
+  out = ScoreTrajectory(in);
+  EXPECT_EQ(out[2]["m"], 3);
+  EXPECT_EQ(out[2]["h_star"], 2);
+  EXPECT_NEAR(out[2]["dist"].get<double>(), 1.0, 1e-6);
+  in["params"]["unlock_ahead"] = "yes";
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+}
+
 // Without weights, the plan's views are used with weight 1; any number of views works.
 TEST(ScoreTest, DefaultWeightsAndOneView) {
   const json in = json::parse(R"({"plan": [{"only": [1, 2, 3]}],

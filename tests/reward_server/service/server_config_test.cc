@@ -81,6 +81,43 @@ tasks:
   EXPECT_FALSE(c.ParamsFor("door-open").centred);
 }
 
+// `projection` names a .proj file read relative to the config's folder; `unlock_ahead` is a
+// flag. A missing file or one for other views is refused with the task named.
+TEST(ServerConfigTest, LoadsProjectionAndUnlockAhead) {
+  const std::string demos = "plan_source: {demos: {default: d}}\n";
+  LatentProjection p;
+  p.views = {"left", "top", "close"};
+  p.maps.assign(3, Eigen::MatrixXf::Identity(2, 4));
+  SaveProjection(p, (fs::path(WriteConfig("dummy", "")).parent_path() / "views3.proj").string());
+  const ServerConfig c = LoadServerConfig(WriteConfig(
+      "projected.yaml",
+      demos + "tasks: {a: {projection: views3.proj, unlock_ahead: true}, b: {theta: 0.5}}\n"));
+  ASSERT_NE(c.ParamsFor("a").projection, nullptr);
+  EXPECT_EQ(c.ParamsFor("a").projection->rows(), 2);
+  EXPECT_TRUE(c.ParamsFor("a").unlock_ahead);
+  EXPECT_EQ(c.ParamsFor("b").projection, nullptr);
+  EXPECT_FALSE(c.ParamsFor("b").unlock_ahead);
+
+  auto message = [&](const std::string& name, const std::string& text) {
+    try {
+      LoadServerConfig(WriteConfig(name, demos + text));
+    } catch (const InvalidArgument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("noproj.yaml", "tasks: {a: {projection: missing.proj}}\n")
+                .find("tasks.a.projection: cannot read projection"),
+            std::string::npos);
+  p.views = {"left", "top", "side"};
+  SaveProjection(p, (fs::path(WriteConfig("dummy", "")).parent_path() / "side.proj").string());
+  EXPECT_NE(message("sideproj.yaml", "tasks: {a: {projection: side.proj}}\n")
+                .find("is for other views than the reward's"),
+            std::string::npos);
+  EXPECT_NE(message("ahead.yaml", "tasks: {a: {unlock_ahead: maybe}}\n").find("unlock_ahead"),
+            std::string::npos);
+}
+
 // Typos and bad values are errors that name the file and the key.
 TEST(ServerConfigTest, RejectsTyposAndBadValues) {
   auto message = [](const std::string& name, const std::string& text) {

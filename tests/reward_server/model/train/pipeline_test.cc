@@ -9,9 +9,11 @@
 #include <gtest/gtest.h>
 
 #include "base/check.h"
+#include "reward_server/core/projection.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/train/calibration.h"
 #include "reward_server/model/train/expert_dataset.h"
+#include "reward_server/model/train/projection_fit.h"
 #include "reward_server/service/server_config.h"
 
 namespace tevir {
@@ -277,6 +279,66 @@ TEST_F(PipelineTest, CalibrationWritesServerTasks) {
   ASSERT_EQ(config.ParamsFor("drawer-open").theta_frames.size(), 8u);
   EXPECT_NEAR(config.ParamsFor("drawer-open").theta_frames[3],
               c["tasks"]["drawer-open"]["theta_frames"][3].get<double>(), 1e-4);
+}
+
+// `tevir-train project` fits a phase projection on the dataset's expert episodes, and a
+// calibration with it writes tasks a server reads back with the map in place.
+TEST_F(PipelineTest, PhaseProjectionFitsAndCalibrates) {
+  ASSERT_TRUE(finished_) << log_;
+  ProjectionFitOptions p;
+  p.bundle_dir = (root_ / "first" / "bundle").string();
+  p.data_dir = (root_ / "first" / "work" / "dataset").string();
+  p.out_path = (root_ / "phase.proj").string();
+  p.episodes = 2;
+  p.fit.dims = 4;
+  std::ostringstream log;
+  const nlohmann::json r = FitProjectionFromData(p, log);
+  EXPECT_EQ(r["dims"], 4);
+  EXPECT_GE(r["episodes"].get<int>(), 2);
+  const auto projection = LoadProjection(p.out_path);
+  EXPECT_EQ(projection->views, (std::vector<std::string>{"left", "top", "close"}));
+  EXPECT_EQ(projection->rows(), 4);
+  EXPECT_NE(projection->note.find("phase discriminant"), std::string::npos);
+  // The same data fits the same file (closed form, deterministic).
+  std::string first, second;
+  {
+    std::ifstream in(p.out_path, std::ios::binary);
+    first.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  FitProjectionFromData(p, log);
+  {
+    std::ifstream in(p.out_path, std::ios::binary);
+    second.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  EXPECT_EQ(first, second);
+
+  CalibrationOptions o;
+  o.bundle_dir = p.bundle_dir;
+  o.out_dir = (root_ / "calibration-projected").string();
+  o.data_dir = p.data_dir;
+  o.episodes = 2;
+  o.centred = true;
+  o.projection = p.out_path;
+  const nlohmann::json c = CalibrateTheta(o, log);
+  EXPECT_EQ(c["projection"], fs::absolute(p.out_path).lexically_normal().string());
+  std::ifstream block(root_ / "calibration-projected" / "tasks.yaml");
+  const fs::path config_path = root_ / "calibration-projected" / "server.yaml";
+  std::ofstream(config_path) << "bundle: ../first/bundle\nencoder: {kind: vq}\n"
+                             << "plan_source: {kind: diffusion}\n"
+                             << block.rdbuf();
+  const ServerConfig config = LoadServerConfig(config_path.string());
+  const RewardParams params = config.ParamsFor("drawer-open");
+  EXPECT_TRUE(params.centred);
+  ASSERT_NE(params.projection, nullptr);
+  EXPECT_EQ(params.projection->rows(), 4);
+  EXPECT_EQ(params.projection->cols(), projection->cols());
+
+  // A projection for other views is refused with the file named.
+  LatentProjection other = *projection;
+  other.views = {"left", "top", "side"};
+  SaveProjection(other, (root_ / "other.proj").string());
+  o.projection = (root_ / "other.proj").string();
+  EXPECT_THROW(CalibrateTheta(o, log), InvalidArgument);
 }
 
 // A work folder remembers its recipe: resuming with other options is refused.
