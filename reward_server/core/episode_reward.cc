@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <string>
 #include <utility>
 
 #include "base/check.h"
@@ -22,6 +24,13 @@ void RewardParams::Validate() const {
                      "alpha must be in [0, ", kMaxCoefficient, "], got ", alpha);
   TEVIR_THROW_UNLESS(std::isfinite(beta) && beta >= 0.0 && beta <= kMaxCoefficient,
                      "beta must be in [0, ", kMaxCoefficient, "], got ", beta);
+}
+
+RewardParams::BetweenFrom ParseBetweenFrom(const std::string& text, const std::string& where) {
+  if (text == "plan") return RewardParams::BetweenFrom::kPlan;
+  TEVIR_THROW_UNLESS(text == "reached", where, " must be \"plan\" or \"reached\", got \"", text,
+                     "\"");
+  return RewardParams::BetweenFrom::kReached;
 }
 
 EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, RewardParams params,
@@ -54,6 +63,7 @@ EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, R
     compare_.reserve(plan_.size());
     for (const MultiViewLatent& frame : plan_) compare_.push_back(Compared(frame));
   }
+  between_anchor_.assign(plan_.size(), std::numeric_limits<double>::quiet_NaN());
   if (params_.progress_between) {
     const std::vector<MultiViewLatent>& frames = transformed() ? compare_ : plan_;
     for (size_t h = 0; h + 1 < frames.size(); ++h) {
@@ -89,12 +99,19 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   if (transformed()) shifted = Compared(z);
   const MultiViewLatent& zc = transformed() ? shifted : z;
   const std::vector<MultiViewLatent>& frames = transformed() ? compare_ : plan_;
+  // Each frame's similarity is computed at most once per step, whichever rule asks first.
+  step_similarity_.assign(static_cast<size_t>(horizon_h), std::numeric_limits<double>::quiet_NaN());
+  const auto similarity = [&](int h) {
+    double& s = step_similarity_[static_cast<size_t>(h)];
+    if (std::isnan(s)) s = ViewSimilarity(zc, frames[h], views_.weights);
+    return s;
+  };
 
   // h* = argmax over the unlocked frames [0, M-1]; the strict '>' keeps the lowest on ties.
   double best = -2.0;
   double sim_last_unlocked = 0.0;
   for (int h = 0; h < m_; ++h) {
-    const double s = ViewSimilarity(zc, frames[h], views_.weights);
+    const double s = similarity(h);
     if (s > best) {
       best = s;
       out.h_star = h;
@@ -102,9 +119,7 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
     if (h == m_ - 1) sim_last_unlocked = s;
   }
   out.dist = best;
-  out.final_similarity = (m_ == horizon_h)
-                             ? sim_last_unlocked
-                             : ViewSimilarity(zc, frames[horizon_h - 1], views_.weights);
+  out.final_similarity = similarity(horizon_h - 1);
 
   // Progress: α h* plus the success term (indicator on the final frame, or the sparse reward).
   out.used_sparse = params_.use_sparse && sparse.has_value();
@@ -113,10 +128,20 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
                              : (out.final_similarity > params_.ThetaAt(horizon_h - 1) ? 1.0 : 0.0);
   out.prog = params_.alpha * out.h_star + success;
   if (params_.progress_between && out.h_star + 1 < horizon_h) {
-    // How far from ẑ_{h*} toward ẑ_{h*+1}: 0 at ẑ_{h*}'s similarity to it, 1 at ẑ_{h*+1}.
-    const double b = neighbour_similarity_[static_cast<size_t>(out.h_star)];
-    const double s = ViewSimilarity(zc, frames[out.h_star + 1], views_.weights);
-    const double f = b < 1.0 ? std::clamp((s - b) / (1.0 - b), 0.0, 1.0) : 0.0;
+    // How far from ẑ_{h*} toward ẑ_{h*+1}: f runs from 0 at the start b to 1 at the end top.
+    const double s = similarity(out.h_star + 1);
+    double f = 0.0;
+    if (params_.between_from == RewardParams::BetweenFrom::kReached) {
+      double& anchor = between_anchor_[static_cast<size_t>(out.h_star)];
+      if (std::isnan(anchor)) anchor = s;
+      const double top = params_.ThetaAt(out.h_star + 1);
+      // An end at or below the start: all of the way once the end is reached, none before.
+      f = top - anchor > 1e-9 ? std::clamp((s - anchor) / (top - anchor), 0.0, 1.0)
+                              : (s >= top ? 1.0 : 0.0);
+    } else {
+      const double b = neighbour_similarity_[static_cast<size_t>(out.h_star)];
+      f = b < 1.0 ? std::clamp((s - b) / (1.0 - b), 0.0, 1.0) : 0.0;
+    }
     out.prog += params_.alpha * f;
   }
 
@@ -132,9 +157,7 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   if (params_.unlock_ahead) {
     // A locked frame h reached unlocks the frames up to h + 1 (h + 1 = H: all of them).
     for (int h = horizon_h - 1; h >= m_before && h + 2 > m_; --h) {
-      const double s =
-          h == horizon_h - 1 ? out.final_similarity : ViewSimilarity(zc, frames[h], views_.weights);
-      if (s >= params_.ThetaAt(h)) {
+      if (similarity(h) >= params_.ThetaAt(h)) {
         m_ = std::min(h + 2, horizon_h);
         break;
       }

@@ -34,7 +34,7 @@ struct RewardComponents {
 /// With RewardParams::unlock_ahead, reaching a locked frame h (σ(z_t, ẑ_h) ≥ θ_h, h ≥ M_t) also
 /// unlocks the frames up to h + 1: M_{t+1} = max(M_{t+1}, min(h + 2, H)). With
 /// RewardParams::progress_between, r_prog also gains α·f, f the fraction of the way from ẑ_{h*}
-/// to ẑ_{h*+1} (reward_params.h).
+/// to ẑ_{h*+1}, measured from the plan or from where this episode stood (reward_params.h).
 ///
 /// Not thread-safe: one episode is stepped by one thread at a time.
 class EpisodeReward {
@@ -68,6 +68,11 @@ class EpisodeReward {
   MultiViewLatent centre_;  ///< the plan's per-view mean when centred, else empty
   /// σ(ẑ_h, ẑ_{h+1}) as compared, for h < H − 1 (progress_between), else empty.
   std::vector<double> neighbour_similarity_;
+  /// σ(z_t, ẑ_h) as compared, for the step in progress: NaN until computed (one per frame).
+  std::vector<double> step_similarity_;
+  /// σ(z, ẑ_{h+1}) at the first step with h* = h (progress_between from kReached); NaN
+  /// until that step. Not saved across a server restart: taken again after one.
+  std::vector<double> between_anchor_;
 
   /// z as it is compared: centred and/or projected like compare_.
   MultiViewLatent Compared(const MultiViewLatent& z) const;

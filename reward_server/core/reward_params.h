@@ -40,6 +40,12 @@ struct RewardParams {
   /// f = clip((σ(z, ẑ_{h*+1}) − b) / (1 − b), 0, 1) with b = σ(ẑ_{h*}, ẑ_{h*+1}); 0 when h* is
   /// the last frame. false: the paper's α·h* (a staircase, flat between key frames).
   bool progress_between = false;
+  /// Where progress_between's f starts and ends (docs/reward.md, "Progress between key
+  /// frames"). kPlan: from b = σ(ẑ_{h*}, ẑ_{h*+1}) to 1. kReached: from the observation's own
+  /// σ(z, ẑ_{h*+1}) at the first step of the episode with this h* (the anchor) to θ_{h*+1},
+  /// the threshold at which an expert counts as having reached ẑ_{h*+1}.
+  enum class BetweenFrom { kPlan, kReached };
+  BetweenFrom between_from = BetweenFrom::kPlan;
 
   /// The threshold of plan frame h: theta_frames[h] when set, θ otherwise.
   double ThetaAt(int h) const {
@@ -53,5 +59,8 @@ struct RewardParams {
   /// [0, kMaxCoefficient].
   void Validate() const;
 };
+
+/// "plan" or "reached" as RewardParams::BetweenFrom; throws InvalidArgument naming `where`.
+RewardParams::BetweenFrom ParseBetweenFrom(const std::string& text, const std::string& where);
 
 }  // namespace tevir

@@ -88,6 +88,11 @@ json ScoreTrajectory(const json& input) {
                        "params.progress_between must be a boolean");
     params.progress_between = params_j["progress_between"].get<bool>();
   }
+  if (params_j.contains("between_from")) {
+    const json& b = params_j["between_from"];
+    TEVIR_THROW_UNLESS(b.is_string(), "params.between_from must be \"plan\" or \"reached\"");
+    params.between_from = ParseBetweenFrom(b.get<std::string>(), "params.between_from");
+  }
   if (params_j.contains("weights")) {
     const json& w = params_j["weights"];
     TEVIR_THROW_UNLESS(w.is_object() && !w.empty(),

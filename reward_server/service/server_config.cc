@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <set>
 
 #include <yaml-cpp/yaml.h>
@@ -21,12 +23,15 @@ TaskDefaults Paper(double theta, double left, double top, double close) {
   return d;
 }
 
+// Projections already read, by normalised path: tasks naming the same file share one copy.
+using ProjectionCache = std::map<std::string, std::shared_ptr<const LatentProjection>>;
+
 // `dir`: the config file's folder, against which a relative `projection` path is read.
 void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::string& where,
-                      const std::filesystem::path& dir) {
+                      const std::filesystem::path& dir, ProjectionCache* projections) {
   CheckYamlKeys(node,
                 {"theta", "theta_frames", "alpha", "beta", "use_sparse", "centred", "projection",
-                 "unlock_ahead", "progress_between", "weights"},
+                 "unlock_ahead", "progress_between", "between_from", "weights"},
                 where);
   ReadYaml(node, "theta", &out->params.theta, where);
   ReadYaml(node, "theta_frames", &out->params.theta_frames, where);
@@ -36,13 +41,21 @@ void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::stri
   ReadYaml(node, "centred", &out->params.centred, where);
   ReadYaml(node, "unlock_ahead", &out->params.unlock_ahead, where);
   ReadYaml(node, "progress_between", &out->params.progress_between, where);
+  if (node["between_from"]) {
+    std::string from;
+    ReadYaml(node, "between_from", &from, where);
+    out->params.between_from = ParseBetweenFrom(from, where + ".between_from");
+  }
   if (node["projection"]) {
     std::string file;
     ReadYaml(node, "projection", &file, where);
     std::filesystem::path path = file;
     if (path.is_relative()) path = dir / path;
+    const std::string key = path.lexically_normal().string();
     try {
-      out->params.projection = LoadProjection(path.lexically_normal().string());
+      std::shared_ptr<const LatentProjection>& cached = (*projections)[key];
+      if (cached == nullptr) cached = LoadProjection(key);
+      out->params.projection = cached;
     } catch (const InvalidArgument& e) {
       TEVIR_THROW_UNLESS(false, where, ".projection: ", e.what());
     }
@@ -281,14 +294,15 @@ ServerConfig LoadServerConfig(const std::string& path) {
       ReadYaml(limits, "max_text_bytes", &c.max_text_bytes, "limits");
     }
     const fs::path config_dir = fs::absolute(path).parent_path();
+    ProjectionCache projections;
     if (const YAML::Node d = root["defaults"])
-      ReadTaskDefaults(d, &c.defaults, "defaults", config_dir);
+      ReadTaskDefaults(d, &c.defaults, "defaults", config_dir, &projections);
     if (const YAML::Node tasks = root["tasks"]) {
       TEVIR_THROW_UNLESS(tasks.IsMap(), "tasks must map task names to parameters");
       for (const auto& kv : tasks) {
         const std::string name = kv.first.as<std::string>();
         TaskDefaults t = c.tasks.count(name) ? c.tasks[name] : TaskDefaults{c.defaults.params, {}};
-        ReadTaskDefaults(kv.second, &t, "tasks." + name, config_dir);
+        ReadTaskDefaults(kv.second, &t, "tasks." + name, config_dir, &projections);
         c.tasks[name] = t;
       }
     }

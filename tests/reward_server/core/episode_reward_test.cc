@@ -371,6 +371,61 @@ TEST(EpisodeRewardTest, ProgressBetweenPaysTheWayToTheNextFrame) {
   EXPECT_NEAR(paper.Step({V(0.95f, 0.2f)}).prog, 0.0, kTol);
 }
 
+// between_from: reached measures f from where the episode stood when h* first took its value
+// to θ_{h*+1}, the threshold at which ẑ_{h*+1} counts as reached.
+TEST(EpisodeRewardTest, ProgressBetweenFromReachedRunsFromTheAnchorToTheThreshold) {
+  const std::vector<MultiViewLatent> plan = {{V(1, 0)}, {V(0.8f, 0.6f)}, {V(0.6f, 0.8f)}};
+  const ViewSet views{{"a"}, {1.0}};
+  const auto sim = [](double x0, double y0, double x1, double y1) {
+    return (x0 * x1 + y0 * y1) / (std::hypot(x0, y0) * std::hypot(x1, y1));
+  };
+  RewardParams p;
+  p.theta_frames = {0.999, 0.95, 0.999};
+  p.alpha = 0.5;
+  p.progress_between = true;
+  p.between_from = RewardParams::BetweenFrom::kReached;
+  EpisodeReward r(plan, views, p);
+  // The first step with h* 0 sets the anchor to its own σ(z, ẑ_1): f = 0 there.
+  const double anchor = sim(0.95, 0.2, 0.8, 0.6);
+  RewardComponents c = r.Step({V(0.95f, 0.2f)});
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.prog, 0.0, kTol);
+  // Closer to ẑ_1, still h* 0: f = (σ(z, ẑ_1) − anchor) / (θ_1 − anchor), below 1.
+  c = r.Step({V(0.92f, 0.3f)});
+  EXPECT_EQ(c.h_star, 0);
+  const double f = (sim(0.92, 0.3, 0.8, 0.6) - anchor) / (0.95 - anchor);
+  ASSERT_GT(f, 0.5);
+  ASSERT_LT(f, 1.0);
+  EXPECT_NEAR(c.prog, 0.5 * f, 1e-5);
+  // The anchor stays where it was taken: back at the first pose, f is 0 again.
+  EXPECT_NEAR(r.Step({V(0.95f, 0.2f)}).prog, 0.0, kTol);
+  // Reaching ẑ_0 (σ 1 ≥ θ_0) unlocks ẑ_1; there σ(z, ẑ_1) = 0.8 is below the anchor: f = 0.
+  EXPECT_NEAR(r.Step({V(1, 0)}).prog, 0.0, kTol);
+  // At ẑ_1: h* 1 takes its own anchor σ(ẑ_1, ẑ_2) = 0.96, and reaching ẑ_1 (≥ θ_1) unlocks ẑ_2.
+  c = r.Step({V(0.8f, 0.6f)});
+  EXPECT_EQ(c.h_star, 1);
+  EXPECT_NEAR(c.prog, 0.5 * 1, kTol);
+  // Between ẑ_1 and ẑ_2: f = (σ(z, ẑ_2) − 0.96) / (θ_2 − 0.96).
+  c = r.Step({V(0.75f, 0.66f)});
+  EXPECT_EQ(c.h_star, 1);
+  EXPECT_NEAR(c.prog, 0.5 * 1 + 0.5 * (sim(0.75, 0.66, 0.6, 0.8) - 0.96) / (0.999 - 0.96), 1e-4);
+
+  // An anchor already past the threshold: the whole way is paid (and none below it).
+  p.theta_frames = {0.999, 0.85, 0.999};
+  EpisodeReward past(plan, views, p);
+  EXPECT_NEAR(past.Step({V(0.95f, 0.2f)}).prog, 0.5, kTol);  // anchor 0.906 ≥ θ_1 0.85
+  EXPECT_NEAR(past.Step({V(1, -0.5f)}).prog, 0.0, kTol);     // σ(z, ẑ_1) 0.45 < θ_1
+
+  // The same steps measured from the plan (b = σ(ẑ_0, ẑ_1) = 0.8, to 1) pay otherwise.
+  p.between_from = RewardParams::BetweenFrom::kPlan;
+  EpisodeReward from_plan(plan, views, p);
+  EXPECT_NEAR(from_plan.Step({V(0.95f, 0.2f)}).prog, 0.5 * (anchor - 0.8) / 0.2, 1e-5);
+
+  EXPECT_EQ(ParseBetweenFrom("reached", "x"), RewardParams::BetweenFrom::kReached);
+  EXPECT_EQ(ParseBetweenFrom("plan", "x"), RewardParams::BetweenFrom::kPlan);
+  EXPECT_THROW(ParseBetweenFrom("sideways", "x"), InvalidArgument);
+}
+
 TEST(EpisodeRewardTest, ProjectionComparesMappedLatents) {
   // The second coordinate carries the task; the first (the scene) dominates raw cosines.
   const std::vector<MultiViewLatent> plan = {{V(10, 1)}, {V(10, 0)}, {V(10, -1)}};

@@ -1,5 +1,7 @@
 #include "reward_server/service/score.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "base/check.h"
@@ -84,6 +86,22 @@ TEST(ScoreTest, UnlockAhead) {
   EXPECT_EQ(out[2]["h_star"], 2);
   EXPECT_NEAR(out[2]["dist"].get<double>(), 1.0, 1e-6);
   in["params"]["unlock_ahead"] = "yes";
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+}
+
+// progress_between's start: the plan's neighbouring frames, or where the episode stood.
+TEST(ScoreTest, ProgressBetweenFromReached) {
+  json in = json::parse(R"({"params": {"theta_frames": [0.999, 0.95], "alpha": 0.5,
+                                       "progress_between": true},
+      "plan": [{"a": [1, 0]}, {"a": [0.8, 0.6]}],
+      "trajectory": [{"a": [0.95, 0.2]}]})");
+  const double s = (0.8 * 0.95 + 0.6 * 0.2) / std::hypot(0.95, 0.2);  // σ(z_0, ẑ_1)
+  EXPECT_NEAR(ScoreTrajectory(in)[0]["prog"].get<double>(), 0.5 * (s - 0.8) / 0.2, 1e-5);
+  in["params"]["between_from"] = "reached";  // the first step is its own anchor: f = 0
+  EXPECT_NEAR(ScoreTrajectory(in)[0]["prog"].get<double>(), 0.0, 1e-6);
+  in["params"]["between_from"] = "sideways";
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+  in["params"]["between_from"] = 1;
   EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
 }
 

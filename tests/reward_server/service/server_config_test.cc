@@ -91,12 +91,15 @@ TEST(ServerConfigTest, LoadsProjectionAndUnlockAhead) {
   SaveProjection(p, (fs::path(WriteConfig("dummy", "")).parent_path() / "views3.proj").string());
   const ServerConfig c = LoadServerConfig(WriteConfig(
       "projected.yaml",
-      demos + "tasks: {a: {projection: views3.proj, unlock_ahead: true}, b: {theta: 0.5}}\n"));
+      demos + "tasks: {a: {projection: views3.proj, unlock_ahead: true}, b: {theta: 0.5},\n"
+              "        c: {projection: ./views3.proj}}\n"));
   ASSERT_NE(c.ParamsFor("a").projection, nullptr);
   EXPECT_EQ(c.ParamsFor("a").projection->rows(), 2);
   EXPECT_TRUE(c.ParamsFor("a").unlock_ahead);
   EXPECT_EQ(c.ParamsFor("b").projection, nullptr);
   EXPECT_FALSE(c.ParamsFor("b").unlock_ahead);
+  // Tasks naming the same file (by any spelling of its path) share one copy of it.
+  EXPECT_EQ(c.ParamsFor("c").projection, c.ParamsFor("a").projection);
 
   auto message = [&](const std::string& name, const std::string& text) {
     try {
@@ -116,6 +119,14 @@ TEST(ServerConfigTest, LoadsProjectionAndUnlockAhead) {
             std::string::npos);
   EXPECT_NE(message("ahead.yaml", "tasks: {a: {unlock_ahead: maybe}}\n").find("unlock_ahead"),
             std::string::npos);
+  EXPECT_NE(message("from.yaml", "tasks: {a: {between_from: sideways}}\n")
+                .find("tasks.a.between_from must be \"plan\" or \"reached\""),
+            std::string::npos);
+  const ServerConfig reached = LoadServerConfig(WriteConfig(
+      "reached.yaml", demos + "tasks: {a: {progress_between: true, between_from: reached}}\n"));
+  EXPECT_TRUE(reached.ParamsFor("a").progress_between);
+  EXPECT_EQ(reached.ParamsFor("a").between_from, RewardParams::BetweenFrom::kReached);
+  EXPECT_EQ(reached.ParamsFor("b").between_from, RewardParams::BetweenFrom::kPlan);
 }
 
 // Typos and bad values are errors that name the file and the key.
