@@ -8,6 +8,7 @@
 //   tevir-train bench --bundle DIR [--runs 20] [--batch 1] [--ddim-steps N] [--json]
 //       plan generation time (encode the first observation, sample, decode).
 //   tevir-train calibrate --bundle DIR --out DIR [--first-seed 0] [--episodes 10] [--data D]
+//       [--weights left=0,top=1,close=1]
 //       suggests θ per task for the bundle's plans from expert episodes (a server `tasks:` block).
 //   tevir-train distill --bundle DIR --work DIR [--data D] [--steps 9000] [--channels 16]
 //       a fast image encoder distilled from the bundle's autoencoder, written into the bundle
@@ -125,6 +126,10 @@ int main(int argc, char** argv) {
                 "compare latents centred on the plan's mean (the reward's `centred`)");
   cal->add_option("--projection", co.projection,
                   "compare latents through this .proj file (the reward's `projection`)");
+  std::string cal_weights;
+  cal->add_option("--weights", cal_weights,
+                  "view weights of σ, e.g. left=0,top=1,close=1 (the reward's `weights`; "
+                  "default: equal)");
 
   auto* proj = app.add_subcommand(
       "project", "fit a phase projection of the latents on expert episodes (docs/model.md)");
@@ -206,6 +211,7 @@ int main(int argc, char** argv) {
     }
     if (*cal) {
       co.tasks = ParseTasks(cal_tasks);
+      co.weights = tevir::ParseViewWeights(cal_weights);
       tevir::CalibrateTheta(co, std::cout);
       std::cout << "wrote " << co.out_dir << "/calibration.json and " << co.out_dir
                 << "/tasks.yaml\n";

@@ -70,24 +70,16 @@ json ScoreTrajectory(const json& input) {
       params.theta_frames.push_back(Number(f[h], "params.theta_frames[" + std::to_string(h) + "]"));
   }
   if (params_j.contains("alpha")) params.alpha = Number(params_j["alpha"], "params.alpha");
-  if (params_j.contains("use_sparse")) {
-    TEVIR_THROW_UNLESS(params_j["use_sparse"].is_boolean(), "params.use_sparse must be a boolean");
-    params.use_sparse = params_j["use_sparse"].get<bool>();
-  }
-  if (params_j.contains("centred")) {
-    TEVIR_THROW_UNLESS(params_j["centred"].is_boolean(), "params.centred must be a boolean");
-    params.centred = params_j["centred"].get<bool>();
-  }
-  if (params_j.contains("unlock_ahead")) {
-    TEVIR_THROW_UNLESS(params_j["unlock_ahead"].is_boolean(),
-                       "params.unlock_ahead must be a boolean");
-    params.unlock_ahead = params_j["unlock_ahead"].get<bool>();
-  }
-  if (params_j.contains("progress_between")) {
-    TEVIR_THROW_UNLESS(params_j["progress_between"].is_boolean(),
-                       "params.progress_between must be a boolean");
-    params.progress_between = params_j["progress_between"].get<bool>();
-  }
+  // The boolean switches, each optional; a value of another type is refused with its key.
+  const auto read_bool = [&params_j](const char* key, bool* out) {
+    if (!params_j.contains(key)) return;
+    TEVIR_THROW_UNLESS(params_j[key].is_boolean(), "params.", key, " must be a boolean");
+    *out = params_j[key].get<bool>();
+  };
+  read_bool("use_sparse", &params.use_sparse);
+  read_bool("centred", &params.centred);
+  read_bool("unlock_ahead", &params.unlock_ahead);
+  read_bool("progress_between", &params.progress_between);
   if (params_j.contains("between_from")) {
     const json& b = params_j["between_from"];
     TEVIR_THROW_UNLESS(b.is_string(), "params.between_from must be \"plan\" or \"reached\"");

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -21,9 +22,35 @@ namespace tevir {
 namespace fs = std::filesystem;
 namespace {
 
-// σ with equal view weights (the calibration's assumption).
-double Similarity(const MultiViewLatent& a, const MultiViewLatent& b) {
-  return ViewSimilarity(a, b, std::vector<double>(a.size(), 1.0));
+std::string JoinList(const std::vector<std::string>& items) {
+  std::string out;
+  for (const std::string& item : items) out += (out.empty() ? "" : ", ") + item;
+  return out;
+}
+
+// The view weights in the bundle's view order: equal when none are given; otherwise every
+// view named, each finite and >= 0, one > 0.
+std::vector<double> ViewWeights(const std::map<std::string, double>& given,
+                                const std::vector<std::string>& views) {
+  if (given.empty()) return std::vector<double>(views.size(), 1.0);
+  std::vector<double> w;
+  double sum = 0.0;
+  for (const std::string& v : views) {
+    const auto it = given.find(v);
+    TEVIR_THROW_UNLESS(it != given.end(), "--weights names no weight for the view '", v,
+                       "' (the bundle's views: ", JoinList(views), ")");
+    TEVIR_THROW_UNLESS(std::isfinite(it->second) && it->second >= 0, "--weights: the weight of '",
+                       v, "' must be finite and >= 0");
+    w.push_back(it->second);
+    sum += it->second;
+  }
+  for (const auto& [name, weight] : given) {
+    TEVIR_THROW_UNLESS(std::find(views.begin(), views.end(), name) != views.end(),
+                       "--weights names '", name, "', not a view of the bundle (", JoinList(views),
+                       ")");
+  }
+  TEVIR_THROW_UNLESS(sum > 0, "--weights: at least one view's weight must be > 0");
+  return w;
 }
 
 double Quantile(std::vector<double> v, double q) {
@@ -43,6 +70,25 @@ double GapMiddle(double max_start, double low_reach) {
 
 }  // namespace
 
+std::map<std::string, double> ParseViewWeights(const std::string& text) {
+  std::map<std::string, double> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (item.empty()) continue;
+    const size_t eq = item.find('=');
+    TEVIR_THROW_UNLESS(eq != std::string::npos && eq > 0 && eq + 1 < item.size(), "--weights: '",
+                       item, "' is not view=weight");
+    const std::string view = item.substr(0, eq), number = item.substr(eq + 1);
+    char* end = nullptr;
+    const double w = std::strtod(number.c_str(), &end);
+    TEVIR_THROW_UNLESS(end != number.c_str() && *end == '\0', "--weights: '", item,
+                       "' has no number after '='");
+    TEVIR_THROW_UNLESS(out.emplace(view, w).second, "--weights names the view '", view, "' twice");
+  }
+  return out;
+}
+
 nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& log) {
   TEVIR_THROW_UNLESS(!options.out_dir.empty(), "an output folder (--out) is needed");
   TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
@@ -53,6 +99,10 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
                      "the quantiles must be in [0, 1]");
   const auto bundle = ModelBundle::Load(options.bundle_dir);
   const ModelBundle::Encoder which = bundle->EncoderFor(options.fast_encoder);
+  const std::vector<double> weights = ViewWeights(options.weights, bundle->views());
+  const auto similarity = [&weights](const MultiViewLatent& a, const MultiViewLatent& b) {
+    return ViewSimilarity(a, b, weights);
+  };
   std::vector<std::string> tasks = options.tasks;
   if (tasks.empty()) tasks = bundle->task_names();
   fs::create_directories(options.out_dir);
@@ -73,6 +123,17 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   out["fast_encoder"] = options.fast_encoder;
   out["centred"] = options.centred;
   if (projection) out["projection"] = fs::absolute(options.projection).lexically_normal().string();
+  std::string weights_yaml;
+  if (!options.weights.empty()) {
+    for (size_t v = 0; v < weights.size(); ++v) {
+      out["weights"][bundle->views()[v]] = weights[v];
+      char w[64];
+      std::snprintf(w, sizeof(w), "%s%s: %g", v ? ", " : "", bundle->views()[v].c_str(),
+                    weights[v]);
+      weights_yaml += w;
+    }
+    weights_yaml = ", weights: {" + weights_yaml + "}";
+  }
   out["data"] = data;
   std::map<std::string, std::vector<double>> reach, start;
   // Per task and plan frame h: the frame's reach, max_t σ(z_t, ẑ_h) over the episode, and its
@@ -113,7 +174,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
     for (size_t h = 1; h < plan.size(); ++h) {
       double best = -1.0, at_key = -1.0;
       for (size_t t = 0; t < z.size(); ++t) {
-        const double s = Similarity(z[t], plan[h]);
+        const double s = similarity(z[t], plan[h]);
         best = std::max(best, s);
         if (static_cast<int>(t) <= keys[h]) at_key = std::max(at_key, s);
       }
@@ -122,7 +183,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
       fk[h].push_back(at_key);
     }
     reach[e.task].push_back(min_reach);
-    start[e.task].push_back(Similarity(z[0], plan.back()));
+    start[e.task].push_back(similarity(z[0], plan.back()));
   }
   std::ostringstream yaml;
   yaml << "# θ per task for " << options.bundle_dir << ", from `tevir-train calibrate` on " << data
@@ -170,7 +231,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
       std::snprintf(line, sizeof(line), "%s%.4f", h ? ", " : "", frames[h]);
       yaml << line;
     }
-    yaml << "]" << (options.centred ? ", centred: true" : "")
+    yaml << "]" << weights_yaml << (options.centred ? ", centred: true" : "")
          << (projection ? ", projection: " + out["projection"].get<std::string>() : "") << "}"
          << (separable ? "" : "   # start and reach overlap: theta = reach p10 - 0.002") << "\n";
     log << "[calibrate] " << task << ": start max " << max_start << ", reach p10 " << low_reach

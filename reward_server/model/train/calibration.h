@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -40,11 +41,20 @@ struct CalibrationOptions {
   /// Compare latents through this projection file (.proj), as the reward does with
   /// `projection` (after centring when centred); tasks.yaml then names it for every task.
   std::string projection;
+  /// View weights of σ by view name, as the reward's `weights` (docs/reward.md); empty: equal
+  /// weights. Every view of the bundle must be named, with finite weights >= 0 and one > 0;
+  /// tasks.yaml then sets the same `weights` for every task.
+  std::map<std::string, double> weights;
 };
 
+/// Reads `--weights`: "view=weight" items separated by commas ("left=0,top=1,close=1"); an
+/// empty text gives no weights (equal). Throws InvalidArgument naming the item that is not
+/// of that form, has no number, or repeats a view.
+std::map<std::string, double> ParseViewWeights(const std::string& text);
+
 /// Suggests θ per task for the bundle's generated plans, from expert episodes. Per episode, with
-/// the episode's plan (seeded by its seed) and equal view weights over every frame up to the
-/// success:
+/// the episode's plan (seeded by its seed) and the view weights (equal by default) over every
+/// frame up to the success:
 ///   reach = min over h ≥ 1 of max_t σ(z_t, ẑ_h)   (how close the expert gets to every plan frame)
 ///   start = σ(z_0, ẑ_{H−1})                       (the success test at the first frame)
 /// θ must be ≤ reach, so the expert unlocks every frame, and > start, so the success bonus is off

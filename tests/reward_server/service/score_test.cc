@@ -144,6 +144,13 @@ TEST(ScoreTest, BadInputIsNamed) {
   weights["params"]["weights"] = {{"a", 0}, {"b", 0}};
   EXPECT_NE(message(weights).find("not all be zero"), std::string::npos);
   EXPECT_NE(message(json::array()).find("JSON object"), std::string::npos);
+  for (const char* key : {"use_sparse", "centred", "unlock_ahead", "progress_between"}) {
+    json flag = Fixture();
+    flag["params"][key] = 1;
+    EXPECT_NE(message(flag).find(std::string("params.") + key + " must be a boolean"),
+              std::string::npos)
+        << key << ": " << message(flag);
+  }
 }
 
 }  // namespace

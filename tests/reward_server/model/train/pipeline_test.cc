@@ -281,6 +281,56 @@ TEST_F(PipelineTest, CalibrationWritesServerTasks) {
               c["tasks"]["drawer-open"]["theta_frames"][3].get<double>(), 1e-4);
 }
 
+// With --weights the calibration measures σ with those view weights: one view weighted alone
+// gives other θ than equal weights, and tasks.yaml carries the weights, which the server reads
+// back. A view left out, a view the bundle lacks, or all weights 0 are refused. The shipped
+// bundle, since the tiny one's plans repeat the first frame (every σ is 1 whatever the weights).
+TEST_F(PipelineTest, CalibrationWithViewWeights) {
+  ASSERT_TRUE(finished_) << log_;
+  CalibrationOptions o;
+  o.bundle_dir = std::string(TEVIR_SOURCE_DIR) + "/models/default";
+  o.ddim_steps = 2;
+  o.data_dir = (root_ / "first" / "work" / "dataset").string();
+  o.tasks = {"drawer-open"};
+  o.episodes = 2;
+  std::ostringstream log;
+  o.out_dir = (root_ / "calibration-equal").string();
+  const nlohmann::json equal = CalibrateTheta(o, log);
+  EXPECT_FALSE(equal.contains("weights"));
+  o.out_dir = (root_ / "calibration-top").string();
+  o.weights = ParseViewWeights("left=0,top=1,close=0");
+  const nlohmann::json top = CalibrateTheta(o, log);
+  EXPECT_EQ(top["weights"]["top"], 1.0);
+  EXPECT_EQ(top["weights"]["left"], 0.0);
+  EXPECT_NE(top["tasks"]["drawer-open"]["max_start"].get<double>(),
+            equal["tasks"]["drawer-open"]["max_start"].get<double>());
+  std::ifstream block(root_ / "calibration-top" / "tasks.yaml");
+  const fs::path config_path = root_ / "calibration-top" / "server.yaml";
+  std::ofstream(config_path) << "bundle: " << o.bundle_dir << "\nencoder: {kind: vq}\n"
+                             << "plan_source: {kind: diffusion}\n"
+                             << block.rdbuf();
+  const ServerConfig config = LoadServerConfig(config_path.string());
+  EXPECT_EQ(config.WeightsFor("drawer-open"), (std::vector<double>{0.0, 1.0, 0.0}));
+  EXPECT_NEAR(config.ParamsFor("drawer-open").theta_frames.back(),
+              top["tasks"]["drawer-open"]["theta_frames"].back().get<double>(), 1e-4);
+  o.weights = {{"left", 1.0}, {"top", 1.0}};
+  EXPECT_THROW(CalibrateTheta(o, log), InvalidArgument);
+  o.weights = {{"left", 1.0}, {"top", 1.0}, {"close", 1.0}, {"wrist", 1.0}};
+  EXPECT_THROW(CalibrateTheta(o, log), InvalidArgument);
+  o.weights = {{"left", 0.0}, {"top", 0.0}, {"close", 0.0}};
+  EXPECT_THROW(CalibrateTheta(o, log), InvalidArgument);
+}
+
+// --weights reads view=weight items; anything else is refused with the item named.
+TEST(CalibrationWeightsTest, ParsesViewEqualsWeight) {
+  EXPECT_TRUE(ParseViewWeights("").empty());
+  const auto w = ParseViewWeights("left=0,top=1.5,,close=2");
+  EXPECT_EQ(w, (std::map<std::string, double>{{"left", 0.0}, {"top", 1.5}, {"close", 2.0}}));
+  for (const char* bad : {"top", "top=", "=1", "top=x", "top=1x", "top=1,top=2"}) {
+    EXPECT_THROW(ParseViewWeights(bad), InvalidArgument) << bad;
+  }
+}
+
 // `tevir-train project` fits a phase projection on the dataset's expert episodes, and a
 // calibration with it writes tasks a server reads back with the map in place.
 TEST_F(PipelineTest, PhaseProjectionFitsAndCalibrates) {
