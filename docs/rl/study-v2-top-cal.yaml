@@ -1,0 +1,12 @@
+# `tevir` scored by the top view alone with θ_h calibrated for that weighting
+# (docs/rl/server-view-top-cal.yaml), on the high update-to-data agent (docs/rl.md, "One view,
+# calibrated for it"):
+#   OMP_NUM_THREADS=1 build/bin/tevir-rl study --plan docs/rl/study-v2-top-cal.yaml \
+#       --config docs/rl/sac-ln-utd4.yaml --server-config docs/rl/server-view-top-cal.yaml \
+#       --out docs/rl-v2-top-cal --parallel 2
+steps: 100000
+cells:
+  - {tasks: [button-press], mode: tevir, seeds: [1]}
+  - {tasks: [window-close], mode: tevir, seeds: [1]}
+  - {tasks: [drawer-open], mode: tevir, seeds: [1]}
+  - {tasks: [door-open], mode: tevir, seeds: [1]}
