@@ -8,7 +8,7 @@
 //   tevir-train bench --bundle DIR [--runs 20] [--batch 1] [--ddim-steps N] [--json]
 //       plan generation time (encode the first observation, sample, decode).
 //   tevir-train calibrate --bundle DIR --out DIR [--first-seed 0] [--episodes 10] [--data D]
-//       [--weights left=0,top=1,close=1]
+//       [--weights left=0,top=1,close=1] [--success-gap 0.5]
 //       suggests θ per task for the bundle's plans from expert episodes (a server `tasks:` block).
 //   tevir-train distill --bundle DIR --work DIR [--data D] [--steps 9000] [--channels 16]
 //       a fast image encoder distilled from the bundle's autoencoder, written into the bundle
@@ -117,6 +117,9 @@ int main(int argc, char** argv) {
   cal->add_option("--reach-quantile", co.reach_quantile,
                   "θ_h is capped at this quantile of frame h's reach (0: the lowest) ...");
   cal->add_option("--reach-margin", co.reach_margin, "... minus this margin");
+  cal->add_option("--success-gap", co.success_gap,
+                  "θ_7 this far up the gap from the start's similarity to the expert's reach "
+                  "(0.5: the middle)");
   cal->add_option("--data", co.data_dir, "an existing expert dataset");
   cal->add_option("--ddim-steps", co.ddim_steps,
                   "sampler steps of the plans (default: the bundle's; use the server's)");

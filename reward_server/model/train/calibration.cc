@@ -61,11 +61,11 @@ double Quantile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
-// The success term's θ: the middle of the gap between the first frame's similarity to the
-// final plan frame (max over episodes) and how close the expert gets (a low quantile); just
-// under the latter where the two overlap.
-double GapMiddle(double max_start, double low_reach) {
-  return max_start < low_reach ? 0.5 * (max_start + low_reach) : low_reach - 0.002;
+// The success term's θ: a point of the gap between the first frame's similarity to the final
+// plan frame (max over episodes) and how close the expert gets (a low quantile), `position` of
+// the way up (0.5: the middle); just under the latter where the two overlap.
+double InGap(double max_start, double low_reach, double position) {
+  return max_start < low_reach ? max_start + position * (low_reach - max_start) : low_reach - 0.002;
 }
 
 }  // namespace
@@ -94,6 +94,8 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
   TEVIR_THROW_UNLESS(std::isfinite(options.reach_margin) && options.reach_margin >= 0,
                      "reach_margin must be finite and >= 0");
+  TEVIR_THROW_UNLESS(options.success_gap >= 0 && options.success_gap < 1,
+                     "success_gap must be in [0, 1)");
   TEVIR_THROW_UNLESS(options.key_quantile >= 0 && options.key_quantile <= 1 &&
                          options.reach_quantile >= 0 && options.reach_quantile <= 1,
                      "the quantiles must be in [0, 1]");
@@ -122,6 +124,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   out["ddim_steps"] = sampling.ddim_steps;
   out["fast_encoder"] = options.fast_encoder;
   out["centred"] = options.centred;
+  out["success_gap"] = options.success_gap;
   if (projection) out["projection"] = fs::absolute(options.projection).lexically_normal().string();
   std::string weights_yaml;
   if (!options.weights.empty()) {
@@ -193,7 +196,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
     const double max_start = *std::max_element(start[task].begin(), start[task].end());
     const double low_reach = Quantile(reach[task], 0.1);
     const bool separable = max_start < low_reach;
-    const double theta = GapMiddle(max_start, low_reach);
+    const double theta = InGap(max_start, low_reach, 0.5);
     // Per-frame thresholds (model v2): frame h's θ_h is the median over episodes of the
     // similarity the expert has reached by the key frame's own step, so frame h + 1 unlocks
     // about when the expert gets there; capped below the lowest reach of that frame (by
@@ -209,7 +212,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
                            Quantile(fr[h], options.reach_quantile) - options.reach_margin);
     }
     if (horizon >= 2) {
-      frames[horizon - 1] = GapMiddle(max_start, Quantile(fr[horizon - 1], 0.1));
+      frames[horizon - 1] = InGap(max_start, Quantile(fr[horizon - 1], 0.1), options.success_gap);
       frames[0] = horizon > 2 ? frames[1] : frames[horizon - 1];
     }
     out["tasks"][task] = {

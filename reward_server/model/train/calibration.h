@@ -28,6 +28,10 @@ struct CalibrationOptions {
   double key_quantile = 0.5;
   double reach_quantile = 0.0;
   double reach_margin = 0.004;
+  /// The success term's θ_{H−1}: this far up the gap from the first frame's similarity to the
+  /// final plan frame (max over episodes) to the final frame's 10th-percentile reach; 0.5 is
+  /// the middle. Higher is stricter: a pose that only looks somewhat like the end passes less.
+  double success_gap = 0.5;
   /// The sampler's DDIM steps for the plans; 0: the manifest's. Calibrate with the steps the
   /// server samples with (its plan_source.ddim_steps), since θ_h sit close to what the plans
   /// reach.

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -283,7 +284,8 @@ TEST_F(PipelineTest, CalibrationWritesServerTasks) {
 
 // With --weights the calibration measures σ with those view weights: one view weighted alone
 // gives other θ than equal weights, and tasks.yaml carries the weights, which the server reads
-// back. A view left out, a view the bundle lacks, or all weights 0 are refused. The shipped
+// back; --success-gap moves the success term's θ up the gap. A view left out, a view the bundle
+// lacks, or all weights 0 are refused. The shipped
 // bundle, since the tiny one's plans repeat the first frame (every σ is 1 whatever the weights).
 TEST_F(PipelineTest, CalibrationWithViewWeights) {
   ASSERT_TRUE(finished_) << log_;
@@ -313,6 +315,23 @@ TEST_F(PipelineTest, CalibrationWithViewWeights) {
   EXPECT_EQ(config.WeightsFor("drawer-open"), (std::vector<double>{0.0, 1.0, 0.0}));
   EXPECT_NEAR(config.ParamsFor("drawer-open").theta_frames.back(),
               top["tasks"]["drawer-open"]["theta_frames"].back().get<double>(), 1e-4);
+  // --success-gap moves θ_7 up the gap from the start to the final frame's reach.
+  const nlohmann::json& t = top["tasks"]["drawer-open"];
+  std::vector<double> final_reach = t["frame_reach"][7].get<std::vector<double>>();
+  std::sort(final_reach.begin(), final_reach.end());
+  const double low = final_reach[0] + 0.1 * (final_reach[1] - final_reach[0]);  // p10 of two
+  const double start = t["max_start"].get<double>();
+  ASSERT_LT(start, low);
+  EXPECT_NEAR(t["theta_frames"][7].get<double>(), start + 0.5 * (low - start), 1e-9);
+  o.success_gap = 0.9;
+  o.out_dir = (root_ / "calibration-top-strict").string();
+  const nlohmann::json strict = CalibrateTheta(o, log);
+  EXPECT_NEAR(strict["tasks"]["drawer-open"]["theta_frames"][7].get<double>(),
+              start + 0.9 * (low - start), 1e-9);
+  EXPECT_EQ(strict["tasks"]["drawer-open"]["theta_frames"][3], t["theta_frames"][3]);
+  o.success_gap = 1.0;
+  EXPECT_THROW(CalibrateTheta(o, log), InvalidArgument);
+  o.success_gap = 0.5;
   o.weights = {{"left", 1.0}, {"top", 1.0}};
   EXPECT_THROW(CalibrateTheta(o, log), InvalidArgument);
   o.weights = {{"left", 1.0}, {"top", 1.0}, {"close", 1.0}, {"wrist", 1.0}};
