@@ -116,13 +116,13 @@ ViewRange MeasureViewRange(const std::vector<MultiViewLatent>& frames, int succe
   return out;
 }
 
-void HandProbeSet::Add(const MultiViewLatent& z, const std::array<double, 3>& hand, Kind kind,
-                       uint64_t group) {
+template <size_t N>
+void LatentProbeSet<N>::Add(const MultiViewLatent& z, const Target& y, Kind kind, uint64_t group) {
   Eigen::Index size = 0;
   for (const Eigen::VectorXf& v : z) size += v.size();
   TEVIR_THROW_UNLESS(rows_.empty() || rows_.front().x.size() == size, "a probe sample of ", size,
                      " values; the first had ", rows_.empty() ? 0 : rows_.front().x.size());
-  Row row{Eigen::VectorXd(size), hand, kind, group};
+  Row row{Eigen::VectorXd(size), y, kind, group};
   Eigen::Index at = 0;
   for (const Eigen::VectorXf& v : z) {
     row.x.segment(at, v.size()) = v.cast<double>();
@@ -131,16 +131,19 @@ void HandProbeSet::Add(const MultiViewLatent& z, const std::array<double, 3>& ha
   rows_.push_back(std::move(row));
 }
 
-void HandProbeSet::AddReal(const MultiViewLatent& z, const std::array<double, 3>& hand,
-                           bool held_out, uint64_t group) {
-  Add(z, hand, held_out ? Kind::kHeldOut : Kind::kFit, group);
+template <size_t N>
+void LatentProbeSet<N>::AddReal(const MultiViewLatent& z, const Target& y, bool held_out,
+                                uint64_t group) {
+  Add(z, y, held_out ? Kind::kHeldOut : Kind::kFit, group);
 }
 
-void HandProbeSet::AddPlan(const MultiViewLatent& z, const std::array<double, 3>& hand) {
-  Add(z, hand, Kind::kPlan, 0);
+template <size_t N>
+void LatentProbeSet<N>::AddPlan(const MultiViewLatent& z, const Target& y) {
+  Add(z, y, Kind::kPlan, 0);
 }
 
-HandProbeSet::Result HandProbeSet::Evaluate() const {
+template <size_t N>
+typename LatentProbeSet<N>::Result LatentProbeSet<N>::Evaluate() const {
   // The rows of one kind (and, for fitting rows, of the validation groups or the others).
   auto gather = [&](auto keep) {
     std::vector<const Row*> picked;
@@ -150,11 +153,13 @@ HandProbeSet::Result HandProbeSet::Evaluate() const {
     const Eigen::Index d = rows_.empty() ? 0 : rows_.front().x.size();
     std::pair<Eigen::MatrixXd, Eigen::MatrixXd> xy{
         Eigen::MatrixXd(static_cast<Eigen::Index>(picked.size()), d),
-        Eigen::MatrixXd(static_cast<Eigen::Index>(picked.size()), 3)};
+        Eigen::MatrixXd(static_cast<Eigen::Index>(picked.size()), static_cast<Eigen::Index>(N))};
     for (size_t i = 0; i < picked.size(); ++i) {
       const auto row = static_cast<Eigen::Index>(i);
       xy.first.row(row) = picked[i]->x.transpose();
-      for (int k = 0; k < 3; ++k) xy.second(row, k) = picked[i]->y[static_cast<size_t>(k)];
+      for (size_t k = 0; k < N; ++k) {
+        xy.second(row, static_cast<Eigen::Index>(k)) = picked[i]->y[k];
+      }
     }
     return xy;
   };
@@ -162,8 +167,8 @@ HandProbeSet::Result HandProbeSet::Evaluate() const {
   const auto train = gather([](const Row& r) { return r.kind == Kind::kFit && r.group % 4 != 3; });
   const auto valid = gather([](const Row& r) { return r.kind == Kind::kFit && r.group % 4 == 3; });
   TEVIR_THROW_UNLESS(train.first.rows() >= 2 && valid.first.rows() >= 2,
-                     "the hand probe needs fitting rows in at least two groups (",
-                     train.first.rows(), " to fit, ", valid.first.rows(), " to choose the ridge)");
+                     "the probe needs fitting rows in at least two groups (", train.first.rows(),
+                     " to fit, ", valid.first.rows(), " to choose the ridge)");
   Result out;
   double best = -std::numeric_limits<double>::infinity();
   for (double ridge : {1e-4, 1e-3, 1e-2, 1e-1, 1.0}) {
@@ -186,6 +191,21 @@ HandProbeSet::Result HandProbeSet::Evaluate() const {
   return out;
 }
 
+template class LatentProbeSet<1>;
+template class LatentProbeSet<3>;
+
+std::vector<std::array<double, 1>> ObjectProgress(const std::vector<double>& joint,
+                                                  int success_step) {
+  TEVIR_THROW_UNLESS(success_step >= 1 && static_cast<size_t>(success_step) < joint.size(),
+                     "success step ", success_step, " outside the ", joint.size(),
+                     " steps of the joint's trajectory");
+  const double travel = joint[static_cast<size_t>(success_step)] - joint.front();
+  std::vector<std::array<double, 1>> out;
+  if (std::abs(travel) < 1e-6) return out;
+  for (double j : joint) out.push_back({(j - joint.front()) / travel});
+  return out;
+}
+
 ViewRange AddExpertEpisode(const std::vector<MultiViewLatent>& latents,
                            const std::vector<std::array<double, 3>>& hand, int success_step,
                            const std::vector<MultiViewLatent>& plan, bool held_out, uint64_t group,
@@ -202,6 +222,23 @@ ViewRange AddExpertEpisode(const std::vector<MultiViewLatent>& latents,
     probe->AddPlan(plan[h], hand[static_cast<size_t>(key[h])]);
   }
   return range;
+}
+
+void AddObjectSamples(const std::vector<MultiViewLatent>& latents,
+                      const std::vector<std::array<double, 1>>& progress, int success_step,
+                      const std::vector<MultiViewLatent>& plan, bool held_out, uint64_t group,
+                      ObjectProbeSet* probe) {
+  if (progress.empty()) return;
+  const auto need = static_cast<size_t>(success_step) + 1;
+  TEVIR_THROW_UNLESS(success_step >= 1 && latents.size() >= need && progress.size() >= need,
+                     "object samples up to step ", success_step, " need that many latents (",
+                     latents.size(), ") and progress values (", progress.size(), ")");
+  for (size_t t = 0; t < need; t += 2) probe->AddReal(latents[t], progress[t], held_out, group);
+  if (plan.empty()) return;
+  const std::vector<int> key = KeyFrameIndices(success_step, static_cast<int>(plan.size()));
+  for (size_t h = 1; h < plan.size(); ++h) {
+    probe->AddPlan(plan[h], progress[static_cast<size_t>(key[h])]);
+  }
 }
 
 }  // namespace tevir

@@ -82,11 +82,15 @@ struct ViewRange {
 /// the views and sizes of the first.
 ViewRange MeasureViewRange(const std::vector<MultiViewLatent>& frames, int success_step);
 
-/// The samples of a hand probe over a run: latents (the views' vectors concatenated) with the
-/// hand position each shows. Real frames are for fitting or held out; plan frames are only
-/// scored.
-class HandProbeSet {
+/// The samples of a linear probe over a run: latents (the views' vectors concatenated) with the
+/// N values each shows: the hand's position (N = 3, HandProbeSet) or how far the task's object
+/// has moved (N = 1, ObjectProbeSet). Real frames are for fitting or held out; plan frames are
+/// only scored.
+template <size_t N>
+class LatentProbeSet {
  public:
+  using Target = std::array<double, N>;
+
   /// The outcome of Evaluate().
   struct Result {
     double r2_real = 0.0;  ///< R² on the held-out real frames (NaN without any)
@@ -95,13 +99,12 @@ class HandProbeSet {
     size_t fit_rows = 0, heldout_rows = 0, plan_rows = 0;
   };
 
-  /// A real frame's latent and hand position. `group` names its episode: fitting rows of one
-  /// group in four (group % 4 == 3) choose the ridge. Throws InvalidArgument when `z` does not
-  /// have the size of the first sample.
-  void AddReal(const MultiViewLatent& z, const std::array<double, 3>& hand, bool held_out,
-               uint64_t group);
-  /// A generated plan frame's latent and the hand position of the expert at that time.
-  void AddPlan(const MultiViewLatent& z, const std::array<double, 3>& hand);
+  /// A real frame's latent and target. `group` names its episode: fitting rows of one group in
+  /// four (group % 4 == 3) choose the ridge. Throws InvalidArgument when `z` does not have the
+  /// size of the first sample.
+  void AddReal(const MultiViewLatent& z, const Target& y, bool held_out, uint64_t group);
+  /// A generated plan frame's latent and the expert's target at that time.
+  void AddPlan(const MultiViewLatent& z, const Target& y);
 
   /// Chooses the ridge from {1e-4, 1e-3, 1e-2, 1e-1, 1} on the validation groups, refits on
   /// every fitting row and scores the held-out real rows and the plan rows. Throws
@@ -114,13 +117,23 @@ class HandProbeSet {
   enum class Kind { kFit, kHeldOut, kPlan };
   struct Row {
     Eigen::VectorXd x;
-    std::array<double, 3> y;
+    Target y;
     Kind kind;
     uint64_t group;
   };
-  void Add(const MultiViewLatent& z, const std::array<double, 3>& hand, Kind kind, uint64_t group);
+  void Add(const MultiViewLatent& z, const Target& y, Kind kind, uint64_t group);
   std::vector<Row> rows_;
 };
+
+using HandProbeSet = LatentProbeSet<3>;
+using ObjectProbeSet = LatentProbeSet<1>;
+
+/// An object probe's target along one expert episode: the task joint's travel from the first
+/// step, as a fraction of its travel by the success step T, (j_t − j_0) / (j_T − j_0), for
+/// t = 0..joint.size() − 1. Empty when the joint moved less than 1e-6 by T. Throws
+/// InvalidArgument unless 1 <= T < joint.size().
+std::vector<std::array<double, 1>> ObjectProgress(const std::vector<double>& joint,
+                                                  int success_step);
 
 /// What one successful expert episode adds to the metrics inside an episode: its range
 /// (MeasureViewRange up to `success_step` T) and the hand probe's samples, every second real
@@ -133,5 +146,15 @@ ViewRange AddExpertEpisode(const std::vector<MultiViewLatent>& latents,
                            const std::vector<std::array<double, 3>>& hand, int success_step,
                            const std::vector<MultiViewLatent>& plan, bool held_out, uint64_t group,
                            HandProbeSet* probe);
+
+/// The object probe's samples of one successful expert episode, chosen as AddExpertEpisode
+/// chooses the hand probe's (every second real frame up to T, each plan frame h = 1..H−1 at its
+/// key frame step), with `progress` (ObjectProgress) as the target. Adds nothing when
+/// `progress` is empty (the object did not move). Throws InvalidArgument when `latents` or
+/// `progress` is shorter than T + 1.
+void AddObjectSamples(const std::vector<MultiViewLatent>& latents,
+                      const std::vector<std::array<double, 1>>& progress, int success_step,
+                      const std::vector<MultiViewLatent>& plan, bool held_out, uint64_t group,
+                      ObjectProbeSet* probe);
 
 }  // namespace tevir

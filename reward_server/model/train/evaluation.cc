@@ -177,6 +177,7 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   std::map<std::string, Sums> sums;
   std::map<std::string, Inside> inside;
   HandProbeSet probe;
+  ObjectProbeSet object_probe;
   uint64_t fit_episodes = 0;
   std::map<std::string, int> index_in_task;
   for (const ExpertEpisode& e : episodes) {
@@ -231,8 +232,14 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
       }
       Inside& in = inside[e.task];
       const bool held_out = i % 2 == 1;
-      const ViewRange range = AddExpertEpisode(z, LoadHandTrajectory(e), e.success_step, plan,
-                                               held_out, held_out ? 0 : fit_episodes++, &probe);
+      const uint64_t group = held_out ? 0 : fit_episodes++;
+      const ViewRange range =
+          AddExpertEpisode(z, LoadHandTrajectory(e), e.success_step, plan, held_out, group, &probe);
+      const std::vector<double> joint = LoadJointTrajectory(e);
+      if (!joint.empty()) {
+        AddObjectSamples(z, ObjectProgress(joint, e.success_step), e.success_step, plan, held_out,
+                         group, &object_probe);
+      }
       in.first_to_success.resize(range.first_to_success.size(), 0.0);
       in.neighbours.resize(range.neighbours.size(), 0.0);
       for (size_t v = 0; v < range.neighbours.size(); ++v) {
@@ -368,22 +375,29 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   ov["unlock_ratio_median"] = Number(Median(ratios));
   ov["random_final_m"] = nullptr;
   ov["noisy_final_m"] = nullptr;
-  try {
-    const HandProbeSet::Result r = probe.Evaluate();
-    ov["hand_probe_r2_real"] = Number(r.r2_real);
-    ov["hand_probe_r2_plan"] = Number(r.r2_plan);
-    ov["hand_probe"] = {{"ridge", r.ridge},
-                        {"fit_rows", r.fit_rows},
-                        {"heldout_rows", r.heldout_rows},
-                        {"plan_rows", r.plan_rows}};
-  } catch (const InvalidArgument& ex) {
-    ov["hand_probe_r2_real"] = nullptr;
-    ov["hand_probe_r2_plan"] = nullptr;
-    ov["hand_probe"] = {{"skipped", ex.what()}};
-  }
+  // A probe's R² on held-out real and on plan frames, or nulls and the reason it was skipped.
+  const auto write_probe = [&ov](const std::string& name, const auto& set) {
+    try {
+      const auto r = set.Evaluate();
+      ov[name + "_r2_real"] = Number(r.r2_real);
+      ov[name + "_r2_plan"] = Number(r.r2_plan);
+      ov[name] = {{"ridge", r.ridge},
+                  {"fit_rows", r.fit_rows},
+                  {"heldout_rows", r.heldout_rows},
+                  {"plan_rows", r.plan_rows}};
+    } catch (const InvalidArgument& ex) {
+      ov[name + "_r2_real"] = nullptr;
+      ov[name + "_r2_plan"] = nullptr;
+      ov[name] = {{"skipped", ex.what()}};
+    }
+  };
+  write_probe("hand_probe", probe);
+  write_probe("object_probe", object_probe);
   log << "[eval] inside an episode: unlock time error " << ov["unlock_time_error"]
       << ", median u/e " << ov["unlock_ratio_median"] << ", hand probe R² real "
-      << ov["hand_probe_r2_real"] << ", plan " << ov["hand_probe_r2_plan"] << "\n";
+      << ov["hand_probe_r2_real"] << ", plan " << ov["hand_probe_r2_plan"]
+      << ", object probe R² real " << ov["object_probe_r2_real"] << ", plan "
+      << ov["object_probe_r2_plan"] << "\n";
   std::ofstream out(fs::path(options.out_dir) / "metrics.json");
   out << metrics.dump(1) << "\n";
   TEVIR_THROW_UNLESS(out.good(), "cannot write ", options.out_dir, "/metrics.json");

@@ -171,17 +171,17 @@ std::vector<std::vector<RgbImage>> LoadEpisodeFrames(const ExpertEpisode& episod
   return out;
 }
 
-std::vector<std::array<double, 3>> LoadHandTrajectory(const ExpertEpisode& episode) {
+namespace {
+
+// The state at every frame of the episode.json trajectory.
+std::vector<std::vector<double>> LoadStates(const ExpertEpisode& episode) {
   const fs::path path = fs::path(episode.dir) / "episode.json";
-  std::vector<std::array<double, 3>> out;
+  std::vector<std::vector<double>> out;
   try {
     std::ifstream in(path);
     const nlohmann::json j = nlohmann::json::parse(in);
     for (const nlohmann::json& frame : j.at("trajectory")) {
-      const std::vector<double> state = frame.at("state").get<std::vector<double>>();
-      TEVIR_THROW_UNLESS(state.size() >= 3, path.string(), ": a state of ", state.size(),
-                         " values has no hand position");
-      out.push_back({state[0], state[1], state[2]});
+      out.push_back(frame.at("state").get<std::vector<double>>());
     }
   } catch (const nlohmann::json::exception& ex) {
     TEVIR_THROW_UNLESS(false, "dataset: ", path.string(),
@@ -189,6 +189,27 @@ std::vector<std::array<double, 3>> LoadHandTrajectory(const ExpertEpisode& episo
   }
   TEVIR_THROW_UNLESS(static_cast<int>(out.size()) == episode.steps, path.string(), ": ", out.size(),
                      " trajectory entries for ", episode.steps, " frames");
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::array<double, 3>> LoadHandTrajectory(const ExpertEpisode& episode) {
+  std::vector<std::array<double, 3>> out;
+  for (const std::vector<double>& state : LoadStates(episode)) {
+    TEVIR_THROW_UNLESS(state.size() >= 3, episode.dir, "/episode.json: a state of ", state.size(),
+                       " values has no hand position");
+    out.push_back({state[0], state[1], state[2]});
+  }
+  return out;
+}
+
+std::vector<double> LoadJointTrajectory(const ExpertEpisode& episode) {
+  std::vector<double> out;
+  for (const std::vector<double>& state : LoadStates(episode)) {
+    if (state.size() < 8) return {};
+    out.push_back(state[7]);
+  }
   return out;
 }
 

@@ -67,6 +67,10 @@ std::vector<std::vector<RgbImage>> LoadEpisodeFrames(const ExpertEpisode& episod
 /// trajectory. Throws InvalidArgument if the trajectory is missing, short or malformed.
 std::vector<std::array<double, 3>> LoadHandTrajectory(const ExpertEpisode& episode);
 
+/// The task joint's position (state[7], docs/sim.md) at every frame, from the same trajectory;
+/// empty when the states are too short to hold it. Throws as LoadHandTrajectory does.
+std::vector<double> LoadJointTrajectory(const ExpertEpisode& episode);
+
 /// Every `stride`-th frame of every view (for the image autoencoder).
 std::vector<RgbImage> LoadFrames(const ExpertEpisode& episode,
                                  const std::vector<std::string>& views, int stride);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "base/check.h"
+#include "reward_server/core/key_frames.h"
 
 namespace tevir {
 namespace {
@@ -179,9 +180,62 @@ TEST(EpisodeMetricsTest, AddExpertEpisodeSamplesRealAndPlanFrames) {
   AddExpertEpisode(latents, hand, 6, {}, true, 0, &real_only);
   EXPECT_EQ(real_only.size(), 4u);
   // Too few hand positions for the success step.
-  EXPECT_THROW(AddExpertEpisode(latents, std::vector<std::array<double, 3>>(hand.begin(),
-                                                                            hand.begin() + 5),
-                                6, plan, false, 0, &probe),
+  EXPECT_THROW(
+      AddExpertEpisode(latents, std::vector<std::array<double, 3>>(hand.begin(), hand.begin() + 5),
+                       6, plan, false, 0, &probe),
+      InvalidArgument);
+}
+
+// The object probe's target is the task joint's travel as a fraction of its travel by the
+// success step; a joint that did not move gives no target, and a success step outside the
+// trajectory is an error.
+TEST(EpisodeMetricsTest, ObjectProgressIsTheJointsFractionOfItsTravel) {
+  const auto p = ObjectProgress({0.2, 0.2, 0.15, 0.1, 0.0, -0.02}, 4);
+  ASSERT_EQ(p.size(), 6u);
+  EXPECT_DOUBLE_EQ(p[0][0], 0.0);
+  EXPECT_NEAR(p[2][0], 0.25, 1e-12);
+  EXPECT_NEAR(p[4][0], 1.0, 1e-12);
+  EXPECT_NEAR(p[5][0], 1.1, 1e-12);  // past the success, the fraction goes on
+  EXPECT_TRUE(ObjectProgress({0.3, 0.3, 0.3}, 2).empty());
+  EXPECT_THROW(ObjectProgress({0.0, 1.0}, 2), InvalidArgument);
+  EXPECT_THROW(ObjectProgress({0.0, 1.0}, 0), InvalidArgument);
+}
+
+// The object probe samples an episode as the hand probe does, with the progress as target: a
+// latent that carries the progress linearly gives R² near 1 on held-out frames; an episode
+// whose object never moved adds nothing; progress shorter than the success step is an error.
+TEST(EpisodeMetricsTest, AddObjectSamplesFitsTheProgress) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0.0, 1.0);
+  ObjectProbeSet probe;
+  for (uint64_t episode = 0; episode < 8; ++episode) {
+    std::vector<MultiViewLatent> latents;
+    std::vector<double> joint;
+    for (int t = 0; t < 12; ++t) {
+      const double j = 0.01 * t * (1.0 + 0.1 * static_cast<double>(episode));
+      joint.push_back(j);
+      Eigen::VectorXf v(3);
+      v << 0.0f, static_cast<float>(n(rng)), 1.0f;
+      latents.push_back({v});
+    }
+    const auto progress = ObjectProgress(joint, 10);
+    // The latent holds the fraction itself (first cell), plus noise in the second.
+    for (int t = 0; t < 12; ++t) latents[t][0][0] = static_cast<float>(progress[t][0]);
+    // A plan that shows the expert's frames at the key frame steps scores like real frames.
+    std::vector<MultiViewLatent> plan;
+    for (int k : KeyFrameIndices(10, 4)) plan.push_back(latents[static_cast<size_t>(k)]);
+    AddObjectSamples(latents, progress, 10, plan, episode >= 6, episode, &probe);
+  }
+  EXPECT_EQ(probe.size(), 8u * (6u + 3u));
+  const ObjectProbeSet::Result r = probe.Evaluate();
+  EXPECT_GT(r.r2_real, 0.99);
+  EXPECT_GT(r.r2_plan, 0.99);
+  const size_t before = probe.size();
+  AddObjectSamples({}, {}, 10, {}, false, 0, &probe);
+  EXPECT_EQ(probe.size(), before);
+  std::vector<MultiViewLatent> latents(12, MultiViewLatent{Eigen::VectorXf::Ones(3)});
+  EXPECT_THROW(AddObjectSamples(latents, std::vector<std::array<double, 1>>(5, {0.5}), 10, {},
+                                false, 0, &probe),
                InvalidArgument);
 }
 

@@ -96,8 +96,20 @@ TEST_F(PipelineTest, TinyRunProducesBundle) {
   }
   EXPECT_TRUE(metrics["overall"].contains("tasks_beating_both"));
   for (const char* key : {"unlock_time_error", "unlock_ratio_median", "random_final_m",
-                          "noisy_final_m", "hand_probe_r2_real", "hand_probe_r2_plan"}) {
+                          "noisy_final_m", "hand_probe_r2_real", "hand_probe_r2_plan",
+                          "object_probe_r2_real", "object_probe_r2_plan"}) {
     EXPECT_TRUE(metrics["overall"].contains(key)) << key;
+  }
+  // The object probe samples the episodes the hand probe does (every task's joint moves), so
+  // both are fitted, or both skipped for too few episodes with the rows found named.
+  const nlohmann::json& object_probe = metrics["overall"]["object_probe"];
+  EXPECT_EQ(object_probe.contains("skipped"), metrics["overall"]["hand_probe"].contains("skipped"))
+      << object_probe;
+  if (object_probe.contains("skipped")) {
+    EXPECT_EQ(object_probe["skipped"].get<std::string>().find("(0 to fit"), std::string::npos)
+        << object_probe;
+  } else {
+    EXPECT_GT(object_probe["fit_rows"].get<int>(), 0);
   }
   EXPECT_TRUE(metrics["overall"]["unlock_time_error"].is_number());
   std::ifstream card(out / "README.md");
