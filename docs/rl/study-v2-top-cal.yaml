@@ -10,3 +10,7 @@ cells:
   - {tasks: [window-close], mode: tevir, seeds: [1]}
   - {tasks: [drawer-open], mode: tevir, seeds: [1]}
   - {tasks: [door-open], mode: tevir, seeds: [1]}
+  # TeViR+ (the environment's success replaces the final-frame indicator) on the same reward:
+  # the test a hand's pose passed is gone, the route's pay stays.
+  - {tasks: [button-press], mode: tevir+, seeds: [1]}
+  - {tasks: [window-close], mode: tevir+, seeds: [1]}
