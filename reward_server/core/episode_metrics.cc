@@ -171,7 +171,7 @@ typename LatentProbeSet<N>::Result LatentProbeSet<N>::Evaluate() const {
                      " to fit, ", valid.first.rows(), " to choose the ridge)");
   Result out;
   double best = -std::numeric_limits<double>::infinity();
-  for (double ridge : {1e-4, 1e-3, 1e-2, 1e-1, 1.0}) {
+  for (double ridge : {1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0}) {
     const LinearProbe p = LinearProbe::Fit(train.first, train.second, ridge);
     const double r2 = RSquared(valid.second, p.Predict(valid.first));
     if (r2 > best) {

@@ -106,7 +106,7 @@ class LatentProbeSet {
   /// A generated plan frame's latent and the expert's target at that time.
   void AddPlan(const MultiViewLatent& z, const Target& y);
 
-  /// Chooses the ridge from {1e-4, 1e-3, 1e-2, 1e-1, 1} on the validation groups, refits on
+  /// Chooses the ridge from {1e-4, 1e-3, ..., 100} on the validation groups, refits on
   /// every fitting row and scores the held-out real rows and the plan rows. Throws
   /// InvalidArgument with fewer than two fitting rows in each of the fit and validation parts.
   Result Evaluate() const;
