@@ -6,8 +6,8 @@
 #       --out docs/rl-v2-top-cal --parallel 2
 steps: 100000
 cells:
-  - {tasks: [button-press], mode: tevir, seeds: [1]}
-  - {tasks: [window-close], mode: tevir, seeds: [1]}
+  - {tasks: [button-press], mode: tevir, seeds: [1, 2]}
+  - {tasks: [window-close], mode: tevir, seeds: [1, 2]}
   - {tasks: [drawer-open], mode: tevir, seeds: [1]}
   - {tasks: [door-open], mode: tevir, seeds: [1]}
   # TeViR+ (the environment's success replaces the final-frame indicator) on the same reward:
