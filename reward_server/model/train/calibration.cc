@@ -14,6 +14,7 @@
 #include "reward_server/core/key_frames.h"
 #include "reward_server/core/projection.h"
 #include "reward_server/core/similarity.h"
+#include "reward_server/core/string_list.h"
 #include "reward_server/model/bundle.h"
 #include "reward_server/model/demonstration.h"
 #include "reward_server/model/train/expert_dataset.h"
@@ -72,10 +73,7 @@ double InGap(double max_start, double low_reach, double position) {
 
 std::map<std::string, double> ParseViewWeights(const std::string& text) {
   std::map<std::string, double> out;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (item.empty()) continue;
+  for (const std::string& item : SplitList(text)) {
     const size_t eq = item.find('=');
     TEVIR_THROW_UNLESS(eq != std::string::npos && eq > 0 && eq + 1 < item.size(), "--weights: '",
                        item, "' is not view=weight");
