@@ -61,13 +61,21 @@ int main(int argc, char** argv) {
   run->add_option("--tasks", tasks, "all or a comma-separated list");
   run->add_option("--paraphrases", paraphrases, "instructions file");
   run->add_flag("--tiny", tiny, "the seconds-long preset for tests");
-  run->add_option("--recipe", recipe, "v1, v2 or default (the shipped bundle's)")
-      ->check(CLI::IsMember({"v1", "v2", "default"}));
+  run->add_option("--recipe", recipe, "v1, v2, v3 or default (the shipped bundle's)")
+      ->check(CLI::IsMember({"v1", "v2", "v3", "default"}));
   run->add_option("--seed", seed, "training seed");
   run->add_option("--episodes", episodes, "expert episodes per task to collect");
   run->add_option("--encoder-steps", vq_steps, "image autoencoder steps");
   run->add_option("--diffusion-steps", diffusion_steps, "video model steps");
   run->add_option("--eval-episodes", eval_episodes, "held-out episodes per task");
+  double pair_weight = -1;
+  int64_t wander = -1;
+  run->add_option("--pair-weight", pair_weight,
+                  "the encoder's state-metric weight (0: off; default: the recipe's)")
+      ->check(CLI::NonNegativeNumber);
+  run->add_option("--wander", wander,
+                  "wander frames per collected expert episode (0: none; default: the recipe's)")
+      ->check(CLI::NonNegativeNumber);
   run->add_option("--stop-after-steps", stop_after,
                   "stop after this many training steps (a checkpoint; rerun to resume)");
 
@@ -180,6 +188,8 @@ int main(int argc, char** argv) {
       if (vq_steps > 0) c.vq_steps = static_cast<int>(vq_steps);
       if (diffusion_steps > 0) c.diffusion_steps = static_cast<int>(diffusion_steps);
       if (eval_episodes > 0) c.eval_episodes = static_cast<int>(eval_episodes);
+      if (pair_weight >= 0) c.vq_pair_weight = pair_weight;
+      if (wander >= 0) c.collect_wander = static_cast<int>(wander);
       c.stop_after_steps = static_cast<int>(stop_after);
       const bool finished = tevir::RunPipeline(c, std::cout);
       if (!finished) {

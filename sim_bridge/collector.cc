@@ -1,5 +1,7 @@
 #include "sim_bridge/collector.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,12 +14,35 @@
 
 namespace tevir::sim {
 
+Wanderer::Wanderer(uint64_t seed) : rng_(seed) { Draw(); }
+
+void Wanderer::Draw() {
+  for (int i = 0; i < 3; ++i) {
+    waypoint_[i] = std::uniform_real_distribution<double>(kLow[i], kHigh[i])(rng_);
+  }
+  gripper_ = std::bernoulli_distribution(0.5)(rng_) ? 1.0 : -1.0;
+  steps_ = 0;
+}
+
+std::array<double, 4> Wanderer::Action(const std::array<double, 3>& hand) {
+  double distance = 0;
+  for (int i = 0; i < 3; ++i) distance += (waypoint_[i] - hand[i]) * (waypoint_[i] - hand[i]);
+  if (std::sqrt(distance) < 0.02 || steps_ >= 25) Draw();
+  ++steps_;
+  std::array<double, 4> a{};
+  // 1 cm per unit action per env step (SimEnv): half the remaining way, at most 1 cm.
+  for (int i = 0; i < 3; ++i) a[i] = std::clamp(50.0 * (waypoint_[i] - hand[i]), -1.0, 1.0);
+  a[3] = gripper_;
+  return a;
+}
+
 std::vector<CollectSummary> CollectDataset(
     const CollectOptions& options,
     const std::function<void(const std::string&, int, int)>& progress) {
   namespace fs = std::filesystem;
   TEVIR_THROW_UNLESS(!options.out_dir.empty(), "collect needs an output folder");
   TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
+  TEVIR_THROW_UNLESS(options.wander >= 0, "wander must be >= 0");
   const std::vector<std::string> views = {"left", "top", "close"};
   std::vector<CollectSummary> summaries;
   for (const std::string& task : options.tasks) {
@@ -50,6 +75,17 @@ std::vector<CollectSummary> CollectDataset(
           break;
         }
       }
+      int wander_from = -1;
+      if (options.wander > 0 && env.first_success_step() >= 0) {
+        wander_from = static_cast<int>(demo.frames.size());
+        Wanderer wanderer(seed * 0x9E3779B97F4A7C15ull + 0x77616E64ull);
+        for (int k = 0; k < options.wander; ++k) {
+          const std::vector<double> state = env.State();
+          const std::array<double, 4> a = wanderer.Action({state[0], state[1], state[2]});
+          env.Step(a);
+          record(&a);
+        }
+      }
       demo.success_step = env.first_success_step();
       char name[16];
       std::snprintf(name, sizeof(name), "%06llu", static_cast<unsigned long long>(seed));
@@ -64,6 +100,7 @@ std::vector<CollectSummary> CollectDataset(
                              {"steps", demo.frames.size()},
                              {"image_size", options.image_size},
                              {"action_repeat", options.sim.action_repeat},
+                             {"wander_from", wander_from},
                              {"trajectory", steps}};
       std::ofstream out(dir / "episode.json");
       out << meta.dump() << "\n";
@@ -86,6 +123,7 @@ std::vector<CollectSummary> CollectDataset(
                                 {"first_seed", options.first_seed},
                                 {"image_size", options.image_size},
                                 {"after_success", options.after_success},
+                                {"wander", options.wander},
                                 {"views", views}};
   std::ofstream out(fs::path(options.out_dir) / "dataset.json");
   out << index.dump(1) << "\n";

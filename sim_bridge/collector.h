@@ -1,7 +1,9 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -18,6 +20,10 @@ struct CollectOptions {
   int image_size = 64;
   /// Frames kept after the first success (the episode stops there); -1 keeps all steps.
   int after_success = 10;
+  /// Frames recorded after those, in successful episodes only, while the hand visits random
+  /// waypoints instead of following the expert (docs/dataset.md, "Wander frames"): frames where
+  /// the task's object is done and the hand is anywhere. 0: none.
+  int wander = 0;
   SimOptions sim;
   std::string out_dir;
 };
@@ -29,6 +35,27 @@ struct CollectSummary {
   int successes = 0;
   double mean_success_step = 0.0;  ///< over successful episodes
   size_t frames = 0;
+};
+
+/// The wander phase's policy: the hand heads for a waypoint drawn uniformly from a box inside
+/// the hand's reach, with the gripper open or closed (drawn with it), and draws the next one
+/// when it is within 2 cm or after 25 steps. Deterministic for a seed.
+class Wanderer {
+ public:
+  explicit Wanderer(uint64_t seed);
+  /// The action toward the current waypoint from the hand at `hand` (state[0..2]).
+  std::array<double, 4> Action(const std::array<double, 3>& hand);
+  const std::array<double, 3>& waypoint() const { return waypoint_; }
+
+  static constexpr double kLow[3] = {-0.4, 0.45, 0.08};
+  static constexpr double kHigh[3] = {0.4, 0.95, 0.45};
+
+ private:
+  void Draw();
+  std::mt19937_64 rng_;
+  std::array<double, 3> waypoint_{};
+  double gripper_ = -1.0;
+  int steps_ = 0;
 };
 
 /// Runs the expert and writes the dataset; `progress(task, done, total)` is called after each

@@ -69,6 +69,10 @@ int main(int argc, char** argv) {
   col->add_option("--size", collect.image_size, "view size in pixels");
   col->add_option("--after-success", collect.after_success,
                   "frames kept after the first success (-1: the whole episode)");
+  col->add_option("--wander", collect.wander,
+                  "frames after those in which the hand visits random waypoints (successful "
+                  "episodes; docs/dataset.md)")
+      ->check(CLI::NonNegativeNumber);
   col->add_option("--max-steps", collect.sim.max_steps, "steps per episode");
 
   std::string eval_task;

@@ -211,9 +211,20 @@ std::vector<RgbImage> VqAutoencoder::Decode(const std::vector<Eigen::VectorXf>& 
 
 VqLosses VqAutoencoder::TrainStep(const std::vector<const RgbImage*>& batch,
                                   const std::vector<const RgbImage*>& reference,
-                                  double moving_weight) {
+                                  double moving_weight, const std::vector<LatentPair>& pairs,
+                                  double pair_weight) {
   TEVIR_THROW_UNLESS(std::isfinite(moving_weight) && moving_weight >= 0,
                      "moving_weight must be finite and >= 0, got ", moving_weight);
+  TEVIR_THROW_UNLESS(std::isfinite(pair_weight) && pair_weight >= 0,
+                     "pair_weight must be finite and >= 0, got ", pair_weight);
+  TEVIR_THROW_UNLESS(pair_weight == 0 || !pairs.empty(), "pair_weight ", pair_weight,
+                     " needs at least one pair");
+  for (const LatentPair& p : pairs) {
+    TEVIR_THROW_UNLESS(p.a >= 0 && p.b >= 0 && static_cast<size_t>(p.a) < batch.size() &&
+                           static_cast<size_t>(p.b) < batch.size() && std::isfinite(p.target),
+                       "pair (", p.a, ", ", p.b, ", ", p.target, ") is outside the batch of ",
+                       batch.size(), " images or has no finite target");
+  }
   TEVIR_THROW_UNLESS(moving_weight == 0 || reference.size() == batch.size(), "moving_weight ",
                      moving_weight, " needs one reference image per batch image (", batch.size(),
                      "), got ", reference.size());
@@ -235,11 +246,36 @@ VqLosses VqAutoencoder::TrainStep(const std::vector<const RgbImage*>& batch,
   auto codebook = torch::mse_loss(e, z_e.detach());
   auto commitment = torch::mse_loss(z_e, e.detach());
   auto total = weighted + codebook + config_.commitment * commitment;
+  double pair_loss = 0.0;
+  if (pair_weight > 0) {
+    // The reward's cosine: quantised latents (straight-through, so the gradient reaches the
+    // encoder) standardised per channel, here by the batch's statistics (not differentiated).
+    const auto held = z_q.detach();
+    const auto mean = held.mean({0, 2, 3}, /*keepdim=*/true);
+    const auto std = held.std({0, 2, 3}, /*unbiased=*/false, /*keepdim=*/true).clamp_min(1e-6);
+    auto z = ((z_q - mean) / std).flatten(1);
+    z = z / z.norm(2, 1, /*keepdim=*/true).clamp_min(1e-8);
+    std::vector<int64_t> ia, ib;
+    std::vector<float> target;
+    for (const LatentPair& p : pairs) {
+      ia.push_back(p.a);
+      ib.push_back(p.b);
+      target.push_back(static_cast<float>(p.target));
+    }
+    const auto n = static_cast<int64_t>(pairs.size());
+    const auto cos = (z.index_select(0, torch::tensor(ia, torch::kInt64)) *
+                      z.index_select(0, torch::tensor(ib, torch::kInt64)))
+                         .sum(1);
+    const auto pair =
+        (cos - torch::from_blob(target.data(), {n}, torch::kFloat32).clone()).pow(2).mean();
+    total = total + pair_weight * pair;
+    pair_loss = pair.item<double>();
+  }
   impl_->optimizer.zero_grad();
   total.backward();
   impl_->optimizer.step();
   return VqLosses{reconstruction.item<double>(), codebook.item<double>(), commitment.item<double>(),
-                  total.item<double>()};
+                  pair_loss, total.item<double>()};
 }
 
 void VqAutoencoder::Save(const std::string& path) const {

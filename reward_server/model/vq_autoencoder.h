@@ -39,7 +39,17 @@ struct VqLosses {
   double reconstruction = 0.0;  ///< pixels in [0, 1]
   double codebook = 0.0;        ///< ||sg[z_e] − e||²
   double commitment = 0.0;      ///< ||z_e − sg[e]||²
+  double pair = 0.0;            ///< the state-metric term's mean squared cosine error (0 if off)
   double total = 0.0;
+};
+
+/// Two images of a training batch, by index, whose latents should have the cosine `target`:
+/// the state-metric term of model v3 (docs/model.md, "Model v3"). The cosine is the reward's:
+/// of the quantised latents standardised per channel (here with the batch's own statistics).
+struct LatentPair {
+  int a = 0;
+  int b = 0;
+  double target = 1.0;
 };
 
 /// The image autoencoder, in libtorch behind a torch-free interface (torch headers stay in its
@@ -67,10 +77,12 @@ class VqAutoencoder {
   /// loss weights each pixel by 1 + moving_weight where the image differs from its reference by
   /// more than kMovingThreshold in some channel (the hand and what it moves), and by 1
   /// elsewhere (docs/model.md, "Model v2"). The returned `reconstruction` is always the plain
-  /// pixel MSE, so runs with and without weighting compare.
+  /// pixel MSE, so runs with and without weighting compare. With `pair_weight` > 0, the loss
+  /// adds pair_weight times the mean of (cos − target)² over `pairs` (LatentPair), whose
+  /// indices must lie in the batch.
   VqLosses TrainStep(const std::vector<const RgbImage*>& batch,
-                     const std::vector<const RgbImage*>& reference = {},
-                     double moving_weight = 0.0);
+                     const std::vector<const RgbImage*>& reference = {}, double moving_weight = 0.0,
+                     const std::vector<LatentPair>& pairs = {}, double pair_weight = 0.0);
   /// A pixel "moves" when some channel differs from the reference by more than this (in [0, 1]).
   static constexpr double kMovingThreshold = 0.08;
 

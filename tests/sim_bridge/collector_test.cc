@@ -1,5 +1,6 @@
 #include "sim_bridge/collector.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -42,6 +43,57 @@ TEST(CollectorTest, WritesDataset) {
   EXPECT_EQ(meta["trajectory"][1]["action"].size(), 4u);
   EXPECT_EQ(meta["trajectory"][1]["state"].size(), 11u);
   fs::remove_all(dir);
+}
+
+// Wander frames follow the kept ones in a successful episode: the hand leaves the expert's
+// path for random waypoints inside the box, the drawer stays open, and the same seed wanders the
+// same way.
+TEST(CollectorTest, WanderFramesFollowASuccess) {
+  const fs::path dir = fs::temp_directory_path() / ("tevir_wander_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  CollectOptions o;
+  o.tasks = {"drawer-open"};
+  o.episodes = 1;
+  o.first_seed = 7;
+  o.after_success = 2;
+  o.wander = 40;
+  o.out_dir = dir.string();
+  ASSERT_EQ(CollectDataset(o)[0].successes, 1);
+  nlohmann::json meta;
+  std::ifstream(dir / "drawer-open" / "000007" / "episode.json") >> meta;
+  const int success = meta["success_step"];
+  ASSERT_GE(success, 1);
+  EXPECT_EQ(meta["wander_from"], success + 3);
+  ASSERT_EQ(meta["steps"], success + 3 + 40);
+  ASSERT_EQ(meta["trajectory"].size(), static_cast<size_t>(success + 3 + 40));
+  const auto state = [&](int t) {
+    return meta["trajectory"][static_cast<size_t>(t)]["state"].get<std::vector<double>>();
+  };
+  const std::vector<double> start = state(success + 2), end = state(success + 2 + 40);
+  double moved = 0;
+  for (int i = 0; i < 3; ++i) moved += (end[i] - start[i]) * (end[i] - start[i]);
+  EXPECT_GT(std::sqrt(moved), 0.05) << "the hand stayed where the expert left it";
+  const double open = state(success)[7];
+  EXPECT_NEAR(end[7], open, 0.6 * std::abs(open - state(0)[7]) + 1e-3);
+  std::ifstream index(dir / "dataset.json");
+  EXPECT_EQ(nlohmann::json::parse(index)["wander"], 40);
+  fs::remove_all(dir);
+
+  Wanderer a(3), b(3);
+  for (int k = 0; k < 60; ++k) {
+    const std::array<double, 3> hand = {0.0, 0.6, 0.2};
+    const auto x = a.Action(hand);
+    EXPECT_EQ(x, b.Action(hand));
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_GE(a.waypoint()[i], Wanderer::kLow[i]);
+      EXPECT_LE(a.waypoint()[i], Wanderer::kHigh[i]);
+      EXPECT_LE(std::abs(x[i]), 1.0);
+    }
+    EXPECT_EQ(std::abs(x[3]), 1.0);
+  }
+  CollectOptions bad = o;
+  bad.wander = -1;
+  EXPECT_THROW(CollectDataset(bad), std::exception);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "base/check.h"
+#include "reward_server/core/episode_metrics.h"
 #include "reward_server/core/key_frames.h"
 
 namespace tevir {
@@ -105,7 +107,8 @@ std::string SimProgram() {
 }
 
 void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_t first_seed,
-                    int image_size, const std::string& out_dir) {
+                    int image_size, const std::string& out_dir, int wander) {
+  TEVIR_THROW_UNLESS(wander >= 0, "wander must be >= 0, got ", wander);
   std::string task_list;
   for (const std::string& t : tasks) task_list += (task_list.empty() ? "" : ",") + t;
   std::vector<std::string> args = {SimProgram(),   "collect",
@@ -114,6 +117,10 @@ void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_
                                    "--episodes",   std::to_string(episodes),
                                    "--first-seed", std::to_string(first_seed),
                                    "--size",       std::to_string(image_size)};
+  if (wander > 0) {
+    args.push_back("--wander");
+    args.push_back(std::to_string(wander));
+  }
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -211,6 +218,33 @@ std::vector<double> LoadJointTrajectory(const ExpertEpisode& episode) {
     out.push_back(state[7]);
   }
   return out;
+}
+
+std::vector<FrameState> EpisodeStates(const ExpertEpisode& episode) {
+  const std::vector<std::vector<double>> states = LoadStates(episode);
+  std::vector<FrameState> out;
+  std::vector<double> joint;
+  for (const std::vector<double>& state : states) {
+    TEVIR_THROW_UNLESS(state.size() >= 3, episode.dir, "/episode.json: a state of ", state.size(),
+                       " values has no hand position");
+    out.push_back({{state[0], state[1], state[2]}, 0.0});
+    if (state.size() >= 8) joint.push_back(state[7]);
+  }
+  const int T = episode.success_step;
+  if (joint.size() == states.size() && T >= 1 && static_cast<size_t>(T) < joint.size()) {
+    const auto progress = ObjectProgress(joint, T);
+    for (size_t t = 0; t < progress.size(); ++t)
+      out[t].progress = std::clamp(progress[t][0], 0.0, 1.0);
+  }
+  return out;
+}
+
+double PairTarget(const FrameState& a, const FrameState& b, double progress_scale,
+                  double hand_scale) {
+  const double dx = a.hand[0] - b.hand[0], dy = a.hand[1] - b.hand[1], dz = a.hand[2] - b.hand[2];
+  const double target = 1.0 - progress_scale * std::abs(a.progress - b.progress) -
+                        hand_scale * std::sqrt(dx * dx + dy * dy + dz * dz);
+  return std::max(-1.0, target);
 }
 
 std::vector<RgbImage> LoadFrames(const ExpertEpisode& episode,

@@ -41,8 +41,9 @@ std::string SimProgram();
 /// image_size pixels, into `out_dir` (docs/dataset.md). The training code reads the files it
 /// writes and does not link the sim. Throws InvalidArgument with the exit status if it fails
 /// (its own message, on stderr, names the cause, e.g. an unknown task).
+/// `wander` > 0 adds that many wander frames to each successful episode (`--wander`).
 void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_t first_seed,
-                    int image_size, const std::string& out_dir);
+                    int image_size, const std::string& out_dir, int wander = 0);
 
 /// `data_dir` if it is given; otherwise collects `episodes` expert episodes per task (seeds
 /// first_seed ..) with CollectWithSim into out_dir/episodes and returns that folder. `who`
@@ -70,6 +71,24 @@ std::vector<std::array<double, 3>> LoadHandTrajectory(const ExpertEpisode& episo
 /// The task joint's position (state[7], docs/sim.md) at every frame, from the same trajectory;
 /// empty when the states are too short to hold it. Throws as LoadHandTrajectory does.
 std::vector<double> LoadJointTrajectory(const ExpertEpisode& episode);
+
+/// What the encoder's state-metric term knows of one frame (TrainConfig::vq_pair_weight).
+struct FrameState {
+  std::array<double, 3> hand{};  ///< state[0..2], metres
+  /// The task joint's travel from frame 0 as a fraction of its travel by the success step
+  /// (ObjectProgress), clipped to [0, 1]; 0 at every frame when the episode never succeeded or
+  /// its joint did not move.
+  double progress = 0.0;
+};
+
+/// Every frame's FrameState, from one read of the episode.json trajectory. Throws as
+/// LoadHandTrajectory does.
+std::vector<FrameState> EpisodeStates(const ExpertEpisode& episode);
+
+/// The cosine the pair term asks of two frames' latents:
+/// 1 − progress_scale·|p_a − p_b| − hand_scale·‖hand_a − hand_b‖, at least −1.
+double PairTarget(const FrameState& a, const FrameState& b, double progress_scale,
+                  double hand_scale);
 
 /// Every `stride`-th frame of every view (for the image autoencoder).
 std::vector<RgbImage> LoadFrames(const ExpertEpisode& episode,

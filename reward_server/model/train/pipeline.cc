@@ -182,7 +182,7 @@ struct Pipeline {
         << std::flush;
     const auto start = Clock::now();
     CollectWithSim(config.tasks, config.episodes, config.first_seed, config.vq.image_size,
-                   DataDir());
+                   DataDir(), config.collect_wander);
     nlohmann::json j = {{"wall_s", Seconds(start)}};
     const std::vector<std::string> collected = DatasetTasks(DataDir());
     for (const std::string& task : collected)
@@ -207,6 +207,11 @@ struct Pipeline {
     // train_reference[i]: the index in `train` of image i's episode's first frame of its view
     // (LoadFrames gives frame 0's views first, then every stride-th frame's, view by view).
     std::vector<size_t> train_reference;
+    // With the pair term: each training image's (episode, view) group and its state.
+    const bool pairs = config.vq_pair_weight > 0;
+    std::vector<size_t> train_group;
+    std::vector<std::vector<size_t>> groups;
+    std::vector<FrameState> train_state;
     for (size_t i = 0; i < episodes.size(); ++i) {
       const bool last_of_task =
           i + 1 == episodes.size() || episodes[i + 1].task != episodes[i].task;
@@ -217,6 +222,18 @@ struct Pipeline {
       const size_t base = into.size();
       for (size_t k = 0; k < frames.size() && !held; ++k)
         train_reference.push_back(base + k % config.views.size());
+      if (pairs && !held) {
+        const std::vector<FrameState> states = EpisodeStates(episodes[i]);
+        const size_t first_group = groups.size();
+        groups.resize(groups.size() + config.views.size());
+        for (size_t k = 0; k < frames.size(); ++k) {
+          const size_t t = (k / config.views.size()) * static_cast<size_t>(config.vq_stride);
+          const size_t g = first_group + k % config.views.size();
+          groups[g].push_back(base + k);
+          train_group.push_back(g);
+          train_state.push_back(states[t]);
+        }
+      }
       std::move(frames.begin(), frames.end(), std::back_inserter(into));
     }
     if (heldout.empty()) heldout = train;
@@ -224,6 +241,7 @@ struct Pipeline {
         << " held-out images\n";
     StageState state;
     std::shared_ptr<VqAutoencoder> model;
+    std::vector<double> pair_losses;
     if (fs::exists(dir / "state.json")) {
       state = StageState::FromJson(ReadJson(dir / "state.json"));
       model = std::make_shared<VqAutoencoder>(VqAutoencoder::Load((dir / "model.pt").string()));
@@ -240,12 +258,50 @@ struct Pipeline {
           std::uniform_int_distribution<size_t> pick(0, train.size() - 1);
           std::vector<const RgbImage*> batch;
           std::vector<const RgbImage*> reference;
-          for (int b = 0; b < config.vq_batch; ++b) {
-            const size_t i = pick(rng);
+          if (!pairs) {
+            for (int b = 0; b < config.vq_batch; ++b) {
+              const size_t i = pick(rng);
+              batch.push_back(&train[i]);
+              reference.push_back(&train[train_reference[i]]);
+            }
+            return model->TrainStep(batch, reference, config.vq_moving_weight).reconstruction;
+          }
+          // Groups of frames of one episode and view: a uniform image, then more of its group;
+          // every two frames of a group are a pair.
+          std::vector<size_t> chosen;
+          std::vector<LatentPair> latent_pairs;
+          const int per_group = config.vq_batch / config.vq_pair_groups;
+          for (int g = 0; g < config.vq_pair_groups; ++g) {
+            const size_t first = pick(rng);
+            const std::vector<size_t>& members = groups[train_group[first]];
+            std::uniform_int_distribution<size_t> member(0, members.size() - 1);
+            const int start = static_cast<int>(chosen.size());
+            chosen.push_back(first);
+            for (int k = 1; k < per_group; ++k) chosen.push_back(members[member(rng)]);
+            for (int a = start; a < start + per_group; ++a) {
+              for (int b = a + 1; b < start + per_group; ++b) {
+                latent_pairs.push_back({a, b,
+                                        PairTarget(train_state[chosen[a]], train_state[chosen[b]],
+                                                   config.vq_pair_progress, config.vq_pair_hand)});
+              }
+            }
+          }
+          for (size_t i : chosen) {
             batch.push_back(&train[i]);
             reference.push_back(&train[train_reference[i]]);
           }
-          return model->TrainStep(batch, reference, config.vq_moving_weight).reconstruction;
+          const VqLosses losses = model->TrainStep(batch, reference, config.vq_moving_weight,
+                                                   latent_pairs, config.vq_pair_weight);
+          pair_losses.push_back(losses.pair);
+          if ((step + 1) % config.log_every == 0) {
+            const size_t n =
+                std::min<size_t>(pair_losses.size(), static_cast<size_t>(config.log_every));
+            double recent = 0;
+            for (size_t i = pair_losses.size() - n; i < pair_losses.size(); ++i)
+              recent += pair_losses[i];
+            log << "[encoder] step " << step + 1 << " pair term " << recent / n << "\n";
+          }
+          return losses.reconstruction;
         },
         [&](const fs::path& model_file, const fs::path& optimizer_file) {
           model->Save(model_file.string());
@@ -264,7 +320,18 @@ struct Pipeline {
     WriteLossPlot((dir / "loss.png").string(), "image autoencoder: reconstruction MSE",
                   state.losses);
     log << "[encoder] held-out reconstruction PSNR " << psnr << " dB\n";
+    nlohmann::json pair_summary = nullptr;
+    if (pairs && !pair_losses.empty()) {
+      // This run's steps only (a resumed stage does not keep the earlier ones).
+      const size_t n = std::min<size_t>(pair_losses.size(), 100);
+      double recent = 0;
+      for (size_t i = pair_losses.size() - n; i < pair_losses.size(); ++i) recent += pair_losses[i];
+      pair_summary = {{"first", pair_losses.front()}, {"last_100_mean", recent / n}};
+      log << "[encoder] pair term: " << pair_losses.front() << " at the first step of this run, "
+          << recent / n << " over its last " << n << "\n";
+    }
     MarkDone("encoder", {{"heldout_psnr_db", psnr},
+                         {"pair_loss", pair_summary},
                          {"heldout_images", heldout.size()},
                          {"train_images", train.size()},
                          {"steps", state.step},
@@ -627,13 +694,22 @@ TrainConfig TrainConfig::V2() {
   return c;
 }
 
+TrainConfig TrainConfig::V3() {
+  TrainConfig c = V2();
+  c.preset = "v3";
+  c.vq_pair_weight = 1.0;
+  c.collect_wander = 60;
+  return c;
+}
+
 TrainConfig TrainConfig::Default() { return V2(); }
 
 TrainConfig TrainConfig::Named(const std::string& name) {
   if (name == "v1") return V1();
   if (name == "v2") return V2();
+  if (name == "v3") return V3();
   if (name == "default") return Default();
-  TEVIR_THROW_UNLESS(false, "unknown recipe '", name, "' (v1, v2 or default)");
+  TEVIR_THROW_UNLESS(false, "unknown recipe '", name, "' (v1, v2, v3 or default)");
   return {};
 }
 
@@ -668,47 +744,57 @@ TrainConfig TrainConfig::Tiny() {
 }
 
 nlohmann::json TrainConfig::Recipe() const {
-  return {{"name", name},
-          {"tasks", tasks},
-          {"paraphrases_fnv1a64", FileDigest(paraphrases)},
-          {"image_size", vq.image_size},
-          {"episodes", episodes},
-          {"first_seed", first_seed},
-          {"data_dir", data_dir},
-          {"views", views},
-          {"horizon", horizon},
-          {"seed", seed},
-          {"encoder",
-           {{"channels", vq.channels},
-            {"latent_channels", vq.latent_channels},
-            {"codebook_size", vq.codebook_size},
-            {"downsamples", vq.downsamples},
-            {"commitment", vq.commitment},
-            {"learning_rate", vq.learning_rate},
-            {"steps", vq_steps},
-            {"batch", vq_batch},
-            {"stride", vq_stride},
-            {"moving_weight", vq_moving_weight}}},
-          {"text",
-           {{"max_tokens", text.max_tokens},
-            {"word_dim", text.word_dim},
-            {"hidden", text.hidden},
-            {"dim", text.dim},
-            {"word_dropout", text.word_dropout},
-            {"learning_rate", text.learning_rate},
-            {"steps", text_steps}}},
-          {"diffusion",
-           {{"base_channels", unet.base_channels},
-            {"heads", unet.heads},
-            {"train_timesteps", diffusion.train_timesteps},
-            {"cond_dropout", diffusion.cond_dropout},
-            {"learning_rate", diffusion.learning_rate},
-            {"ema_decay", diffusion.ema_decay},
-            {"ema_warmup", ema_warmup},
-            {"steps", diffusion_steps},
-            {"batch", diffusion_batch}}},
-          {"sampler", {{"ddim_steps", sampler.ddim_steps}, {"guidance", sampler.guidance}}},
-          {"eval", {{"episodes", eval_episodes}, {"first_seed", eval_first_seed}}}};
+  nlohmann::json r = {
+      {"name", name},
+      {"tasks", tasks},
+      {"paraphrases_fnv1a64", FileDigest(paraphrases)},
+      {"image_size", vq.image_size},
+      {"episodes", episodes},
+      {"first_seed", first_seed},
+      {"data_dir", data_dir},
+      {"views", views},
+      {"horizon", horizon},
+      {"seed", seed},
+      {"encoder",
+       {{"channels", vq.channels},
+        {"latent_channels", vq.latent_channels},
+        {"codebook_size", vq.codebook_size},
+        {"downsamples", vq.downsamples},
+        {"commitment", vq.commitment},
+        {"learning_rate", vq.learning_rate},
+        {"steps", vq_steps},
+        {"batch", vq_batch},
+        {"stride", vq_stride},
+        {"moving_weight", vq_moving_weight}}},
+      {"text",
+       {{"max_tokens", text.max_tokens},
+        {"word_dim", text.word_dim},
+        {"hidden", text.hidden},
+        {"dim", text.dim},
+        {"word_dropout", text.word_dropout},
+        {"learning_rate", text.learning_rate},
+        {"steps", text_steps}}},
+      {"diffusion",
+       {{"base_channels", unet.base_channels},
+        {"heads", unet.heads},
+        {"train_timesteps", diffusion.train_timesteps},
+        {"cond_dropout", diffusion.cond_dropout},
+        {"learning_rate", diffusion.learning_rate},
+        {"ema_decay", diffusion.ema_decay},
+        {"ema_warmup", ema_warmup},
+        {"steps", diffusion_steps},
+        {"batch", diffusion_batch}}},
+      {"sampler", {{"ddim_steps", sampler.ddim_steps}, {"guidance", sampler.guidance}}},
+      {"eval", {{"episodes", eval_episodes}, {"first_seed", eval_first_seed}}}};
+  // Written only when on, so the recipes of v1 and v2 (and their work folders) stay as they were.
+  if (collect_wander > 0) r["wander"] = collect_wander;
+  if (vq_pair_weight > 0) {
+    r["encoder"]["pair"] = {{"weight", vq_pair_weight},
+                            {"progress", vq_pair_progress},
+                            {"hand", vq_pair_hand},
+                            {"groups", vq_pair_groups}};
+  }
+  return r;
 }
 
 void TrainConfig::Validate() const {
@@ -722,6 +808,16 @@ void TrainConfig::Validate() const {
                      "batches and stride must be >= 1");
   TEVIR_THROW_UNLESS(checkpoint_every >= 1 && log_every >= 1,
                      "checkpoint_every and log_every must be >= 1");
+  TEVIR_THROW_UNLESS(collect_wander >= 0, "collect_wander must be >= 0");
+  TEVIR_THROW_UNLESS(std::isfinite(vq_pair_weight) && vq_pair_weight >= 0 &&
+                         std::isfinite(vq_pair_progress) && vq_pair_progress >= 0 &&
+                         std::isfinite(vq_pair_hand) && vq_pair_hand >= 0,
+                     "the encoder's pair weight, progress and hand scales must be finite and >= 0");
+  TEVIR_THROW_UNLESS(
+      vq_pair_weight == 0 ||
+          (vq_pair_groups >= 1 && vq_batch % vq_pair_groups == 0 && vq_batch / vq_pair_groups >= 2),
+      "with the pair term on, vq_batch (", vq_batch, ") must be a multiple of ", "vq_pair_groups (",
+      vq_pair_groups, ") with at least 2 frames a group");
   for (const std::string& task : tasks) {
     TEVIR_THROW_UNLESS(!task.empty(), "a task name is empty");
   }

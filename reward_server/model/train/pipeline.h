@@ -30,6 +30,10 @@ struct TrainConfig {
   std::vector<std::string> tasks;
   int episodes = 30;
   uint64_t first_seed = 0;
+  /// Wander frames per successful episode the dataset stage collects (`tevir-sim collect
+  /// --wander`, docs/dataset.md): the encoder trains on them, the video model does not see
+  /// them (its clips end at the success). 0: none (v1, v2).
+  int collect_wander = 0;
   std::vector<std::string> views = {"left", "top", "close"};
   int horizon = 8;
   uint64_t seed = 1;
@@ -41,6 +45,16 @@ struct TrainConfig {
   /// Reconstruction weight of the pixels that differ from their episode's first frame (the
   /// hand and what it moves): 1 + this; 0 is plain pixel MSE (model v1).
   double vq_moving_weight = 0.0;
+  /// Model v3's state-metric term (docs/model.md, "Model v3"): the weight of the mean squared
+  /// error between the cosine of two frames' latents (one episode, one view) and
+  /// 1 − vq_pair_progress·|p_a − p_b| − vq_pair_hand·‖hand_a − hand_b‖, where p is the task
+  /// joint's travel as a fraction of its travel by the success step (clipped to [0, 1]) and the
+  /// hand's position is in metres. 0: off (v1, v2).
+  double vq_pair_weight = 0.0;
+  double vq_pair_progress = 0.3;
+  double vq_pair_hand = 0.5;
+  /// With the term on, a batch is this many (episode, view) groups of vq_batch / groups frames.
+  int vq_pair_groups = 8;
 
   TextEncoderConfig text;
   int text_steps = 300;
@@ -70,7 +84,10 @@ struct TrainConfig {
   /// Model v2 (docs/model.md, "Model v2"): all seventeen tasks (the shared scenes too),
   /// reconstruction weighted toward moving pixels, EMA warm-up, 5000 diffusion steps.
   static TrainConfig V2();
-  /// A recipe by name: "v1", "v2" or "default"; throws InvalidArgument otherwise.
+  /// Model v3 (docs/model.md, "Model v3"): v2 with the encoder's state-metric term, so the
+  /// latent cosine follows the hand and the task's object.
+  static TrainConfig V3();
+  /// A recipe by name: "v1", "v2", "v3" or "default"; throws InvalidArgument otherwise.
   static TrainConfig Named(const std::string& name);
   static TrainConfig Tiny();
   /// The recipe (everything that changes the result), as recorded in the manifest.

@@ -94,6 +94,26 @@ TEST(VqAutoencoderTest, TrainingLowersLoss) {
   EXPECT_LT(last, 0.6 * first) << "first " << first << " last " << last;
 }
 
+// The state-metric term pulls the cosine of two images' standardised latents toward the target
+// it is given, and refuses pairs outside the batch or a weight without pairs.
+TEST(VqAutoencoderTest, PairTermPullsCosinesTowardTheirTargets) {
+  VqConfig c = Small();
+  c.learning_rate = 3e-3;
+  VqAutoencoder model(c, 4);
+  const std::vector<RgbImage> images = Frames(2);  // 2 scenes × 3 views
+  const auto batch = Ptrs(images);
+  const std::vector<LatentPair> pairs = {{0, 3, -0.5}, {1, 4, -0.5}, {2, 5, -0.5}};
+  const double first = model.TrainStep(batch, {}, 0.0, pairs, 10.0).pair;
+  double last = first;
+  for (int i = 0; i < 60; ++i) last = model.TrainStep(batch, {}, 0.0, pairs, 10.0).pair;
+  EXPECT_GT(first, 0.0);
+  EXPECT_LT(last, 0.5 * first) << "first " << first << " last " << last;
+  EXPECT_EQ(model.TrainStep(batch).pair, 0.0);  // off unless weighted
+  EXPECT_THROW(model.TrainStep(batch, {}, 0.0, {{0, 6, 1.0}}, 1.0), InvalidArgument);
+  EXPECT_THROW(model.TrainStep(batch, {}, 0.0, {}, 1.0), InvalidArgument);
+  EXPECT_THROW(model.TrainStep(batch, {}, 0.0, pairs, -1.0), InvalidArgument);
+}
+
 // The same seed gives the same model; a saved model loads back with identical encodings; bad
 // checkpoints are refused with a message.
 TEST(VqAutoencoderTest, SeedAndSaveLoad) {

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -423,6 +424,72 @@ TEST_F(PipelineTest, PhaseProjectionFitsAndCalibrates) {
 }
 
 // A work folder remembers its recipe: resuming with other options is refused.
+// The encoder's state-metric term (model v3): the frame states it reads from episode.json, the
+// cosine it asks of two frames, a tiny run with it on, and the recipes it leaves unchanged.
+TEST(PairTargetTest, FallsWithProgressAndHandDistance) {
+  const FrameState a{{0.0, 0.6, 0.2}, 0.0};
+  const FrameState b{{0.0, 0.6, 0.5}, 1.0};
+  EXPECT_DOUBLE_EQ(PairTarget(a, a, 0.3, 0.5), 1.0);
+  EXPECT_NEAR(PairTarget(a, b, 0.3, 0.5), 1.0 - 0.3 - 0.5 * 0.3, 1e-12);
+  EXPECT_NEAR(PairTarget(a, b, 0.0, 0.5), 1.0 - 0.15, 1e-12);
+  EXPECT_DOUBLE_EQ(PairTarget(a, b, 3.0, 5.0), -1.0);  // never below −1
+}
+
+TEST_F(PipelineTest, EpisodeStatesHoldTheHandAndTheObjectsProgress) {
+  ASSERT_TRUE(finished_) << log_;
+  const fs::path data = root_ / "first" / "work" / "dataset";
+  for (const ExpertEpisode& e : ListExpertDataset(data.string(), {"drawer-open"})) {
+    ASSERT_GE(e.success_step, 1);
+    const auto states = EpisodeStates(e);
+    const auto hand = LoadHandTrajectory(e);
+    const auto joint = LoadJointTrajectory(e);
+    ASSERT_EQ(states.size(), hand.size());
+    ASSERT_EQ(states.size(), joint.size());
+    const double travel = joint[static_cast<size_t>(e.success_step)] - joint[0];
+    ASSERT_GT(std::abs(travel), 1e-6);
+    for (size_t t = 0; t < states.size(); ++t) {
+      EXPECT_EQ(states[t].hand, hand[t]);
+      EXPECT_NEAR(states[t].progress, std::clamp((joint[t] - joint[0]) / travel, 0.0, 1.0), 1e-12);
+    }
+    EXPECT_DOUBLE_EQ(states[0].progress, 0.0);
+    EXPECT_DOUBLE_EQ(states[static_cast<size_t>(e.success_step)].progress, 1.0);
+  }
+}
+
+TEST_F(PipelineTest, PairTermTrainsAndIsRecordedOnlyWhenOn) {
+  ASSERT_TRUE(finished_) << log_;
+  TrainConfig c = Tiny("pairs");
+  c.vq_pair_weight = 1.0;
+  c.vq_pair_groups = 2;  // two groups of 4 frames in the tiny batch of 8
+  std::ostringstream log;
+  ASSERT_TRUE(RunPipeline(c, log)) << log.str();
+  const nlohmann::json done = ReadJson(fs::path(c.work_dir) / "encoder" / "done.json");
+  ASSERT_TRUE(done["pair_loss"].is_object()) << done.dump();
+  EXPECT_GT(done["pair_loss"]["first"].get<double>(), 0.0);
+  EXPECT_TRUE(std::isfinite(done["pair_loss"]["last_100_mean"].get<double>()));
+  EXPECT_NE(log.str().find("pair term"), std::string::npos) << log.str();
+  EXPECT_EQ(ReadJson(fs::path(c.work_dir) / "recipe.json")["encoder"]["pair"]["weight"], 1.0);
+  EXPECT_NE(ModelBundle::Load(c.out_dir), nullptr);
+  // Off, the recipes stay as they were; v3 is v2 with the term and the wander frames on.
+  EXPECT_FALSE(TrainConfig::V2().Recipe()["encoder"].contains("pair"));
+  EXPECT_FALSE(TrainConfig::V2().Recipe().contains("wander"));
+  nlohmann::json v3 = TrainConfig::V3().Recipe();
+  EXPECT_EQ(v3["encoder"]["pair"]["weight"], 1.0);
+  EXPECT_EQ(v3["wander"], 60);
+  v3["encoder"].erase("pair");
+  v3.erase("wander");
+  EXPECT_EQ(v3, TrainConfig::V2().Recipe());
+  TrainConfig bad = Tiny("bad-pairs");
+  bad.vq_pair_weight = 1.0;
+  bad.vq_pair_groups = 3;  // 8 frames do not split into 3 groups
+  EXPECT_THROW(bad.Validate(), InvalidArgument);
+  bad.vq_pair_groups = 8;  // groups of one frame hold no pair
+  EXPECT_THROW(bad.Validate(), InvalidArgument);
+  bad.vq_pair_groups = 2;
+  bad.vq_pair_hand = -1;
+  EXPECT_THROW(bad.Validate(), InvalidArgument);
+}
+
 TEST_F(PipelineTest, RefusesAnotherRecipe) {
   ASSERT_TRUE(finished_) << log_;
   TrainConfig other = Tiny("first");
