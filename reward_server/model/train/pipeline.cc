@@ -28,6 +28,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// The mean of the last min(n, size) values (0 for none): a loss's recent level.
+double MeanOfLast(const std::vector<double>& values, size_t n) {
+  n = std::min(n, values.size());
+  double sum = 0;
+  for (size_t i = values.size() - n; i < values.size(); ++i) sum += values[i];
+  return n > 0 ? sum / static_cast<double>(n) : 0.0;
+}
+
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
@@ -150,13 +158,9 @@ struct Pipeline {
       ++steps_this_run;
       if (state->step % config.log_every == 0 || state->step == total) {
         const double rate = (state->step - run_first) / std::max(1e-9, Seconds(run_start));
-        const size_t n =
-            std::min<size_t>(state->losses.size(), static_cast<size_t>(config.log_every));
-        double recent = 0;
-        for (size_t i = state->losses.size() - n; i < state->losses.size(); ++i)
-          recent += state->losses[i];
+        const double recent = MeanOfLast(state->losses, static_cast<size_t>(config.log_every));
         log << "[" << stage << "] step " << state->step << "/" << total << " " << loss_name << " "
-            << recent / static_cast<double>(n) << " (" << rate << " steps/s, eta "
+            << recent << " (" << rate << " steps/s, eta "
             << Eta((total - state->step) / std::max(rate, 1e-9)) << ")\n"
             << std::flush;
       }
@@ -294,12 +298,8 @@ struct Pipeline {
                                                    latent_pairs, config.vq_pair_weight);
           pair_losses.push_back(losses.pair);
           if ((step + 1) % config.log_every == 0) {
-            const size_t n =
-                std::min<size_t>(pair_losses.size(), static_cast<size_t>(config.log_every));
-            double recent = 0;
-            for (size_t i = pair_losses.size() - n; i < pair_losses.size(); ++i)
-              recent += pair_losses[i];
-            log << "[encoder] step " << step + 1 << " pair term " << recent / n << "\n";
+            log << "[encoder] step " << step + 1 << " pair term "
+                << MeanOfLast(pair_losses, static_cast<size_t>(config.log_every)) << "\n";
           }
           return losses.reconstruction;
         },
@@ -323,12 +323,10 @@ struct Pipeline {
     nlohmann::json pair_summary = nullptr;
     if (pairs && !pair_losses.empty()) {
       // This run's steps only (a resumed stage does not keep the earlier ones).
-      const size_t n = std::min<size_t>(pair_losses.size(), 100);
-      double recent = 0;
-      for (size_t i = pair_losses.size() - n; i < pair_losses.size(); ++i) recent += pair_losses[i];
-      pair_summary = {{"first", pair_losses.front()}, {"last_100_mean", recent / n}};
+      const double recent = MeanOfLast(pair_losses, 100);
+      pair_summary = {{"first", pair_losses.front()}, {"last_100_mean", recent}};
       log << "[encoder] pair term: " << pair_losses.front() << " at the first step of this run, "
-          << recent / n << " over its last " << n << "\n";
+          << recent << " over its last " << std::min<size_t>(pair_losses.size(), 100) << "\n";
     }
     MarkDone("encoder", {{"heldout_psnr_db", psnr},
                          {"pair_loss", pair_summary},
