@@ -76,6 +76,17 @@ int main(int argc, char** argv) {
   run->add_option("--wander", wander,
                   "wander frames per collected expert episode (0: none; default: the recipe's)")
       ->check(CLI::NonNegativeNumber);
+  int64_t undone = -1;
+  run->add_option("--undone", undone,
+                  "undone frames per collected expert episode (0: none; default: the recipe's)")
+      ->check(CLI::NonNegativeNumber);
+  double pair_progress = -1, pair_hand = -1;
+  run->add_option("--pair-progress", pair_progress,
+                  "the pair term's fall per unit of the object's progress (default: the recipe's)")
+      ->check(CLI::NonNegativeNumber);
+  run->add_option("--pair-hand", pair_hand,
+                  "the pair term's fall per metre between the hands (default: the recipe's)")
+      ->check(CLI::NonNegativeNumber);
   run->add_option("--stop-after-steps", stop_after,
                   "stop after this many training steps (a checkpoint; rerun to resume)");
 
@@ -190,6 +201,9 @@ int main(int argc, char** argv) {
       if (eval_episodes > 0) c.eval_episodes = static_cast<int>(eval_episodes);
       if (pair_weight >= 0) c.vq_pair_weight = pair_weight;
       if (wander >= 0) c.collect_wander = static_cast<int>(wander);
+      if (undone >= 0) c.collect_undone = static_cast<int>(undone);
+      if (pair_progress >= 0) c.vq_pair_progress = pair_progress;
+      if (pair_hand >= 0) c.vq_pair_hand = pair_hand;
       c.stop_after_steps = static_cast<int>(stop_after);
       const bool finished = tevir::RunPipeline(c, std::cout);
       if (!finished) {

@@ -14,11 +14,23 @@
 
 namespace tevir::sim {
 
-Wanderer::Wanderer(uint64_t seed) : rng_(seed) { Draw(); }
+Wanderer::Wanderer(uint64_t seed)
+    : Wanderer(seed, {kLow[0], kLow[1], kLow[2]}, {kHigh[0], kHigh[1], kHigh[2]}) {}
+
+Wanderer::Wanderer(uint64_t seed, const std::array<double, 3>& low,
+                   const std::array<double, 3>& high)
+    : rng_(seed) {
+  for (int i = 0; i < 3; ++i) {
+    const double floor = i == 2 ? std::min(kLow[i], kUndoneLowZ) : kLow[i];
+    low_[i] = std::clamp(low[i], floor, kHigh[i]);
+    high_[i] = std::clamp(high[i], low_[i], kHigh[i]);
+  }
+  Draw();
+}
 
 void Wanderer::Draw() {
   for (int i = 0; i < 3; ++i) {
-    waypoint_[i] = std::uniform_real_distribution<double>(kLow[i], kHigh[i])(rng_);
+    waypoint_[i] = std::uniform_real_distribution<double>(low_[i], high_[i])(rng_);
   }
   gripper_ = std::bernoulli_distribution(0.5)(rng_) ? 1.0 : -1.0;
   steps_ = 0;
@@ -43,6 +55,7 @@ std::vector<CollectSummary> CollectDataset(
   TEVIR_THROW_UNLESS(!options.out_dir.empty(), "collect needs an output folder");
   TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
   TEVIR_THROW_UNLESS(options.wander >= 0, "wander must be >= 0");
+  TEVIR_THROW_UNLESS(options.undone >= 0, "undone must be >= 0");
   const std::vector<std::string> views = {"left", "top", "close"};
   std::vector<CollectSummary> summaries;
   for (const std::string& task : options.tasks) {
@@ -87,6 +100,28 @@ std::vector<CollectSummary> CollectDataset(
         }
       }
       demo.success_step = env.first_success_step();
+      // Undone frames: the same reset again, the hand around where the expert's was at the
+      // success, the object as the hand leaves it (recorded in `state`, not assumed untouched).
+      int undone_from = -1;
+      if (options.undone > 0 && demo.success_step >= 0) {
+        undone_from = static_cast<int>(demo.frames.size());
+        const std::vector<double> at_success =
+            steps[static_cast<size_t>(demo.success_step)]["state"].get<std::vector<double>>();
+        std::array<double, 3> low{}, high{};
+        for (int i = 0; i < 3; ++i) {
+          low[i] = at_success[static_cast<size_t>(i)] - Wanderer::kUndoneHalfSide;
+          high[i] = at_success[static_cast<size_t>(i)] + Wanderer::kUndoneHalfSide;
+        }
+        env.Reset(seed);
+        Wanderer wanderer(seed * 0x9E3779B97F4A7C15ull + 0x756E646Full, low, high);
+        record(nullptr);
+        for (int k = 1; k < options.undone && !env.done(); ++k) {
+          const std::vector<double> state = env.State();
+          const std::array<double, 4> a = wanderer.Action({state[0], state[1], state[2]});
+          env.Step(a);
+          record(&a);
+        }
+      }
       char name[16];
       std::snprintf(name, sizeof(name), "%06llu", static_cast<unsigned long long>(seed));
       const fs::path dir = fs::path(options.out_dir) / task / name;
@@ -101,6 +136,7 @@ std::vector<CollectSummary> CollectDataset(
                              {"image_size", options.image_size},
                              {"action_repeat", options.sim.action_repeat},
                              {"wander_from", wander_from},
+                             {"undone_from", undone_from},
                              {"trajectory", steps}};
       std::ofstream out(dir / "episode.json");
       out << meta.dump() << "\n";
@@ -124,6 +160,7 @@ std::vector<CollectSummary> CollectDataset(
                                 {"image_size", options.image_size},
                                 {"after_success", options.after_success},
                                 {"wander", options.wander},
+                                {"undone", options.undone},
                                 {"views", views}};
   std::ofstream out(fs::path(options.out_dir) / "dataset.json");
   out << index.dump(1) << "\n";

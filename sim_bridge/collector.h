@@ -24,6 +24,10 @@ struct CollectOptions {
   /// waypoints instead of following the expert (docs/dataset.md, "Wander frames"): frames where
   /// the task's object is done and the hand is anywhere. 0: none.
   int wander = 0;
+  /// Frames recorded after those, in successful episodes only, from the episode's own reset
+  /// state again: the hand visits random waypoints around where the expert's hand was at the
+  /// success, with the object not done (docs/dataset.md, "Undone frames"). 0: none.
+  int undone = 0;
   SimOptions sim;
   std::string out_dir;
 };
@@ -43,16 +47,23 @@ struct CollectSummary {
 class Wanderer {
  public:
   explicit Wanderer(uint64_t seed);
+  /// Waypoints from the box [low, high] instead (each bound inside kLow .. kHigh, or clipped to
+  /// it; the z floor is kUndoneLowZ, since the undone frames go down to the table).
+  Wanderer(uint64_t seed, const std::array<double, 3>& low, const std::array<double, 3>& high);
   /// The action toward the current waypoint from the hand at `hand` (state[0..2]).
   std::array<double, 4> Action(const std::array<double, 3>& hand);
   const std::array<double, 3>& waypoint() const { return waypoint_; }
 
   static constexpr double kLow[3] = {-0.4, 0.45, 0.08};
   static constexpr double kHigh[3] = {0.4, 0.95, 0.45};
+  static constexpr double kUndoneLowZ = 0.05;
+  /// Half the side of the undone frames' box around the expert's hand at the success, metres.
+  static constexpr double kUndoneHalfSide = 0.15;
 
  private:
   void Draw();
   std::mt19937_64 rng_;
+  std::array<double, 3> low_{}, high_{};
   std::array<double, 3> waypoint_{};
   double gripper_ = -1.0;
   int steps_ = 0;

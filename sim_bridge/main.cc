@@ -73,6 +73,11 @@ int main(int argc, char** argv) {
                   "frames after those in which the hand visits random waypoints (successful "
                   "episodes; docs/dataset.md)")
       ->check(CLI::NonNegativeNumber);
+  col->add_option("--undone", collect.undone,
+                  "frames after those from the episode's reset again, the hand around the "
+                  "expert's at the success, the object not done (successful episodes; "
+                  "docs/dataset.md)")
+      ->check(CLI::NonNegativeNumber);
   col->add_option("--max-steps", collect.sim.max_steps, "steps per episode");
 
   std::string eval_task;

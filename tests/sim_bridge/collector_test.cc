@@ -96,5 +96,68 @@ TEST(CollectorTest, WanderFramesFollowASuccess) {
   EXPECT_THROW(CollectDataset(bad), std::exception);
 }
 
+// Undone frames follow the wander frames: the scene is reset to the episode's first state, so
+// the first undone frame is frame 0 again, the button stays unpressed, and the hand goes to
+// waypoints in the box around its pose at the success, reaching further into it than it started.
+TEST(CollectorTest, UndoneFramesReplayTheResetAroundTheSuccessPose) {
+  const fs::path dir = fs::temp_directory_path() / ("tevir_undone_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  CollectOptions o;
+  o.tasks = {"button-press"};
+  o.episodes = 1;
+  o.first_seed = 4;
+  o.after_success = 1;
+  o.wander = 5;
+  o.undone = 50;
+  o.out_dir = dir.string();
+  ASSERT_EQ(CollectDataset(o)[0].successes, 1);
+  nlohmann::json meta;
+  std::ifstream(dir / "button-press" / "000004" / "episode.json") >> meta;
+  const int success = meta["success_step"];
+  ASSERT_GE(success, 1);
+  const int from = success + 2 + 5;
+  EXPECT_EQ(meta["wander_from"], success + 2);
+  EXPECT_EQ(meta["undone_from"], from);
+  ASSERT_EQ(meta["steps"], from + 50);
+  ASSERT_EQ(meta["trajectory"].size(), static_cast<size_t>(from + 50));
+  const auto state = [&](int t) {
+    return meta["trajectory"][static_cast<size_t>(t)]["state"].get<std::vector<double>>();
+  };
+  EXPECT_EQ(state(from), state(0));
+  EXPECT_EQ(meta["trajectory"][static_cast<size_t>(from)]["step"], 0);
+  const std::vector<double> goal = state(success);
+  const double travel = std::abs(goal[7] - state(0)[7]);
+  ASSERT_GT(travel, 1e-3);
+  double nearest = 1e9;
+  for (int t = from; t < from + 50; ++t) {
+    const std::vector<double> s = state(t);
+    EXPECT_LT(std::abs(s[7] - state(0)[7]), 0.5 * travel)
+        << "the undone frame " << t << " pressed the button";
+    double d = 0;
+    for (int i = 0; i < 3; ++i) d += (s[i] - goal[i]) * (s[i] - goal[i]);
+    nearest = std::min(nearest, std::sqrt(d));
+  }
+  double start = 0;
+  for (int i = 0; i < 3; ++i) start += (state(0)[i] - goal[i]) * (state(0)[i] - goal[i]);
+  EXPECT_LT(nearest, 0.75 * std::sqrt(start));
+  EXPECT_EQ(nlohmann::json::parse(std::ifstream(dir / "dataset.json"))["undone"], 50);
+  fs::remove_all(dir);
+
+  // A box is clipped to the reach, with the undone frames' lower floor for z.
+  Wanderer w(3, {-1.0, 0.5, -1.0}, {-0.3, 0.6, 0.07});
+  for (int k = 0; k < 80; ++k) {
+    w.Action({0.0, 0.6, 0.2});
+    EXPECT_GE(w.waypoint()[0], Wanderer::kLow[0]);
+    EXPECT_LE(w.waypoint()[0], -0.3);
+    EXPECT_GE(w.waypoint()[1], 0.5);
+    EXPECT_LE(w.waypoint()[1], 0.6);
+    EXPECT_GE(w.waypoint()[2], Wanderer::kUndoneLowZ);
+    EXPECT_LE(w.waypoint()[2], 0.07);
+  }
+  CollectOptions bad = o;
+  bad.undone = -1;
+  EXPECT_THROW(CollectDataset(bad), std::exception);
+}
+
 }  // namespace
 }  // namespace tevir::sim

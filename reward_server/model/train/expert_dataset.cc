@@ -107,8 +107,9 @@ std::string SimProgram() {
 }
 
 void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_t first_seed,
-                    int image_size, const std::string& out_dir, int wander) {
+                    int image_size, const std::string& out_dir, int wander, int undone) {
   TEVIR_THROW_UNLESS(wander >= 0, "wander must be >= 0, got ", wander);
+  TEVIR_THROW_UNLESS(undone >= 0, "undone must be >= 0, got ", undone);
   std::string task_list;
   for (const std::string& t : tasks) task_list += (task_list.empty() ? "" : ",") + t;
   std::vector<std::string> args = {SimProgram(),   "collect",
@@ -120,6 +121,10 @@ void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_
   if (wander > 0) {
     args.push_back("--wander");
     args.push_back(std::to_string(wander));
+  }
+  if (undone > 0) {
+    args.push_back("--undone");
+    args.push_back(std::to_string(undone));
   }
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());

@@ -34,6 +34,10 @@ struct TrainConfig {
   /// --wander`, docs/dataset.md): the encoder trains on them, the video model does not see
   /// them (its clips end at the success). 0: none (v1, v2).
   int collect_wander = 0;
+  /// Undone frames per successful episode (`tevir-sim collect --undone`, docs/dataset.md):
+  /// the reset scene again, the hand near the expert's at the success, the object not done.
+  /// The encoder trains on them; the video model does not see them. 0: none (v1, v2, v3).
+  int collect_undone = 0;
   std::vector<std::string> views = {"left", "top", "close"};
   int horizon = 8;
   uint64_t seed = 1;

@@ -479,6 +479,12 @@ TEST_F(PipelineTest, PairTermTrainsAndIsRecordedOnlyWhenOn) {
   v3["encoder"].erase("pair");
   v3.erase("wander");
   EXPECT_EQ(v3, TrainConfig::V2().Recipe());
+  EXPECT_FALSE(TrainConfig::V3().Recipe().contains("undone"));
+  TrainConfig undone = TrainConfig::V3();
+  undone.collect_undone = 60;
+  EXPECT_EQ(undone.Recipe()["undone"], 60);
+  undone.collect_undone = -1;
+  EXPECT_THROW(undone.Validate(), InvalidArgument);
   TrainConfig bad = Tiny("bad-pairs");
   bad.vq_pair_weight = 1.0;
   bad.vq_pair_groups = 3;  // 8 frames do not split into 3 groups
