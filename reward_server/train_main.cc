@@ -80,6 +80,10 @@ int main(int argc, char** argv) {
   run->add_option("--undone", undone,
                   "undone frames per collected expert episode (0: none; default: the recipe's)")
       ->check(CLI::NonNegativeNumber);
+  double undone_spread = -1;
+  run->add_option("--undone-spread", undone_spread,
+                  "half the side of the undone frames' box, metres (default: the recipe's)")
+      ->check(CLI::PositiveNumber);
   double pair_progress = -1, pair_hand = -1;
   run->add_option("--pair-progress", pair_progress,
                   "the pair term's fall per unit of the object's progress (default: the recipe's)")
@@ -202,6 +206,7 @@ int main(int argc, char** argv) {
       if (pair_weight >= 0) c.vq_pair_weight = pair_weight;
       if (wander >= 0) c.collect_wander = static_cast<int>(wander);
       if (undone >= 0) c.collect_undone = static_cast<int>(undone);
+      if (undone_spread > 0) c.collect_undone_spread = undone_spread;
       if (pair_progress >= 0) c.vq_pair_progress = pair_progress;
       if (pair_hand >= 0) c.vq_pair_hand = pair_hand;
       c.stop_after_steps = static_cast<int>(stop_after);

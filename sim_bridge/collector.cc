@@ -56,6 +56,8 @@ std::vector<CollectSummary> CollectDataset(
   TEVIR_THROW_UNLESS(options.episodes >= 1, "episodes must be >= 1");
   TEVIR_THROW_UNLESS(options.wander >= 0, "wander must be >= 0");
   TEVIR_THROW_UNLESS(options.undone >= 0, "undone must be >= 0");
+  TEVIR_THROW_UNLESS(std::isfinite(options.undone_spread) && options.undone_spread > 0,
+                     "undone_spread must be > 0");
   const std::vector<std::string> views = {"left", "top", "close"};
   std::vector<CollectSummary> summaries;
   for (const std::string& task : options.tasks) {
@@ -109,8 +111,8 @@ std::vector<CollectSummary> CollectDataset(
             steps[static_cast<size_t>(demo.success_step)]["state"].get<std::vector<double>>();
         std::array<double, 3> low{}, high{};
         for (int i = 0; i < 3; ++i) {
-          low[i] = at_success[static_cast<size_t>(i)] - Wanderer::kUndoneHalfSide;
-          high[i] = at_success[static_cast<size_t>(i)] + Wanderer::kUndoneHalfSide;
+          low[i] = at_success[static_cast<size_t>(i)] - options.undone_spread;
+          high[i] = at_success[static_cast<size_t>(i)] + options.undone_spread;
         }
         env.Reset(seed);
         Wanderer wanderer(seed * 0x9E3779B97F4A7C15ull + 0x756E646Full, low, high);

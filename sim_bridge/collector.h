@@ -28,6 +28,8 @@ struct CollectOptions {
   /// state again: the hand visits random waypoints around where the expert's hand was at the
   /// success, with the object not done (docs/dataset.md, "Undone frames"). 0: none.
   int undone = 0;
+  /// Half the side of the undone frames' box around the expert's hand at the success, metres.
+  double undone_spread = 0.15;
   SimOptions sim;
   std::string out_dir;
 };
@@ -57,8 +59,6 @@ class Wanderer {
   static constexpr double kLow[3] = {-0.4, 0.45, 0.08};
   static constexpr double kHigh[3] = {0.4, 0.95, 0.45};
   static constexpr double kUndoneLowZ = 0.05;
-  /// Half the side of the undone frames' box around the expert's hand at the success, metres.
-  static constexpr double kUndoneHalfSide = 0.15;
 
  private:
   void Draw();

@@ -78,6 +78,9 @@ int main(int argc, char** argv) {
                   "expert's at the success, the object not done (successful episodes; "
                   "docs/dataset.md)")
       ->check(CLI::NonNegativeNumber);
+  col->add_option("--undone-spread", collect.undone_spread,
+                  "half the side of the undone frames' box around the success pose, metres")
+      ->check(CLI::PositiveNumber);
   col->add_option("--max-steps", collect.sim.max_steps, "steps per episode");
 
   std::string eval_task;

@@ -157,6 +157,9 @@ TEST(CollectorTest, UndoneFramesReplayTheResetAroundTheSuccessPose) {
   CollectOptions bad = o;
   bad.undone = -1;
   EXPECT_THROW(CollectDataset(bad), std::exception);
+  bad.undone = 50;
+  bad.undone_spread = 0;
+  EXPECT_THROW(CollectDataset(bad), std::exception);
 }
 
 }  // namespace

@@ -107,7 +107,8 @@ std::string SimProgram() {
 }
 
 void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_t first_seed,
-                    int image_size, const std::string& out_dir, int wander, int undone) {
+                    int image_size, const std::string& out_dir, int wander, int undone,
+                    double undone_spread) {
   TEVIR_THROW_UNLESS(wander >= 0, "wander must be >= 0, got ", wander);
   TEVIR_THROW_UNLESS(undone >= 0, "undone must be >= 0, got ", undone);
   std::string task_list;
@@ -125,6 +126,8 @@ void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_
   if (undone > 0) {
     args.push_back("--undone");
     args.push_back(std::to_string(undone));
+    args.push_back("--undone-spread");
+    args.push_back(std::to_string(undone_spread));
   }
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());

@@ -42,9 +42,11 @@ std::string SimProgram();
 /// writes and does not link the sim. Throws InvalidArgument with the exit status if it fails
 /// (its own message, on stderr, names the cause, e.g. an unknown task).
 /// `wander` > 0 adds that many wander frames to each successful episode (`--wander`), and
-/// `undone` > 0 that many undone frames (`--undone`).
+/// `undone` > 0 that many undone frames (`--undone`) in a box of half-side `undone_spread`
+/// metres (`--undone-spread`).
 void CollectWithSim(const std::vector<std::string>& tasks, int episodes, uint64_t first_seed,
-                    int image_size, const std::string& out_dir, int wander = 0, int undone = 0);
+                    int image_size, const std::string& out_dir, int wander = 0, int undone = 0,
+                    double undone_spread = 0.15);
 
 /// `data_dir` if it is given; otherwise collects `episodes` expert episodes per task (seeds
 /// first_seed ..) with CollectWithSim into out_dir/episodes and returns that folder. `who`

@@ -186,7 +186,8 @@ struct Pipeline {
         << std::flush;
     const auto start = Clock::now();
     CollectWithSim(config.tasks, config.episodes, config.first_seed, config.vq.image_size,
-                   DataDir(), config.collect_wander, config.collect_undone);
+                   DataDir(), config.collect_wander, config.collect_undone,
+                   config.collect_undone_spread);
     nlohmann::json j = {{"wall_s", Seconds(start)}};
     const std::vector<std::string> collected = DatasetTasks(DataDir());
     for (const std::string& task : collected)
@@ -786,7 +787,8 @@ nlohmann::json TrainConfig::Recipe() const {
       {"eval", {{"episodes", eval_episodes}, {"first_seed", eval_first_seed}}}};
   // Written only when on, so the recipes of v1 and v2 (and their work folders) stay as they were.
   if (collect_wander > 0) r["wander"] = collect_wander;
-  if (collect_undone > 0) r["undone"] = collect_undone;
+  if (collect_undone > 0)
+    r["undone"] = {{"frames", collect_undone}, {"spread", collect_undone_spread}};
   if (vq_pair_weight > 0) {
     r["encoder"]["pair"] = {{"weight", vq_pair_weight},
                             {"progress", vq_pair_progress},
@@ -809,6 +811,8 @@ void TrainConfig::Validate() const {
                      "checkpoint_every and log_every must be >= 1");
   TEVIR_THROW_UNLESS(collect_wander >= 0, "collect_wander must be >= 0");
   TEVIR_THROW_UNLESS(collect_undone >= 0, "collect_undone must be >= 0");
+  TEVIR_THROW_UNLESS(std::isfinite(collect_undone_spread) && collect_undone_spread > 0,
+                     "collect_undone_spread must be > 0");
   TEVIR_THROW_UNLESS(std::isfinite(vq_pair_weight) && vq_pair_weight >= 0 &&
                          std::isfinite(vq_pair_progress) && vq_pair_progress >= 0 &&
                          std::isfinite(vq_pair_hand) && vq_pair_hand >= 0,

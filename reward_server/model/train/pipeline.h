@@ -38,6 +38,8 @@ struct TrainConfig {
   /// the reset scene again, the hand near the expert's at the success, the object not done.
   /// The encoder trains on them; the video model does not see them. 0: none (v1, v2, v3).
   int collect_undone = 0;
+  /// Half the side of the undone frames' box around the success pose, metres.
+  double collect_undone_spread = 0.15;
   std::vector<std::string> views = {"left", "top", "close"};
   int horizon = 8;
   uint64_t seed = 1;

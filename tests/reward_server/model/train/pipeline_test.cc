@@ -482,7 +482,11 @@ TEST_F(PipelineTest, PairTermTrainsAndIsRecordedOnlyWhenOn) {
   EXPECT_FALSE(TrainConfig::V3().Recipe().contains("undone"));
   TrainConfig undone = TrainConfig::V3();
   undone.collect_undone = 60;
-  EXPECT_EQ(undone.Recipe()["undone"], 60);
+  EXPECT_EQ(undone.Recipe()["undone"]["frames"], 60);
+  EXPECT_EQ(undone.Recipe()["undone"]["spread"], 0.15);
+  undone.collect_undone_spread = 0;
+  EXPECT_THROW(undone.Validate(), InvalidArgument);
+  undone.collect_undone_spread = 0.05;
   undone.collect_undone = -1;
   EXPECT_THROW(undone.Validate(), InvalidArgument);
   TrainConfig bad = Tiny("bad-pairs");
