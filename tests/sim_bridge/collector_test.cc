@@ -1,6 +1,7 @@
 #include "sim_bridge/collector.h"
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -13,6 +14,32 @@ namespace tevir::sim {
 namespace {
 
 namespace fs = std::filesystem;
+
+// One episode of `task` on `seed` collected into a fresh folder under `name`: its episode.json,
+// and state(t), the 11 values of frame t.
+struct OneEpisode {
+  fs::path dir;
+  nlohmann::json meta;
+  std::vector<double> state(int t) const {
+    return meta["trajectory"][static_cast<size_t>(t)]["state"].get<std::vector<double>>();
+  }
+};
+
+OneEpisode CollectOne(const std::string& name, CollectOptions o, const std::string& task,
+                      uint64_t seed) {
+  OneEpisode e;
+  e.dir = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  fs::remove_all(e.dir);
+  o.tasks = {task};
+  o.episodes = 1;
+  o.first_seed = seed;
+  o.out_dir = e.dir.string();
+  EXPECT_EQ(CollectDataset(o)[0].successes, 1);
+  char folder[16];
+  std::snprintf(folder, sizeof(folder), "%06llu", static_cast<unsigned long long>(seed));
+  std::ifstream(e.dir / task / folder / "episode.json") >> e.meta;
+  return e;
+}
 
 // The collector writes loadable demonstrations with the per-step record in episode.json.
 TEST(CollectorTest, WritesDataset) {
@@ -49,26 +76,18 @@ TEST(CollectorTest, WritesDataset) {
 // path for random waypoints inside the box, the drawer stays open, and the same seed wanders the
 // same way.
 TEST(CollectorTest, WanderFramesFollowASuccess) {
-  const fs::path dir = fs::temp_directory_path() / ("tevir_wander_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
   CollectOptions o;
-  o.tasks = {"drawer-open"};
-  o.episodes = 1;
-  o.first_seed = 7;
   o.after_success = 2;
   o.wander = 40;
-  o.out_dir = dir.string();
-  ASSERT_EQ(CollectDataset(o)[0].successes, 1);
-  nlohmann::json meta;
-  std::ifstream(dir / "drawer-open" / "000007" / "episode.json") >> meta;
+  const OneEpisode e = CollectOne("tevir_wander", o, "drawer-open", 7);
+  const nlohmann::json& meta = e.meta;
+  const fs::path& dir = e.dir;
   const int success = meta["success_step"];
   ASSERT_GE(success, 1);
   EXPECT_EQ(meta["wander_from"], success + 3);
   ASSERT_EQ(meta["steps"], success + 3 + 40);
   ASSERT_EQ(meta["trajectory"].size(), static_cast<size_t>(success + 3 + 40));
-  const auto state = [&](int t) {
-    return meta["trajectory"][static_cast<size_t>(t)]["state"].get<std::vector<double>>();
-  };
+  const auto state = [&](int t) { return e.state(t); };
   const std::vector<double> start = state(success + 2), end = state(success + 2 + 40);
   double moved = 0;
   for (int i = 0; i < 3; ++i) moved += (end[i] - start[i]) * (end[i] - start[i]);
@@ -92,6 +111,8 @@ TEST(CollectorTest, WanderFramesFollowASuccess) {
     EXPECT_EQ(std::abs(x[3]), 1.0);
   }
   CollectOptions bad = o;
+  bad.tasks = {"drawer-open"};
+  bad.out_dir = dir.string();
   bad.wander = -1;
   EXPECT_THROW(CollectDataset(bad), std::exception);
 }
@@ -100,19 +121,13 @@ TEST(CollectorTest, WanderFramesFollowASuccess) {
 // the first undone frame is frame 0 again, the button stays unpressed, and the hand goes to
 // waypoints in the box around its pose at the success, reaching further into it than it started.
 TEST(CollectorTest, UndoneFramesReplayTheResetAroundTheSuccessPose) {
-  const fs::path dir = fs::temp_directory_path() / ("tevir_undone_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
   CollectOptions o;
-  o.tasks = {"button-press"};
-  o.episodes = 1;
-  o.first_seed = 4;
   o.after_success = 1;
   o.wander = 5;
   o.undone = 50;
-  o.out_dir = dir.string();
-  ASSERT_EQ(CollectDataset(o)[0].successes, 1);
-  nlohmann::json meta;
-  std::ifstream(dir / "button-press" / "000004" / "episode.json") >> meta;
+  const OneEpisode e = CollectOne("tevir_undone", o, "button-press", 4);
+  const nlohmann::json& meta = e.meta;
+  const fs::path& dir = e.dir;
   const int success = meta["success_step"];
   ASSERT_GE(success, 1);
   const int from = success + 2 + 5;
@@ -120,9 +135,7 @@ TEST(CollectorTest, UndoneFramesReplayTheResetAroundTheSuccessPose) {
   EXPECT_EQ(meta["undone_from"], from);
   ASSERT_EQ(meta["steps"], from + 50);
   ASSERT_EQ(meta["trajectory"].size(), static_cast<size_t>(from + 50));
-  const auto state = [&](int t) {
-    return meta["trajectory"][static_cast<size_t>(t)]["state"].get<std::vector<double>>();
-  };
+  const auto state = [&](int t) { return e.state(t); };
   EXPECT_EQ(state(from), state(0));
   EXPECT_EQ(meta["trajectory"][static_cast<size_t>(from)]["step"], 0);
   const std::vector<double> goal = state(success);
@@ -155,6 +168,8 @@ TEST(CollectorTest, UndoneFramesReplayTheResetAroundTheSuccessPose) {
     EXPECT_LE(w.waypoint()[2], 0.07);
   }
   CollectOptions bad = o;
+  bad.tasks = {"button-press"};
+  bad.out_dir = dir.string();
   bad.undone = -1;
   EXPECT_THROW(CollectDataset(bad), std::exception);
   bad.undone = 50;
