@@ -163,6 +163,7 @@ std::vector<CollectSummary> CollectDataset(
                                 {"after_success", options.after_success},
                                 {"wander", options.wander},
                                 {"undone", options.undone},
+                                {"undone_spread", options.undone_spread},
                                 {"views", views}};
   std::ofstream out(fs::path(options.out_dir) / "dataset.json");
   out << index.dump(1) << "\n";

@@ -153,7 +153,9 @@ TEST(CollectorTest, UndoneFramesReplayTheResetAroundTheSuccessPose) {
   double start = 0;
   for (int i = 0; i < 3; ++i) start += (state(0)[i] - goal[i]) * (state(0)[i] - goal[i]);
   EXPECT_LT(nearest, 0.75 * std::sqrt(start));
-  EXPECT_EQ(nlohmann::json::parse(std::ifstream(dir / "dataset.json"))["undone"], 50);
+  const nlohmann::json index = nlohmann::json::parse(std::ifstream(dir / "dataset.json"));
+  EXPECT_EQ(index["undone"], 50);
+  EXPECT_EQ(index["undone_spread"], 0.15);
   fs::remove_all(dir);
 
   // A box is clipped to the reach, with the undone frames' lower floor for z.
