@@ -25,6 +25,13 @@ struct OneEpisode {
   }
 };
 
+// Distance between the hands (state[0..2]) of two states, metres.
+double HandDistance(const std::vector<double>& a, const std::vector<double>& b) {
+  double d = 0;
+  for (int i = 0; i < 3; ++i) d += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(d);
+}
+
 OneEpisode CollectOne(const std::string& name, CollectOptions o, const std::string& task,
                       uint64_t seed) {
   OneEpisode e;
@@ -89,9 +96,7 @@ TEST(CollectorTest, WanderFramesFollowASuccess) {
   ASSERT_EQ(meta["trajectory"].size(), static_cast<size_t>(success + 3 + 40));
   const auto state = [&](int t) { return e.state(t); };
   const std::vector<double> start = state(success + 2), end = state(success + 2 + 40);
-  double moved = 0;
-  for (int i = 0; i < 3; ++i) moved += (end[i] - start[i]) * (end[i] - start[i]);
-  EXPECT_GT(std::sqrt(moved), 0.05) << "the hand stayed where the expert left it";
+  EXPECT_GT(HandDistance(end, start), 0.05) << "the hand stayed where the expert left it";
   const double open = state(success)[7];
   EXPECT_NEAR(end[7], open, 0.6 * std::abs(open - state(0)[7]) + 1e-3);
   std::ifstream index(dir / "dataset.json");
@@ -146,13 +151,9 @@ TEST(CollectorTest, UndoneFramesReplayTheResetAroundTheSuccessPose) {
     const std::vector<double> s = state(t);
     EXPECT_LT(std::abs(s[7] - state(0)[7]), 0.5 * travel)
         << "the undone frame " << t << " pressed the button";
-    double d = 0;
-    for (int i = 0; i < 3; ++i) d += (s[i] - goal[i]) * (s[i] - goal[i]);
-    nearest = std::min(nearest, std::sqrt(d));
+    nearest = std::min(nearest, HandDistance(s, goal));
   }
-  double start = 0;
-  for (int i = 0; i < 3; ++i) start += (state(0)[i] - goal[i]) * (state(0)[i] - goal[i]);
-  EXPECT_LT(nearest, 0.75 * std::sqrt(start));
+  EXPECT_LT(nearest, 0.75 * HandDistance(state(0), goal));
   const nlohmann::json index = nlohmann::json::parse(std::ifstream(dir / "dataset.json"));
   EXPECT_EQ(index["undone"], 50);
   EXPECT_EQ(index["undone_spread"], 0.15);
