@@ -10,6 +10,8 @@
 // raw topics with readers of their own need it for theirs.
 
 #include <chrono>
+#include <set>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -26,6 +28,22 @@ inline std::vector<msg::ServerStatus> WaitForHeartbeat(dds::Reader<msg::ServerSt
   for (;;) {
     status.Take(&beats);
     if (!beats.empty() || std::chrono::steady_clock::now() >= until) return beats;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+/// Takes from `status` until heartbeats from `servers` different server_ids have arrived or
+/// `timeout` passes; true if they did. For tests that start several servers (shards).
+inline bool WaitForServers(dds::Reader<msg::ServerStatus>& status, size_t servers,
+                           std::chrono::milliseconds timeout) {
+  std::set<std::string> seen;
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    std::vector<msg::ServerStatus> beats;
+    status.Take(&beats);
+    for (const msg::ServerStatus& b : beats) seen.insert(b.server_id);
+    if (seen.size() >= servers) return true;
+    if (std::chrono::steady_clock::now() >= until) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
 }

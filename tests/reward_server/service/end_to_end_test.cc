@@ -16,6 +16,7 @@
 #include "idl/dds.h"
 #include "sim_bridge/bridge_node.h"
 #include "tests/support/child_process.h"
+#include "tests/support/heartbeat.h"
 
 namespace tevir {
 namespace {
@@ -56,11 +57,15 @@ TEST(EndToEndTest, SimBridgeServerAndClientTwoEpisodes) {
                                              dds::QosProfile::kObservation);
   dds::Reader<msg::Reward> rewards(p, dds::kRewardTopic, dds::QosProfile::kReward);
   dds::Reader<msg::Plan> plans(p, dds::kPlanTopic, dds::QosProfile::kPlan);
+  dds::Reader<msg::ServerStatus> status(p, dds::kServerStatusTopic, dds::QosProfile::kStatus);
   ASSERT_TRUE(resets.WaitForReaders(1, 20s));
   ASSERT_TRUE(rewards.WaitForWriters(1, 30s)) << server.Log();
   // The server makes a plan's images only while a Plan reader is matched.
   ASSERT_TRUE(plans.WaitForWriters(1, 20s)) << server.Log();
   ASSERT_TRUE(observations.WaitForWriters(1, 20s));
+  // The server's Reward writer has matched this reader once a heartbeat arrives
+  // (tests/support/heartbeat.h).
+  ASSERT_FALSE(testing::WaitForHeartbeat(status, 30s).empty()) << server.Log();
 
   // Two episodes: reset, then one action per observation until the bridge flags the last.
   std::set<std::pair<uint64_t, uint32_t>> observed;

@@ -83,6 +83,9 @@ TEST_F(ServerIntegrationTest, ServesRewardsAndAnswersBadInput) {
   ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << ServerLog();
   // The server makes a plan's images only while a Plan reader is matched.
   ASSERT_TRUE(plans.WaitForWriters(1, 20s)) << ServerLog();
+  // ... and the server's Reward writer has matched this Reward reader only once a heartbeat
+  // reaches the Status reader made after it (tests/support/heartbeat.h).
+  ASSERT_FALSE(testing::WaitForHeartbeat(status, 20s).empty()) << ServerLog();
 
   auto task = [&](uint64_t episode) {
     msg::Task t;

@@ -17,6 +17,7 @@
 #include "idl/dds.h"
 #include "reward_server/model/demonstration.h"
 #include "tests/support/child_process.h"
+#include "tests/support/heartbeat.h"
 
 namespace tevir {
 namespace {
@@ -85,6 +86,9 @@ TEST(ServerRestartTest, DurableTaskNewEpisodesAndRndSurviveKill9) {
   dds::Reader<msg::ServerStatus> status(p, dds::kServerStatusTopic, dds::QosProfile::kStatus);
   ASSERT_TRUE(obs.WaitForReaders(1, 20s)) << server->Log();
   ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << server->Log();
+  // The server's Reward writer has matched this reader once a heartbeat arrives
+  // (tests/support/heartbeat.h).
+  ASSERT_FALSE(testing::WaitForHeartbeat(status, 20s).empty()) << server->Log();
   auto task = [&](uint64_t episode) {
     msg::Task t;
     t.source = "rs";
@@ -153,11 +157,11 @@ TEST(ServerRestartTest, AnEpisodeKeepsItsPlanAndPointerAcrossKill9) {
   fs::create_directories(dir);
   SaveDemonstration((dir / "demo").string(), SyntheticScene(9).ExpertDemo(12));
   const std::string tag = "tevir-rs2-" + std::to_string(::getpid());
-  std::ofstream(dir / "server.yaml") << "dds: {domain_id: " << kDomain + 1 << ", tag: " << tag
-                                     << "}\n"
-                                     << "plan_source: {kind: demo, horizon: 8, demos: "
-                                        "{default: demo}}\n"
-                                     << "state: {dir: state}\nlog_level: info\n";
+  std::ofstream(dir / "server.yaml")
+      << "dds: {domain_id: " << kDomain + 1 << ", tag: " << tag << "}\n"
+      << "plan_source: {kind: demo, horizon: 8, demos: "
+         "{default: demo}}\n"
+      << "state: {dir: state}\nlog_level: info\n";
   const std::vector<std::string> args = {TEVIR_SERVER_BIN, "serve", "--config",
                                          (dir / "server.yaml").string()};
   auto server = std::make_unique<testing::ChildProcess>(args, (dir / "first.log").string());
@@ -170,6 +174,7 @@ TEST(ServerRestartTest, AnEpisodeKeepsItsPlanAndPointerAcrossKill9) {
   dds::Reader<msg::ServerStatus> status(p, dds::kServerStatusTopic, dds::QosProfile::kStatus);
   ASSERT_TRUE(obs.WaitForReaders(1, 20s)) << server->Log();
   ASSERT_TRUE(rewards.WaitForWriters(1, 20s)) << server->Log();
+  ASSERT_FALSE(testing::WaitForHeartbeat(status, 20s).empty()) << server->Log();
   msg::Task t;
   t.source = "rs";
   t.episode = 1;

@@ -17,6 +17,7 @@
 #include "reward_server/model/demonstration.h"
 #include "reward_server/service/episode_key.h"
 #include "tests/support/child_process.h"
+#include "tests/support/heartbeat.h"
 
 namespace tevir {
 namespace {
@@ -61,8 +62,12 @@ TEST(ServerShardTest, TwoServersShareTheEpisodes) {
   dds::Writer<msg::Task> tasks(p, dds::kTaskTopic, dds::QosProfile::kTask);
   dds::Writer<msg::Observation> obs(p, dds::kObservationTopic, dds::QosProfile::kObservation);
   dds::Reader<msg::Reward> rewards(p, dds::kRewardTopic, dds::QosProfile::kReward);
+  dds::Reader<msg::ServerStatus> status(p, dds::kServerStatusTopic, dds::QosProfile::kStatus);
   ASSERT_TRUE(obs.WaitForReaders(2, 20s)) << servers[0]->Log() << servers[1]->Log();
   ASSERT_TRUE(rewards.WaitForWriters(2, 20s));
+  // Each server's Reward writer has matched this reader once its heartbeat arrives
+  // (tests/support/heartbeat.h).
+  ASSERT_TRUE(testing::WaitForServers(status, 2, 20s)) << servers[0]->Log() << servers[1]->Log();
 
   const SyntheticScene scene(2);
   for (uint64_t e = 1; e <= kEpisodes; ++e) {
