@@ -6,7 +6,7 @@
 //   tevir-rl study --plan FILE --out DIR [--parallel P] [--report-only]
 //   tevir-rl bench --envs 1,4,8 --steps N
 //   tevir-rl trace --task T --policy POLICY --episodes N --out FILE.jsonl
-//       (POLICY: expert, random, hold:X,Y,Z, replay:FILE or RUN_DIR)
+//       (POLICY: expert, random, hold:X,Y,Z[/X,Y,Z...], replay:FILE or RUN_DIR)
 //
 // train and bench start their own tevir-server (the --server-config) and tevir-sim on a
 // private loopback domain, or --connect to running ones.
@@ -411,7 +411,8 @@ int main(int argc, char** argv) {
   int trace_episodes = 10;
   uint64_t trace_first_seed = 5000;
   trace->add_option("--policy", trace_policy,
-                    "expert, random, hold:X,Y,Z (the hand driven to a point and kept there), "
+                    "expert, random, hold:X,Y,Z (the hand driven to a point and kept there; "
+                    "hold:A/B/C through the waypoints A and B), "
                     "replay:TRACE.jsonl (a trace's actions, by seed), or a run folder (its "
                     "checkpoint's actor, deterministic)");
   trace->add_option("--episodes", trace_episodes, "episodes");

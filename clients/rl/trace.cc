@@ -38,21 +38,34 @@ TracePolicy ParseHoldPolicy(const std::string& arg) {
   TracePolicy p;
   p.kind = TracePolicy::kHold;
   p.name = arg;
-  std::stringstream in(arg.substr(prefix.size()));
-  std::string part;
-  while (std::getline(in, part, ',')) {
-    size_t used = 0;
-    double v = 0.0;
-    try {
-      v = std::stod(part, &used);
-    } catch (const std::exception&) {
-      used = 0;
+  std::stringstream points(arg.substr(prefix.size()));
+  std::string point;
+  std::vector<std::vector<double>> all;
+  while (std::getline(points, point, '/')) {
+    std::stringstream in(point);
+    std::string part;
+    std::vector<double> target;
+    while (std::getline(in, part, ',')) {
+      size_t used = 0;
+      double v = 0.0;
+      try {
+        v = std::stod(part, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      TEVIR_THROW_UNLESS(used == part.size() && !part.empty() && std::isfinite(v), "'", arg, "': '",
+                         part, "' is not a number");
+      target.push_back(v);
     }
-    TEVIR_THROW_UNLESS(used == part.size() && !part.empty() && std::isfinite(v), "'", arg, "': '",
-                       part, "' is not a number");
-    p.hold.push_back(v);
+    TEVIR_THROW_UNLESS(!target.empty(), "'", arg, "' names an empty point");
+    TEVIR_THROW_UNLESS(all.empty() || target.size() == all.front().size(), "'", arg,
+                       "': its points have different lengths");
+    all.push_back(std::move(target));
   }
-  TEVIR_THROW_UNLESS(!p.hold.empty(), "'", arg, "' names no target");
+  TEVIR_THROW_UNLESS(!all.empty() && arg.back() != '/', "'", arg, "' names no target");
+  p.hold = all.back();
+  all.pop_back();
+  p.via = std::move(all);
   return p;
 }
 
@@ -125,6 +138,7 @@ json TraceEpisode(Environment* env, const TracePolicy& policy, uint64_t seed) {
   steps.push_back(TraceStep(0, nullptr, out));
   bool success = out.success, lost = false;
   uint32_t m = 1;
+  size_t via = 0;  // kHold: the next waypoint
   const std::vector<std::vector<double>>* replay = nullptr;
   if (policy.kind == TracePolicy::kReplay) {
     const auto it = policy.replay.find(seed);
@@ -149,10 +163,22 @@ json TraceEpisode(Environment* env, const TracePolicy& policy, uint64_t seed) {
                            "a hold policy of ", policy.hold.size(), " numbers needs as many state ",
                            "and action entries, the environment has ", out.state.size(), " and ",
                            a.size());
-        for (size_t i = 0; i < a.size(); ++i) {
-          a[i] = i < policy.hold.size()
-                     ? std::clamp(policy.hold_gain * (policy.hold[i] - out.state[i]), -1.0, 1.0)
-                     : -1.0;
+        while (via < policy.via.size()) {
+          bool reached = true;
+          for (size_t i = 0; i < policy.via[via].size(); ++i) {
+            reached = reached && std::abs(policy.via[via][i] - out.state[i]) < kWaypointReached;
+          }
+          if (!reached) break;
+          ++via;
+        }
+        {
+          const std::vector<double>& target =
+              via < policy.via.size() ? policy.via[via] : policy.hold;
+          for (size_t i = 0; i < a.size(); ++i) {
+            a[i] = i < target.size()
+                       ? std::clamp(policy.hold_gain * (target[i] - out.state[i]), -1.0, 1.0)
+                       : -1.0;
+          }
         }
         break;
       case TracePolicy::kReplay:

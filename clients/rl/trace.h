@@ -29,6 +29,9 @@ struct TracePolicy {
   /// kReplay: per seed, the actions of that seed's episode in the replayed trace, in order.
   std::map<uint64_t, std::vector<std::vector<double>>> replay;
   std::vector<double> hold;  ///< kHold: the target of state[0 .. hold.size()) (the hand)
+  /// kHold: waypoints visited in order before `hold`, each as long as `hold`; the next one is
+  /// taken once every entry is within kWaypointReached of the current one.
+  std::vector<std::vector<double>> via;
   /// kHold: action per unit of distance, saturated at ±1. 50 suits Meta-World, whose action 1
   /// moves the hand 1 cm: the hand closes half the distance a step, full speed beyond 2 cm.
   double hold_gain = 50.0;
@@ -37,10 +40,16 @@ struct TracePolicy {
   std::string name;  ///< "expert", "random" or the run folder
 };
 
+/// How near (in every entry) the state must come to a waypoint of a hold policy before the
+/// next is taken: 1 cm of Meta-World's hand.
+inline constexpr double kWaypointReached = 0.01;
+
 /// "hold:X,Y,Z": drive the hand (state[0..2], moved by action[0..2]) to (X, Y, Z) and keep it
 /// there, the other action entries at -1 (Meta-World's gripper open), whatever the reward: to
 /// score the pose where a trained agent parked. Any count k >= 1 of numbers drives state[0..k).
-/// Throws InvalidArgument for anything but finite numbers.
+/// "hold:A/B/C" goes through the waypoints A, then B, and holds C: the route matters, since the
+/// pointer unlocks only the plan frames the hand passes (scripts/rl-landscape). Throws
+/// InvalidArgument for anything but finite numbers, or points of different lengths.
 TracePolicy ParseHoldPolicy(const std::string& arg);
 
 /// "replay:FILE": the actions of the episodes in the trace FILE (JSONL, as TraceEpisode writes),

@@ -33,8 +33,35 @@ TEST(TraceTest, HoldPolicyDrivesTheStateToItsTargetAndStays) {
   }
 }
 
+// With waypoints the state passes each one in order (within kWaypointReached) before it
+// settles on the last point.
+TEST(TraceTest, HoldPolicyVisitsItsWaypointsInOrder) {
+  TracePolicy policy = ParseHoldPolicy("hold:0.6,0.6/-0.6,0.6/-0.6,-0.6");
+  ASSERT_EQ(policy.via.size(), 2u);
+  EXPECT_EQ(policy.hold, (std::vector<double>{-0.6, -0.6}));
+  policy.hold_gain = 3.0;
+  testing::PointMass env(80);
+  const nlohmann::json e = TraceEpisode(&env, policy, 4);
+  const std::vector<std::vector<double>> points = {{0.6, 0.6}, {-0.6, 0.6}, {-0.6, -0.6}};
+  std::vector<size_t> first(points.size(), 0);
+  for (size_t k = 0; k < points.size(); ++k) {
+    for (size_t t = 0; t < e["steps"].size() && first[k] == 0; ++t) {
+      const std::vector<double> s = e["steps"][t]["state"].get<std::vector<double>>();
+      if (std::abs(s[0] - points[k][0]) < 0.02 && std::abs(s[1] - points[k][1]) < 0.02) {
+        first[k] = t;
+      }
+    }
+    EXPECT_GT(first[k], 0u) << "waypoint " << k << " never reached";
+    if (k > 0) EXPECT_GT(first[k], first[k - 1]) << "waypoint " << k << " before " << k - 1;
+  }
+  const std::vector<double> end = e["steps"].back()["state"].get<std::vector<double>>();
+  EXPECT_NEAR(end[0], -0.6, 0.02);
+  EXPECT_NEAR(end[1], -0.6, 0.02);
+}
+
 TEST(TraceTest, HoldPolicyRefusesWhatIsNotATarget) {
-  for (const char* bad : {"hold:", "hold:1,,2", "hold:1,x", "hold:1,nan", "hold 1,2", "1,2,3"}) {
+  for (const char* bad : {"hold:", "hold:1,,2", "hold:1,x", "hold:1,nan", "hold 1,2", "1,2,3",
+                          "hold:1,2/", "hold:/1,2", "hold:1,2/3", "hold:1,2//3,4"}) {
     EXPECT_THROW(ParseHoldPolicy(bad), InvalidArgument) << bad;
   }
   testing::PointMass env(5);
