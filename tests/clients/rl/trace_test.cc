@@ -52,7 +52,9 @@ TEST(TraceTest, HoldPolicyVisitsItsWaypointsInOrder) {
       }
     }
     EXPECT_GT(first[k], 0u) << "waypoint " << k << " never reached";
-    if (k > 0) EXPECT_GT(first[k], first[k - 1]) << "waypoint " << k << " before " << k - 1;
+    if (k > 0) {
+      EXPECT_GT(first[k], first[k - 1]) << "waypoint " << k << " before " << k - 1;
+    }
   }
   const std::vector<double> end = e["steps"].back()["state"].get<std::vector<double>>();
   EXPECT_NEAR(end[0], -0.6, 0.02);
