@@ -15,24 +15,39 @@ def config_with_absolute_bundle(path):
                   text, flags=re.M)
 
 
-def trace_stats(paths, recorded=None):
+def step_total(s, alpha=None, served_alpha=0.125):
+    """A rewarded step's TeViR reward, or with `alpha` the same step paid alpha·h* instead of the
+    served served_alpha·h*. Exact: the weight changes no M (the pointer depends on theta only)."""
+    if alpha is None:
+        return s.get('total', 0.0)
+    return s['total'] + (alpha - served_alpha) * s['h_star']
+
+
+def trace_stats(paths, recorded=None, alpha=None, served_alpha=0.125):
     """Means over every episode of the trace files `paths`: success, r_dist over all rewarded
-    steps (`every`) and over steps 50-150 (`late`), final M and TeViR return. With `recorded`
-    (the episodes a replay policy replayed, by seed), `stray` is the largest difference between a
-    replayed state and the recorded one."""
-    every, late, final_m, ret, success, stray = [], [], [], [], [], 0.0
+    steps (`every`) and over steps 50-150 (`late`), the reward and h* over steps 50-150
+    (`late_total`, `late_h_star`), final M and TeViR return. With `recorded` (the episodes a
+    replay policy replayed, by seed), `stray` is the largest difference between a replayed state
+    and the recorded one. With `alpha`, the rewards are rescored as step_total does."""
+    every, late, late_total, late_h = [], [], [], []
+    final_m, ret, success, stray = [], [], [], 0.0
     for path in paths:
         for line in open(path):
             e = json.loads(line)
             steps = e['steps']
+            held = [s for s in steps[50:151] if s.get('rewarded')]
             every += [s['dist'] for s in steps[1:] if s.get('rewarded')]
-            late += [s['dist'] for s in steps[50:151] if s.get('rewarded')]
+            late += [s['dist'] for s in held]
+            late_total += [step_total(s, alpha, served_alpha) for s in held]
+            late_h += [s['h_star'] for s in held]
             final_m.append(max([s.get('m', 1) for s in steps[1:]] or [1]))
-            ret.append(sum(s.get('total', 0.0) for s in steps[1:]))
+            ret.append(sum(step_total(s, alpha, served_alpha) for s in steps[1:]
+                           if s.get('rewarded')))
             success.append(e['success'])
             if recorded:
                 for a, b in zip(steps, recorded[e['seed']]['steps']):
                     stray = max(stray, max(abs(x - y) for x, y in zip(a['state'], b['state'])))
     mean = lambda v: sum(v) / len(v) if v else float('nan')
-    return {'every': mean(every), 'late': mean(late), 'final_m': mean(final_m), 'ret': mean(ret),
+    return {'every': mean(every), 'late': mean(late), 'late_total': mean(late_total),
+            'late_h_star': mean(late_h), 'final_m': mean(final_m), 'ret': mean(ret),
             'success': mean(success), 'stray': stray}
