@@ -309,8 +309,20 @@ void ModelBundle::Destandardise(Eigen::VectorXf& v) const {
   for (int i = 0; i < v.size(); ++i) v[i] = v[i] * latent_std_[i % d] + latent_mean_[i % d];
 }
 
+MultiViewLatent ModelBundle::SnapViews(const MultiViewLatent& latent) const {
+  MultiViewLatent raw = latent;
+  for (Eigen::VectorXf& v : raw) {
+    TEVIR_THROW_UNLESS(v.size() == latent_dim(), "a latent to snap has ", v.size(),
+                       " values, expected ", latent_dim());
+    Destandardise(v);
+  }
+  MultiViewLatent snapped = encoder_->Snap(raw);
+  for (Eigen::VectorXf& v : snapped) Standardise(v);
+  return snapped;
+}
+
 ModelBundle::Encoder ModelBundle::Checked(Encoder which) const {
-  TEVIR_THROW_UNLESS(which == Encoder::kFull || fast_encoder_ != nullptr, "bundle ", id(),
+  TEVIR_THROW_UNLESS(which != Encoder::kFast || fast_encoder_ != nullptr, "bundle ", id(),
                      " has no fast encoder (manifest 'fast_encoder'; make one with tevir-train "
                      "distill)");
   return which;
@@ -319,8 +331,9 @@ ModelBundle::Encoder ModelBundle::Checked(Encoder which) const {
 MultiViewLatent ModelBundle::EncodeViews(const std::vector<const RgbImage*>& views,
                                          Encoder which) const {
   Checked(which);
-  MultiViewLatent z =
-      which == Encoder::kFast ? fast_encoder_->Encode(views, *encoder_) : encoder_->Encode(views);
+  MultiViewLatent z = which == Encoder::kFast         ? fast_encoder_->Encode(views, *encoder_)
+                      : which == Encoder::kContinuous ? encoder_->EncodeContinuous(views)
+                                                      : encoder_->Encode(views);
   for (Eigen::VectorXf& v : z) Standardise(v);
   return z;
 }
@@ -490,8 +503,8 @@ std::vector<MultiViewLatent> BundleImageEncoder::EncodeBatch(
 }
 
 DiffusionPlanSource::DiffusionPlanSource(std::shared_ptr<const ModelBundle> bundle,
-                                         SampleOptions options)
-    : bundle_(std::move(bundle)), options_(options) {
+                                         SampleOptions options, bool snap_first)
+    : bundle_(std::move(bundle)), options_(options), snap_first_(snap_first) {
   TEVIR_THROW_UNLESS(bundle_ != nullptr, "DiffusionPlanSource needs a bundle");
 }
 
@@ -504,9 +517,16 @@ std::vector<PlanFrames> DiffusionPlanSource::MakePlans(
   std::vector<const MultiViewLatent*> firsts;
   std::vector<std::string> texts;
   std::vector<uint64_t> seeds;
+  std::vector<MultiViewLatent> snapped;
+  snapped.reserve(requests.size());  // firsts point into it
   for (const PlanRequest& r : requests) {
     TEVIR_THROW_UNLESS(r.first_latent != nullptr, "a diffusion plan needs the first latent");
-    firsts.push_back(r.first_latent);
+    if (snap_first_) {
+      snapped.push_back(bundle_->SnapViews(*r.first_latent));
+      firsts.push_back(&snapped.back());
+    } else {
+      firsts.push_back(r.first_latent);
+    }
     texts.push_back(r.text);
     seeds.push_back(r.seed);
   }

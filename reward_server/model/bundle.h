@@ -60,8 +60,10 @@ class ModelBundle {
 
   /// Which image encoder maps observations to latents: the autoencoder's own, or the fast
   /// encoder distilled from it (manifest "fast_encoder", docs/model.md, "Fast encoder"),
-  /// whose output is quantised with the same codebook.
-  enum class Encoder { kFull, kFast };
+  /// whose output is quantised with the same codebook; or the autoencoder's output before
+  /// quantisation, z_e, standardised like the codes (kContinuous, docs/model.md, "Unquantised
+  /// latents"), which moves smoothly with the scene where the codes jump.
+  enum class Encoder { kFull, kFast, kContinuous };
   /// Standardised latents of one observation's views (view order; image_size square). kFast
   /// throws InvalidArgument when the bundle has no fast encoder.
   MultiViewLatent EncodeViews(const std::vector<const RgbImage*>& views,
@@ -71,8 +73,10 @@ class ModelBundle {
   /// `which`, checked: throws InvalidArgument naming the bundle for kFast when it has no fast
   /// encoder.
   Encoder Checked(Encoder which) const;
-  /// kFast when `fast`, else kFull, checked.
-  Encoder EncoderFor(bool fast) const { return Checked(fast ? Encoder::kFast : Encoder::kFull); }
+  /// kFast when `fast`, else kContinuous when `continuous`, else kFull, checked.
+  Encoder EncoderFor(bool fast, bool continuous = false) const {
+    return Checked(fast ? Encoder::kFast : continuous ? Encoder::kContinuous : Encoder::kFull);
+  }
   const FastEncoder* fast_encoder() const { return fast_encoder_.get(); }
   /// Images of one frame's latents (per view), snapped to the codebook first.
   std::vector<RgbImage> DecodeViews(const MultiViewLatent& latent) const;
@@ -93,6 +97,9 @@ class ModelBundle {
   std::vector<std::vector<MultiViewLatent>> GeneratePlans(
       const std::vector<const MultiViewLatent*>& firsts, const std::vector<std::string>& texts,
       const std::vector<uint64_t>& seeds, const SampleOptions& options) const;
+  /// Each cell of each view replaced by its nearest codebook vector, in the standardised space:
+  /// a kContinuous latent becomes the kFull latent of the same images (up to rounding).
+  MultiViewLatent SnapViews(const MultiViewLatent& latent) const;
   /// The sampler settings the manifest recommends (its "sampler" section).
   SampleOptions default_sampling() const;
   /// The task's mean expert key frames over the training data (a baseline), or nullptr.
@@ -132,13 +139,16 @@ class ModelBundle {
 };
 
 /// The server's "vq" encoder: the bundle's standardised latents, from the autoencoder or, with
-/// ModelBundle::Encoder::kFast, from its fast encoder (then the id ends in "+fast").
+/// ModelBundle::Encoder::kFast, from its fast encoder (then the id ends in "+fast"), or with
+/// kContinuous, before quantisation (then it ends in "+ze").
 class BundleImageEncoder final : public ImageEncoder {
  public:
   explicit BundleImageEncoder(std::shared_ptr<const ModelBundle> bundle,
                               ModelBundle::Encoder which = ModelBundle::Encoder::kFull);
   std::string id() const override {
-    return bundle_->id() + (which_ == ModelBundle::Encoder::kFast ? "+fast" : "");
+    return bundle_->id() + (which_ == ModelBundle::Encoder::kFast         ? "+fast"
+                            : which_ == ModelBundle::Encoder::kContinuous ? "+ze"
+                                                                          : "");
   }
   int input_width() const override { return bundle_->image_size(); }
   int input_height() const override { return bundle_->image_size(); }
@@ -159,7 +169,11 @@ class BundleImageEncoder final : public ImageEncoder {
 /// the plan frames decoded to images.
 class DiffusionPlanSource final : public PlanSource {
  public:
-  DiffusionPlanSource(std::shared_ptr<const ModelBundle> bundle, SampleOptions options);
+  /// `snap_first`: snap each request's first latent to the codebook (ModelBundle::SnapViews)
+  /// before it conditions the plan and becomes frame 0, so that every plan frame is a codebook
+  /// latent; for observations encoded with ModelBundle::Encoder::kContinuous.
+  DiffusionPlanSource(std::shared_ptr<const ModelBundle> bundle, SampleOptions options,
+                      bool snap_first = false);
   int horizon() const override { return bundle_->horizon(); }
   /// Needs request.first_latent (from a BundleImageEncoder); the request's seed replaces
   /// options.seed.
@@ -174,6 +188,7 @@ class DiffusionPlanSource final : public PlanSource {
  private:
   std::shared_ptr<const ModelBundle> bundle_;
   SampleOptions options_;
+  bool snap_first_ = false;
 };
 
 }  // namespace tevir

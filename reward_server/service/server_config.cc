@@ -120,6 +120,11 @@ void ServerConfig::Validate() const {
                      "encoder 'vq' needs a model bundle ('bundle:')");
   TEVIR_THROW_UNLESS(!fast_encoder || encoder == "vq",
                      "encoder.fast needs encoder kind 'vq' (the bundle's fast encoder)");
+  TEVIR_THROW_UNLESS(!continuous_encoder || encoder == "vq",
+                     "encoder.continuous needs encoder kind 'vq' (the bundle's autoencoder)");
+  TEVIR_THROW_UNLESS(!(continuous_encoder && fast_encoder),
+                     "encoder.continuous and encoder.fast exclude each other (the fast encoder "
+                     "is distilled to the quantised codes)");
   TEVIR_THROW_UNLESS(std::isfinite(guidance), "guidance must be finite");
   TEVIR_THROW_UNLESS(horizon >= 1, "horizon must be >= 1, got ", horizon);
   TEVIR_THROW_UNLESS(plan_source != "demo" || !demos.empty(),
@@ -224,10 +229,11 @@ ServerConfig LoadServerConfig(const std::string& path) {
       ReadYaml(image, "height", &c.image_height, "image");
     }
     if (const YAML::Node enc = root["encoder"]) {
-      CheckYamlKeys(enc, {"kind", "side", "fast"}, "encoder");
+      CheckYamlKeys(enc, {"kind", "side", "fast", "continuous"}, "encoder");
       ReadYaml(enc, "kind", &c.encoder, "encoder");
       ReadYaml(enc, "side", &c.pixel_side, "encoder");
       ReadYaml(enc, "fast", &c.fast_encoder, "encoder");
+      ReadYaml(enc, "continuous", &c.continuous_encoder, "encoder");
     }
     if (const YAML::Node plan = root["plan_source"]) {
       CheckYamlKeys(plan, {"kind", "horizon", "demos", "ddim_steps", "guidance"}, "plan_source");

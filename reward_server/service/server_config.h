@@ -37,6 +37,10 @@ struct ServerConfig {
   /// "vq" only: encode observations with the bundle's fast encoder, distilled from its
   /// autoencoder (docs/model.md, "Fast encoder"); the bundle must have one.
   bool fast_encoder = false;
+  /// "vq" only: encode observations as the autoencoder's latents before quantisation, z_e
+  /// (docs/model.md, "Unquantised latents"); every plan frame stays a codebook latent, the
+  /// first included (it is snapped). Not with fast_encoder.
+  bool continuous_encoder = false;
 
   /// Plan source: "demo" (key frames of a recorded demonstration) or "diffusion" (the
   /// bundle's video model, seeded per episode; needs encoder "vq").

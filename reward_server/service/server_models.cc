@@ -41,7 +41,7 @@ ServerModels MakeServerModels(const ServerConfig& config) {
                      "' was trained on other views (or another order) than the config's");
   ServerModels m;
   auto encoder = std::make_unique<BundleImageEncoder>(
-      bundle, config.fast_encoder ? ModelBundle::Encoder::kFast : ModelBundle::Encoder::kFull);
+      bundle, bundle->EncoderFor(config.fast_encoder, config.continuous_encoder));
   if (config.plan_source == "diffusion") {
     TEVIR_THROW_UNLESS(bundle->horizon() == config.horizon, "bundle '", config.bundle,
                        "' makes plans of H = ", bundle->horizon(), ", the config says ",
@@ -53,7 +53,7 @@ ServerModels MakeServerModels(const ServerConfig& config) {
     TEVIR_THROW_UNLESS(options.ddim_steps >= 1 && options.ddim_steps <= timesteps,
                        "plan_source.ddim_steps must be in [1, ", timesteps, "] for bundle '",
                        config.bundle, "', got ", options.ddim_steps);
-    m.plans = std::make_unique<DiffusionPlanSource>(bundle, options);
+    m.plans = std::make_unique<DiffusionPlanSource>(bundle, options, config.continuous_encoder);
     spdlog::info("model bundle {} ({}), DDIM {} steps, guidance {}", config.bundle, bundle->id(),
                  options.ddim_steps, options.guidance);
   } else {

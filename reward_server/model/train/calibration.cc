@@ -98,7 +98,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
                          options.reach_quantile >= 0 && options.reach_quantile <= 1,
                      "the quantiles must be in [0, 1]");
   const auto bundle = ModelBundle::Load(options.bundle_dir);
-  const ModelBundle::Encoder which = bundle->EncoderFor(options.fast_encoder);
+  const ModelBundle::Encoder which = bundle->EncoderFor(options.fast_encoder, options.continuous);
   const std::vector<double> weights = ViewWeights(options.weights, bundle->views());
   const auto similarity = [&weights](const MultiViewLatent& a, const MultiViewLatent& b) {
     return ViewSimilarity(a, b, weights);
@@ -121,6 +121,7 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   out["bundle"] = options.bundle_dir;
   out["ddim_steps"] = sampling.ddim_steps;
   out["fast_encoder"] = options.fast_encoder;
+  out["continuous"] = options.continuous;
   out["centred"] = options.centred;
   out["success_gap"] = options.success_gap;
   if (projection) out["projection"] = fs::absolute(options.projection).lexically_normal().string();
@@ -155,7 +156,9 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
     const std::string text = bundle->manifest()["tasks"].contains(e.task)
                                  ? bundle->manifest()["tasks"][e.task]["text"].get<std::string>()
                                  : e.text;
-    auto plan = bundle->GeneratePlan(z[0], text, o);
+    // With continuous latents the plan is conditioned on, and starts from, the first frame's
+    // codes, as the server's plans are (DiffusionPlanSource's snap_first).
+    auto plan = bundle->GeneratePlan(options.continuous ? bundle->SnapViews(z[0]) : z[0], text, o);
     if (options.centred) {
       const MultiViewLatent centre = MeanOfFrames(plan);
       for (MultiViewLatent& frame : plan) frame = Subtract(frame, centre);

@@ -39,6 +39,8 @@ struct CalibrationOptions {
   /// Encode the expert's frames with the bundle's fast encoder (encoder.fast in the server),
   /// so that θ fit the latents that encoder gives.
   bool fast_encoder = false;
+  /// Compare the autoencoder's latents before quantisation (encoder.continuous in the server).
+  bool continuous = false;
   /// Compare latents centred on each plan's per-view mean, as the reward does with `centred`
   /// (docs/reward.md); tasks.yaml then sets `centred: true` for every task.
   bool centred = false;

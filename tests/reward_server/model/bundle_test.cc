@@ -184,6 +184,51 @@ TEST_F(BundleTest, ServerAdapters) {
   EXPECT_THROW(plans.MakePlan(no_latent), InvalidArgument);
 }
 
+// kContinuous compares the autoencoder's output before quantisation, standardised like the
+// codes: it is not the codebook latent, and the server's adapter says so in its id.
+TEST_F(BundleTest, ContinuousEncoderSkipsTheCodebook) {
+  const auto images = Scene();
+  std::vector<const RgbImage*> views;
+  for (const RgbImage& im : images) views.push_back(&im);
+  const auto bundle = ModelBundle::Load(dir_.string());
+  const MultiViewLatent z = bundle->EncodeViews(views, ModelBundle::Encoder::kContinuous);
+  const MultiViewLatent codes = bundle->EncodeViews(views);
+  ASSERT_EQ(z.size(), 3u);
+  const auto raw = bundle->autoencoder().EncodeContinuous(views);
+  const nlohmann::json m = Manifest();
+  const auto mean = m["latent"]["mean"].get<std::vector<float>>();
+  const auto sd = m["latent"]["std"].get<std::vector<float>>();
+  ASSERT_EQ(z[0].size(), codes[0].size());
+  for (int i = 0; i < z[0].size(); ++i) {
+    ASSERT_NEAR(z[0][i], (raw[0][i] - mean[i % 4]) / sd[i % 4], 1e-5) << i;
+  }
+  EXPECT_GT((z[0] - codes[0]).norm(), 1e-4);
+  EXPECT_EQ(bundle->EncoderFor(false, true), ModelBundle::Encoder::kContinuous);
+  const BundleImageEncoder encoder(bundle, ModelBundle::Encoder::kContinuous);
+  EXPECT_NE(encoder.id().find("+ze"), std::string::npos) << encoder.id();
+  EXPECT_EQ(encoder.EncodeViews(views)[2], z[2]);
+  EXPECT_EQ(encoder.EncodeBatch({views, views})[1][1], z[1]);
+
+  // Snapped, the continuous latent is the codebook latent again; a plan source that snaps
+  // its first frame gives the plan it gives from the codes.
+  const MultiViewLatent back = bundle->SnapViews(z);
+  for (size_t v = 0; v < back.size(); ++v) {
+    EXPECT_TRUE(back[v].isApprox(codes[v], 1e-5f)) << v;
+  }
+  EXPECT_THROW(bundle->SnapViews({Eigen::VectorXf::Zero(3)}), InvalidArgument);
+  const DiffusionPlanSource snapping(bundle, bundle->default_sampling(), true);
+  const PlanFrames from_ze =
+      snapping.MakePlan({"drawer-open", "Open a drawer.", 9, &images, &z, false});
+  const PlanFrames from_codes =
+      DiffusionPlanSource(bundle, bundle->default_sampling())
+          .MakePlan({"drawer-open", "Open a drawer.", 9, &images, &codes, false});
+  ASSERT_EQ(from_ze.latents.size(), 8u);
+  for (size_t h = 0; h < 8; ++h) {
+    EXPECT_TRUE(from_ze.latents[h][1].isApprox(from_codes.latents[h][1], 1e-4f)) << h;
+  }
+  EXPECT_FALSE(from_ze.latents[0][0].isApprox(z[0], 1e-3f));
+}
+
 // A bundle without a fast encoder refuses the fast path; with one (fast_encoder.pt and the
 // manifest section), kFast encodes through it into the same space: codebook latents,
 // standardised like the autoencoder's, and the server's adapter says so in its id.

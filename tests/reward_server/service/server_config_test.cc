@@ -43,6 +43,28 @@ plan_source: {kind: diffusion, ddim_steps: 10, guidance: 1.5}
   EXPECT_EQ(c.ddim_steps, 10);
   EXPECT_DOUBLE_EQ(c.guidance, 1.5);
   EXPECT_EQ(c.bundle, (fs::path(path).parent_path().parent_path() / "models/default").string());
+  EXPECT_FALSE(c.continuous_encoder);
+  EXPECT_TRUE(
+      LoadServerConfig(
+          WriteConfig("ze.yaml",
+                      "bundle: b\nplan_source: {kind: diffusion}\nencoder: {kind: vq, continuous: "
+                      "true}\n"))
+          .continuous_encoder);
+  const auto refusal = [](const std::string& name, const std::string& text) {
+    try {
+      LoadServerConfig(WriteConfig(name, text));
+    } catch (const InvalidArgument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(refusal("zefast.yaml",
+                    "bundle: b\nplan_source: {kind: diffusion}\nencoder: {kind: vq, continuous: "
+                    "true, fast: true}\n")
+                .find("exclude each other"),
+            std::string::npos);
+  EXPECT_NE(refusal("zepix.yaml", "encoder: {continuous: true}\n").find("needs encoder kind 'vq'"),
+            std::string::npos);
   EXPECT_THROW(LoadServerConfig(WriteConfig("nobundle.yaml", "encoder: {kind: vq}\n")),
                InvalidArgument);
   EXPECT_THROW(
