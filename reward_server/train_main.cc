@@ -148,6 +148,9 @@ int main(int argc, char** argv) {
                   "sampler steps of the plans (default: the bundle's; use the server's)");
   cal->add_flag("--fast-encoder", co.fast_encoder,
                 "encode frames with the bundle's fast encoder (for encoder.fast)");
+  cal->add_flag("--continuous", co.continuous,
+                "compare latents before quantisation (for encoder.continuous)")
+      ->excludes("--fast-encoder");
   cal->add_flag("--centred", co.centred,
                 "compare latents centred on the plan's mean (the reward's `centred`)");
   cal->add_option("--projection", co.projection,
@@ -209,6 +212,15 @@ int main(int argc, char** argv) {
       if (undone_spread > 0) c.collect_undone_spread = undone_spread;
       if (pair_progress >= 0) c.vq_pair_progress = pair_progress;
       if (pair_hand >= 0) c.vq_pair_hand = pair_hand;
+      // The model card's reproduce command: every option that changes the recipe, as given.
+      for (const char* name : {"--tasks", "--seed", "--episodes", "--encoder-steps",
+                               "--diffusion-steps", "--eval-episodes", "--pair-weight", "--wander",
+                               "--undone", "--undone-spread", "--pair-progress", "--pair-hand"}) {
+        if (run->count(name) > 0) {
+          c.preset_flags +=
+              std::string(" ") + name + " " + run->get_option(name)->as<std::string>();
+        }
+      }
       c.stop_after_steps = static_cast<int>(stop_after);
       const bool finished = tevir::RunPipeline(c, std::cout);
       if (!finished) {

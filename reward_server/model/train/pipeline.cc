@@ -645,10 +645,11 @@ struct Pipeline {
                       fs::copy_options::overwrite_existing);
       }
     }
-    WriteModelCard(config.out_dir, ReadJson(fs::path(config.out_dir) / "manifest.json"),
-                   ReadJson(work / "eval" / "metrics.json"),
-                   ReadJson(work / "eval" / "done.json").value("wall_s", 0.0),
-                   config.preset == "tiny" ? "--tiny" : "--recipe " + config.preset);
+    WriteModelCard(
+        config.out_dir, ReadJson(fs::path(config.out_dir) / "manifest.json"),
+        ReadJson(work / "eval" / "metrics.json"),
+        ReadJson(work / "eval" / "done.json").value("wall_s", 0.0),
+        (config.preset == "tiny" ? "--tiny" : "--recipe " + config.preset) + config.preset_flags);
     log << "[done] bundle in " << config.out_dir << " (this call: " << Eta(Seconds(pipeline_start))
         << ")\n";
     return true;

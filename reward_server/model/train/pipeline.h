@@ -26,6 +26,9 @@ struct TrainConfig {
   /// Which preset this is ("v1", "v2", "tiny"): the model card's reproduce command names it.
   /// Not part of Recipe(): the options themselves are.
   std::string preset = "v1";
+  /// The options given on top of the preset (e.g. " --undone 60"), in the card's reproduce
+  /// command beside it, so that the command gives this recipe and not the bare preset's.
+  std::string preset_flags;
   /// Task names, or one group ("all", "single", "shared"; tevir-sim's); empty: "single".
   std::vector<std::string> tasks;
   int episodes = 30;
