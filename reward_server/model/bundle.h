@@ -61,8 +61,8 @@ class ModelBundle {
   /// Which image encoder maps observations to latents: the autoencoder's own, or the fast
   /// encoder distilled from it (manifest "fast_encoder", docs/model.md, "Fast encoder"),
   /// whose output is quantised with the same codebook; or the autoencoder's output before
-  /// quantisation, z_e, standardised like the codes (kContinuous, docs/model.md, "Unquantised
-  /// latents"), which moves smoothly with the scene where the codes jump.
+  /// quantisation, z_e, standardised like the codes and not snapped to them (kContinuous,
+  /// docs/model.md, "Unquantised latents").
   enum class Encoder { kFull, kFast, kContinuous };
   /// Standardised latents of one observation's views (view order; image_size square). kFast
   /// throws InvalidArgument when the bundle has no fast encoder.

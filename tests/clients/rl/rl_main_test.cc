@@ -44,7 +44,7 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
   auto server =
       std::make_unique<ChildPeer>(ServerArgs(domain, tag), (dir / "server1.log").string());
   ChildPeer bridge({TEVIR_SIM_BIN, "serve", "--domain", std::to_string(domain), "--tag", tag,
-                    "--prefix", "rl", "--envs", "2", "--max-steps", "30"},
+                    "--prefix", "rl", "--envs", "4", "--max-steps", "60"},
                    (dir / "sim.log").string());
   ChildPeer rl({TEVIR_RL_BIN,
                 "train",
@@ -60,9 +60,9 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
                 "--steps",
                 "900",
                 "--envs",
-                "2",
+                "4",
                 "--max-episode-steps",
-                "30",
+                "60",
                 "--random-steps",
                 "300",
                 "--eval-every",
@@ -76,7 +76,10 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
                 "--out",
                 (dir / "run").string()},
                (dir / "rl.log").string());
-  // Kill the server once training is under way (after the step-0 evaluation).
+  // Kill the server once training is under way (after the step-0 evaluation). An environment
+  // waiting for its episode's plan when the server dies loses nothing (the new server plans
+  // it), so 4 environments with 60-step episodes make it near certain that some episode is in
+  // flight: with 2 and 30 steps, both were once between episodes on a fast machine.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (Read(dir / "rl.log").find("eval at 0 ") == std::string::npos) {
     ASSERT_TRUE(rl.Running()) << Read(dir / "rl.log");
@@ -98,11 +101,11 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
   ASSERT_EQ(rl.exit_code(), 0) << log;
   const nlohmann::json s = nlohmann::json::parse(Read(dir / "run" / "summary.json"));
   EXPECT_TRUE(s["finished"].get<bool>()) << s.dump();
-  // Lost episodes' unused steps are made up by whole episodes (30 steps each).
+  // Lost episodes' unused steps are made up by whole episodes (60 steps each).
   EXPECT_GE(s["env_steps"].get<int64_t>(), 900) << s.dump();
-  EXPECT_LT(s["env_steps"].get<int64_t>(), 900 + 2 * 30 * 2) << s.dump();
+  EXPECT_LT(s["env_steps"].get<int64_t>(), 900 + 4 * 60 * 2) << s.dump();
   EXPECT_GE(s["lost_episodes"].get<int64_t>(), 1) << s.dump() << log;
-  EXPECT_GE(s["dropped_by_status"]["LOST"].get<int64_t>(), 1) << s.dump();
+  EXPECT_GE(s["dropped_by_status"].value("LOST", int64_t{0}), 1) << s.dump();
   int rows = 0;
   std::ifstream metrics(dir / "run" / "metrics.jsonl");
   for (std::string line; std::getline(metrics, line);) ++rows;
