@@ -421,30 +421,24 @@ std::vector<std::vector<MultiViewLatent>> ModelBundle::GeneratePlans(
       video_->SampleBatch(first_ptrs, text_ptrs, seeds, options);
   // Every generated cell is snapped to its nearest codebook vector: plan frames then live in
   // the same discrete set as encoded observations, and small sampling noise disappears.
-  MultiViewLatent raw;
+  MultiViewLatent generated;
   const size_t frame = views_.size() * static_cast<size_t>(latent_dim());
   for (const std::vector<float>& video : videos) {
     for (int h = 1; h < horizon(); ++h) {
       for (size_t v = 0; v < views_.size(); ++v) {
         const float* p = video.data() + (h - 1) * frame + v * static_cast<size_t>(latent_dim());
-        Eigen::VectorXf z = Eigen::Map<const Eigen::VectorXf>(p, latent_dim());
-        Destandardise(z);
-        raw.push_back(std::move(z));
+        generated.push_back(Eigen::Map<const Eigen::VectorXf>(p, latent_dim()));
       }
     }
   }
-  const MultiViewLatent snapped = encoder_->Snap(raw);
+  MultiViewLatent snapped = SnapViews(generated);
   std::vector<std::vector<MultiViewLatent>> plans;
   size_t next = 0;
   for (const MultiViewLatent* first : firsts) {
     std::vector<MultiViewLatent> plan{*first};
     for (int h = 1; h < horizon(); ++h) {
       MultiViewLatent z;
-      for (size_t v = 0; v < views_.size(); ++v) {
-        Eigen::VectorXf s = snapped[next++];
-        Standardise(s);
-        z.push_back(std::move(s));
-      }
+      for (size_t v = 0; v < views_.size(); ++v) z.push_back(std::move(snapped[next++]));
       plan.push_back(std::move(z));
     }
     plans.push_back(std::move(plan));
