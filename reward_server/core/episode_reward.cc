@@ -17,6 +17,8 @@ void RewardParams::Validate() const {
     TEVIR_THROW_UNLESS(std::isfinite(theta_frames[h]), "theta_frames[", h, "] must be finite, got ",
                        theta_frames[h]);
   }
+  TEVIR_THROW_UNLESS(!success_theta || std::isfinite(*success_theta),
+                     "success_theta must be finite, got ", success_theta.value_or(0.0));
   // The bounds keep every OK reward finite: dist is at most 1 per view weight, prog at most H,
   // and the exploration term is finite; 1e3 is far above any useful value. θ only compares
   // (θ > 1 never unlocks), so finite is enough.
@@ -119,13 +121,18 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
     if (h == m_ - 1) sim_last_unlocked = s;
   }
   out.dist = best;
-  out.final_similarity = similarity(horizon_h - 1);
+  // The success term's σ: as compared, or on the latents themselves under success_theta.
+  const bool success_raw = params_.success_theta.has_value();
+  out.final_similarity = success_raw && transformed()
+                             ? ViewSimilarity(z, plan_[horizon_h - 1], views_.weights)
+                             : similarity(horizon_h - 1);
+  const double success_threshold =
+      success_raw ? *params_.success_theta : params_.ThetaAt(horizon_h - 1);
 
   // Progress: α h* plus the success term (indicator on the final frame, or the sparse reward).
   out.used_sparse = params_.use_sparse && sparse.has_value();
-  const double success = out.used_sparse
-                             ? *sparse
-                             : (out.final_similarity > params_.ThetaAt(horizon_h - 1) ? 1.0 : 0.0);
+  const double success =
+      out.used_sparse ? *sparse : (out.final_similarity > success_threshold ? 1.0 : 0.0);
   out.prog = params_.alpha * out.h_star + success;
   if (params_.progress_between && out.h_star + 1 < horizon_h) {
     // How far from ẑ_{h*} toward ẑ_{h*+1}: f runs from 0 at the start b to 1 at the end top.

@@ -17,8 +17,10 @@ struct RewardComponents {
   double total = 0.0;  ///< dist + prog + expl
   int h_star = 0;      ///< argmax over the unlocked plan frames (lowest index on ties)
   int m = 1;           ///< M_t, the number of unlocked plan frames before this step's update
-  double final_similarity = 0.0;  ///< σ(z_t, ẑ_{H-1})
-  bool used_sparse = false;       ///< true when r_prog+ replaced r_prog
+  /// σ(z_t, ẑ_{H-1}) as the success term tests it (on the latents themselves under
+  /// RewardParams::success_theta, else as compared).
+  double final_similarity = 0.0;
+  bool used_sparse = false;  ///< true when r_prog+ replaced r_prog
 };
 
 /// The TeViR reward over one episode (DESIGN.md §2): holds the plan ẑ_0..ẑ_{H-1} and the
@@ -35,6 +37,8 @@ struct RewardComponents {
 /// unlocks the frames up to h + 1: M_{t+1} = max(M_{t+1}, min(h + 2, H)). With
 /// RewardParams::progress_between, r_prog also gains α·f, f the fraction of the way from ẑ_{h*}
 /// to ẑ_{h*+1}, measured from the plan or from where this episode stood (reward_params.h).
+/// With RewardParams::success_theta, the success term compares z with ẑ_{H−1} untransformed,
+/// against that threshold.
 ///
 /// Not thread-safe: one episode is stepped by one thread at a time.
 class EpisodeReward {

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,12 @@ struct RewardParams {
   /// the threshold at which an expert counts as having reached ẑ_{h*+1}.
   enum class BetweenFrom { kPlan, kReached };
   BetweenFrom between_from = BetweenFrom::kPlan;
+  /// Test the success term on the latents themselves (a departure, docs/reward.md, "The success
+  /// term on the latents themselves"): when set, the indicator is 1[σ(z_t, ẑ_{H−1}) > this] with
+  /// σ taken on z and ẑ_{H−1} before centring and projection, while h*, r_dist and the pointer
+  /// still compare as centred / projected. Unset: the success term compares like every other σ,
+  /// against θ_{H−1}. Its value comes from `tevir-train calibrate` without the projection.
+  std::optional<double> success_theta;
 
   /// The threshold of plan frame h: theta_frames[h] when set, θ otherwise.
   double ThetaAt(int h) const {
@@ -55,8 +62,8 @@ struct RewardParams {
   /// The largest α and β accepted (an OK reward must stay finite).
   static constexpr double kMaxCoefficient = 1e3;
 
-  /// Throws InvalidArgument unless θ and every θ_h are finite and α, β are in
-  /// [0, kMaxCoefficient].
+  /// Throws InvalidArgument unless θ, every θ_h and success_theta (when set) are finite and α, β
+  /// are in [0, kMaxCoefficient].
   void Validate() const;
 };
 

@@ -70,6 +70,9 @@ json ScoreTrajectory(const json& input) {
       params.theta_frames.push_back(Number(f[h], "params.theta_frames[" + std::to_string(h) + "]"));
   }
   if (params_j.contains("alpha")) params.alpha = Number(params_j["alpha"], "params.alpha");
+  if (params_j.contains("success_theta")) {
+    params.success_theta = Number(params_j["success_theta"], "params.success_theta");
+  }
   // The boolean switches, each optional; a value of another type is refused with its key.
   const auto read_bool = [&params_j](const char* key, bool* out) {
     if (!params_j.contains(key)) return;

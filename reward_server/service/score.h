@@ -8,7 +8,7 @@ namespace tevir {
 /// precomputed embeddings against a plan of embeddings, with no encoder and no DDS.
 ///
 /// Input: {"params": {"theta", "theta_frames", "alpha", "weights": {view: w, ...}, "use_sparse",
-///                    "centred", "unlock_ahead",
+///                    "centred", "unlock_ahead", "success_theta",
 ///                    "progress_between", "between_from": "plan" | "reached"},
 ///         "plan": [{view: [floats], ...} x H], "trajectory": [{view: [floats], ..., "sparse"}]}
 /// Output: one object per step {"step", "dist", "prog", "expl", "total", "h_star", "m"} with m
