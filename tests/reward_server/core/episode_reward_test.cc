@@ -465,5 +465,63 @@ TEST(EpisodeRewardTest, ProjectionComparesMappedLatents) {
   EXPECT_THROW(EpisodeReward(plan, views, p), InvalidArgument);
 }
 
+TEST(EpisodeRewardTest, SuccessThetaTestsTheFinalFrameOnTheLatentsThemselves) {
+  // As above: P z = 2 z_2 maps the frames to 2, 0, −2, and z = (1, −1) maps onto ẑ_2 exactly.
+  const std::vector<MultiViewLatent> plan = {{V(10, 1)}, {V(10, 0)}, {V(10, -1)}};
+  const ViewSet views{{"a"}, {1.0}};
+  auto projection = std::make_shared<LatentProjection>();
+  projection->views = {"a"};
+  projection->maps = {(Eigen::MatrixXf(1, 2) << 0, 2).finished()};
+  RewardParams p;
+  p.theta = 0.9;
+  p.alpha = 0.5;
+  p.projection = projection;
+
+  // Compared through P, the success term pays: σ(P z, P ẑ_2) = 1 > θ.
+  EpisodeReward compared(plan, views, p);
+  RewardComponents c = compared.Step({V(1, -1)});
+  EXPECT_NEAR(c.final_similarity, 1.0, kTol);
+  EXPECT_NEAR(c.prog, 1.0, kTol);
+
+  // On the latents themselves σ(z, ẑ_2) = 11 / (√2 √101) ≈ 0.774 < 0.9: no success, while h*,
+  // r_dist and the pointer still compare through P (r_dist −1 to ẑ_0, which maps to 2).
+  p.success_theta = 0.9;
+  EpisodeReward raw(plan, views, p);
+  c = raw.Step({V(1, -1)});
+  const double raw_sim = 11.0 / (std::sqrt(2.0) * std::sqrt(101.0));
+  EXPECT_NEAR(c.final_similarity, raw_sim, kTol);
+  EXPECT_NEAR(c.prog, 0.0, kTol);
+  EXPECT_NEAR(c.dist, -1.0, kTol);
+  EXPECT_EQ(raw.m(), 1);
+  // A latent along ẑ_2 itself passes: σ((20, −2), ẑ_2) = 1.
+  c = raw.Step({V(20, -2)});
+  EXPECT_NEAR(c.final_similarity, 1.0, kTol);
+  EXPECT_NEAR(c.prog, 1.0, kTol);
+  // The threshold is success_theta's, not θ_{H−1}: 0.7 lets the first latent pass.
+  p.success_theta = 0.7;
+  EpisodeReward lower(plan, views, p);
+  EXPECT_NEAR(lower.Step({V(1, -1)}).prog, 1.0, kTol);
+
+  // Centring is skipped too: with c = (10, 0), σ compares z itself with ẑ_2.
+  p.centred = true;
+  p.success_theta = 0.9;
+  EpisodeReward centred(plan, views, p);
+  c = centred.Step({V(1, -1)});
+  EXPECT_NEAR(c.final_similarity, raw_sim, kTol);
+  EXPECT_NEAR(c.prog, 0.0, kTol);
+
+  // Without a transform it is only the success term's own threshold.
+  RewardParams plain;
+  plain.theta = 0.5;
+  plain.success_theta = 0.999;
+  EpisodeReward untransformed(plan, views, plain);
+  c = untransformed.Step({V(10, -1.5f)});  // σ ≈ 0.9988
+  EXPECT_GT(c.final_similarity, 0.99);
+  EXPECT_NEAR(c.prog, 0.0, kTol);
+
+  plain.success_theta = std::nan("");
+  EXPECT_THROW(EpisodeReward(plan, views, plain), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace tevir

@@ -105,6 +105,19 @@ TEST(ScoreTest, ProgressBetweenFromReached) {
   EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
 }
 
+// success_theta replaces θ_{H−1} in the success term (no projection offline: the same σ).
+TEST(ScoreTest, SuccessTheta) {
+  json in = json::parse(R"({"params": {"theta": 0.9, "alpha": 0.5},
+      "plan": [{"a": [1, 0]}, {"a": [0.8, 0.6]}],
+      "trajectory": [{"a": [0.9, 0.6]}]})");
+  // σ(z, ẑ_1) = (0.72 + 0.36) / hypot(0.9, 0.6) ≈ 0.9985: above 0.9, below 0.999.
+  EXPECT_NEAR(ScoreTrajectory(in)[0]["prog"].get<double>(), 1.0, 1e-6);
+  in["params"]["success_theta"] = 0.999;
+  EXPECT_NEAR(ScoreTrajectory(in)[0]["prog"].get<double>(), 0.0, 1e-6);
+  in["params"]["success_theta"] = "high";
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+}
+
 // Without weights, the plan's views are used with weight 1; any number of views works.
 TEST(ScoreTest, DefaultWeightsAndOneView) {
   const json in = json::parse(R"({"plan": [{"only": [1, 2, 3]}],

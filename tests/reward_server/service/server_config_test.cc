@@ -113,13 +113,16 @@ TEST(ServerConfigTest, LoadsProjectionAndUnlockAhead) {
   SaveProjection(p, (fs::path(WriteConfig("dummy", "")).parent_path() / "views3.proj").string());
   const ServerConfig c = LoadServerConfig(WriteConfig(
       "projected.yaml",
-      demos + "tasks: {a: {projection: views3.proj, unlock_ahead: true}, b: {theta: 0.5},\n"
+      demos + "tasks: {a: {projection: views3.proj, unlock_ahead: true, success_theta: 0.66},\n"
+              "        b: {theta: 0.5},\n"
               "        c: {projection: ./views3.proj}}\n"));
   ASSERT_NE(c.ParamsFor("a").projection, nullptr);
   EXPECT_EQ(c.ParamsFor("a").projection->rows(), 2);
   EXPECT_TRUE(c.ParamsFor("a").unlock_ahead);
   EXPECT_EQ(c.ParamsFor("b").projection, nullptr);
   EXPECT_FALSE(c.ParamsFor("b").unlock_ahead);
+  EXPECT_EQ(c.ParamsFor("a").success_theta, std::optional<double>(0.66));
+  EXPECT_FALSE(c.ParamsFor("b").success_theta.has_value());
   // Tasks naming the same file (by any spelling of its path) share one copy of it.
   EXPECT_EQ(c.ParamsFor("c").projection, c.ParamsFor("a").projection);
 
@@ -140,6 +143,8 @@ TEST(ServerConfigTest, LoadsProjectionAndUnlockAhead) {
                 .find("is for other views than the reward's"),
             std::string::npos);
   EXPECT_NE(message("ahead.yaml", "tasks: {a: {unlock_ahead: maybe}}\n").find("unlock_ahead"),
+            std::string::npos);
+  EXPECT_NE(message("success.yaml", "tasks: {a: {success_theta: high}}\n").find("success_theta"),
             std::string::npos);
   EXPECT_NE(message("from.yaml", "tasks: {a: {between_from: sideways}}\n")
                 .find("tasks.a.between_from must be \"plan\" or \"reached\""),
