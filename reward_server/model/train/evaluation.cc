@@ -177,6 +177,9 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
   std::map<std::string, Sums> sums;
   std::map<std::string, Inside> inside;
   HandProbeSet probe;
+  // The same probe on the plan's decoded pictures encoded again, as tevir-eval measures a
+  // served plan (it sees the Plan's images, not its latents).
+  HandProbeSet reencoded_probe;
   ObjectProbeSet object_probe;
   uint64_t fit_episodes = 0;
   std::map<std::string, int> index_in_task;
@@ -233,8 +236,14 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
       Inside& in = inside[e.task];
       const bool held_out = i % 2 == 1;
       const uint64_t group = held_out ? 0 : fit_episodes++;
+      const auto hand = LoadHandTrajectory(e);
       const ViewRange range =
-          AddExpertEpisode(z, LoadHandTrajectory(e), e.success_step, plan, held_out, group, &probe);
+          AddExpertEpisode(z, hand, e.success_step, plan, held_out, group, &probe);
+      std::vector<MultiViewLatent> reencoded{real[0]};
+      for (int h = 1; h < horizon; ++h) {
+        reencoded.push_back(bundle->EncodeViews(Pointers(plan_images[h]), which));
+      }
+      AddExpertEpisode(z, hand, e.success_step, reencoded, held_out, group, &reencoded_probe);
       const std::vector<double> joint = LoadJointTrajectory(e);
       if (!joint.empty()) {
         AddObjectSamples(z, ObjectProgress(joint, e.success_step), e.success_step, plan, held_out,
@@ -392,10 +401,12 @@ nlohmann::json EvaluateBundle(const EvalOptions& options, std::ostream& log) {
     }
   };
   write_probe("hand_probe", probe);
+  write_probe("hand_probe_reencoded", reencoded_probe);
   write_probe("object_probe", object_probe);
   log << "[eval] inside an episode: unlock time error " << ov["unlock_time_error"]
       << ", median u/e " << ov["unlock_ratio_median"] << ", hand probe R² real "
       << ov["hand_probe_r2_real"] << ", plan " << ov["hand_probe_r2_plan"]
+      << " (decoded and encoded again " << ov["hand_probe_reencoded_r2_plan"] << ")"
       << ", object probe R² real " << ov["object_probe_r2_real"] << ", plan "
       << ov["object_probe_r2_plan"] << "\n";
   std::ofstream out(fs::path(options.out_dir) / "metrics.json");

@@ -96,9 +96,10 @@ TEST_F(PipelineTest, TinyRunProducesBundle) {
     }
   }
   EXPECT_TRUE(metrics["overall"].contains("tasks_beating_both"));
-  for (const char* key : {"unlock_time_error", "unlock_ratio_median", "random_final_m",
-                          "noisy_final_m", "hand_probe_r2_real", "hand_probe_r2_plan",
-                          "object_probe_r2_real", "object_probe_r2_plan"}) {
+  for (const char* key :
+       {"unlock_time_error", "unlock_ratio_median", "random_final_m", "noisy_final_m",
+        "hand_probe_r2_real", "hand_probe_r2_plan", "hand_probe_reencoded_r2_plan",
+        "object_probe_r2_real", "object_probe_r2_plan"}) {
     EXPECT_TRUE(metrics["overall"].contains(key)) << key;
   }
   // The object probe samples the episodes the hand probe does (every task's joint moves), so
@@ -106,6 +107,13 @@ TEST_F(PipelineTest, TinyRunProducesBundle) {
   const nlohmann::json& object_probe = metrics["overall"]["object_probe"];
   EXPECT_EQ(object_probe.contains("skipped"), metrics["overall"]["hand_probe"].contains("skipped"))
       << object_probe;
+  // The re-encoded plan probe has the hand probe's real rows and as many plan rows.
+  const nlohmann::json& reencoded = metrics["overall"]["hand_probe_reencoded"];
+  EXPECT_EQ(reencoded.contains("skipped"), metrics["overall"]["hand_probe"].contains("skipped"));
+  if (!reencoded.contains("skipped")) {
+    EXPECT_EQ(reencoded["plan_rows"], metrics["overall"]["hand_probe"]["plan_rows"]);
+    EXPECT_EQ(reencoded["fit_rows"], metrics["overall"]["hand_probe"]["fit_rows"]);
+  }
   if (object_probe.contains("skipped")) {
     EXPECT_EQ(object_probe["skipped"].get<std::string>().find("(0 to fit"), std::string::npos)
         << object_probe;
