@@ -26,6 +26,9 @@ void RewardParams::Validate() const {
                      "alpha must be in [0, ", kMaxCoefficient, "], got ", alpha);
   TEVIR_THROW_UNLESS(std::isfinite(beta) && beta >= 0.0 && beta <= kMaxCoefficient,
                      "beta must be in [0, ", kMaxCoefficient, "], got ", beta);
+  // progress_between pays the way from ẑ_{h*}; under the pointer there is no h* to start from.
+  TEVIR_THROW_UNLESS(!(progress_between && progress_from == ProgressFrom::kPointer),
+                     "progress_between needs progress_from: argmax");
 }
 
 RewardParams::BetweenFrom ParseBetweenFrom(const std::string& text, const std::string& where) {
@@ -33,6 +36,13 @@ RewardParams::BetweenFrom ParseBetweenFrom(const std::string& text, const std::s
   TEVIR_THROW_UNLESS(text == "reached", where, " must be \"plan\" or \"reached\", got \"", text,
                      "\"");
   return RewardParams::BetweenFrom::kReached;
+}
+
+RewardParams::ProgressFrom ParseProgressFrom(const std::string& text, const std::string& where) {
+  if (text == "argmax") return RewardParams::ProgressFrom::kArgmax;
+  TEVIR_THROW_UNLESS(text == "pointer", where, " must be \"argmax\" or \"pointer\", got \"", text,
+                     "\"");
+  return RewardParams::ProgressFrom::kPointer;
 }
 
 EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, RewardParams params,
@@ -133,7 +143,9 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   out.used_sparse = params_.use_sparse && sparse.has_value();
   const double success =
       out.used_sparse ? *sparse : (out.final_similarity > success_threshold ? 1.0 : 0.0);
-  out.prog = params_.alpha * out.h_star + success;
+  // Under ProgressFrom::kPointer, α·(M_{t+1} − 1) is added once the pointer has moved, below.
+  const bool from_pointer = params_.progress_from == RewardParams::ProgressFrom::kPointer;
+  out.prog = (from_pointer ? 0.0 : params_.alpha * out.h_star) + success;
   if (params_.progress_between && out.h_star + 1 < horizon_h) {
     // How far from ẑ_{h*} toward ẑ_{h*+1}: f runs from 0 at the start b to 1 at the end top.
     const double s = similarity(out.h_star + 1);
@@ -156,7 +168,6 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
   if (params_.beta > 0.0 && exploration_ != nullptr) {
     out.expl = params_.beta * exploration_->Novelty(z);
   }
-  out.total = out.dist + out.prog + out.expl;
 
   // Unlock the next plan frame once the farthest unlocked one is reached.
   const int m_before = m_;
@@ -170,6 +181,8 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
       }
     }
   }
+  if (from_pointer) out.prog += params_.alpha * (m_ - 1);
+  out.total = out.dist + out.prog + out.expl;
   return out;
 }
 

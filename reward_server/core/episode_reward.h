@@ -39,6 +39,8 @@ struct RewardComponents {
 /// to ẑ_{h*+1}, measured from the plan or from where this episode stood (reward_params.h).
 /// With RewardParams::success_theta, the success term compares z with ẑ_{H−1} untransformed,
 /// against that threshold.
+/// With RewardParams::progress_from = kPointer, r_prog's α·h* becomes α·(M_{t+1} − 1), the
+/// pointer after this step's update.
 ///
 /// Not thread-safe: one episode is stepped by one thread at a time.
 class EpisodeReward {

@@ -47,6 +47,12 @@ struct RewardParams {
   /// the threshold at which an expert counts as having reached ẑ_{h*+1}.
   enum class BetweenFrom { kPlan, kReached };
   BetweenFrom between_from = BetweenFrom::kPlan;
+  /// What r_prog's α counts (a departure, docs/reward.md, "Progress from the pointer"). kArgmax:
+  /// the paper's α·h*, h* the unlocked frame most like z_t, so a pose that resembles an earlier
+  /// frame than one already reached loses α per frame. kPointer: α·(M_{t+1} − 1), the frames
+  /// reached so far with this step's unlock counted, which no pose can take back.
+  enum class ProgressFrom { kArgmax, kPointer };
+  ProgressFrom progress_from = ProgressFrom::kArgmax;
   /// Test the success term on the latents themselves (a departure, docs/reward.md, "The success
   /// term on the latents themselves"): when set, the indicator is 1[σ(z_t, ẑ_{H−1}) > this] with
   /// σ taken on z and ẑ_{H−1} before centring and projection, while h*, r_dist and the pointer
@@ -62,12 +68,15 @@ struct RewardParams {
   /// The largest α and β accepted (an OK reward must stay finite).
   static constexpr double kMaxCoefficient = 1e3;
 
-  /// Throws InvalidArgument unless θ, every θ_h and success_theta (when set) are finite and α, β
-  /// are in [0, kMaxCoefficient].
+  /// Throws InvalidArgument unless θ, every θ_h and success_theta (when set) are finite, α, β
+  /// are in [0, kMaxCoefficient], and progress_between is off under ProgressFrom::kPointer.
   void Validate() const;
 };
 
 /// "plan" or "reached" as RewardParams::BetweenFrom; throws InvalidArgument naming `where`.
 RewardParams::BetweenFrom ParseBetweenFrom(const std::string& text, const std::string& where);
+
+/// "argmax" or "pointer" as RewardParams::ProgressFrom; throws InvalidArgument naming `where`.
+RewardParams::ProgressFrom ParseProgressFrom(const std::string& text, const std::string& where);
 
 }  // namespace tevir

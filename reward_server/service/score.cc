@@ -88,6 +88,11 @@ json ScoreTrajectory(const json& input) {
     TEVIR_THROW_UNLESS(b.is_string(), "params.between_from must be \"plan\" or \"reached\"");
     params.between_from = ParseBetweenFrom(b.get<std::string>(), "params.between_from");
   }
+  if (params_j.contains("progress_from")) {
+    const json& b = params_j["progress_from"];
+    TEVIR_THROW_UNLESS(b.is_string(), "params.progress_from must be \"argmax\" or \"pointer\"");
+    params.progress_from = ParseProgressFrom(b.get<std::string>(), "params.progress_from");
+  }
   if (params_j.contains("weights")) {
     const json& w = params_j["weights"];
     TEVIR_THROW_UNLESS(w.is_object() && !w.empty(),

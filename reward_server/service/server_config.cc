@@ -31,7 +31,8 @@ void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::stri
                       const std::filesystem::path& dir, ProjectionCache* projections) {
   CheckYamlKeys(node,
                 {"theta", "theta_frames", "alpha", "beta", "use_sparse", "centred", "projection",
-                 "unlock_ahead", "progress_between", "between_from", "success_theta", "weights"},
+                 "unlock_ahead", "progress_between", "between_from", "progress_from",
+                 "success_theta", "weights"},
                 where);
   ReadYaml(node, "theta", &out->params.theta, where);
   ReadYaml(node, "theta_frames", &out->params.theta_frames, where);
@@ -45,6 +46,11 @@ void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::stri
     std::string from;
     ReadYaml(node, "between_from", &from, where);
     out->params.between_from = ParseBetweenFrom(from, where + ".between_from");
+  }
+  if (node["progress_from"]) {
+    std::string from;
+    ReadYaml(node, "progress_from", &from, where);
+    out->params.progress_from = ParseProgressFrom(from, where + ".progress_from");
   }
   if (node["success_theta"]) {
     double theta = 0.0;

@@ -523,5 +523,42 @@ TEST(EpisodeRewardTest, SuccessThetaTestsTheFinalFrameOnTheLatentsThemselves) {
   EXPECT_THROW(EpisodeReward(plan, views, plain), InvalidArgument);
 }
 
+TEST(EpisodeRewardTest, ProgressFromThePointerCountsTheFramesReached) {
+  // Fixture plan (views a, b weighted 1 and 3), θ 0.7, α 0.5.
+  RewardParams p = FixtureParams();
+  p.progress_from = RewardParams::ProgressFrom::kPointer;
+  EpisodeReward pointer(FixturePlan(), FixtureViews(), p);
+  EpisodeReward paper(FixturePlan(), FixtureViews(), FixtureParams());
+  // ẑ_0 itself: h* 0, and frame 1 unlocks on this step, so the pointer pays α·(2 − 1).
+  RewardComponents c = pointer.Step({V(1, 0), V(1, 0)});
+  RewardComponents d = paper.Step({V(1, 0), V(1, 0)});
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_EQ(c.m, 1);
+  EXPECT_EQ(pointer.m(), 2);
+  EXPECT_NEAR(c.prog, 0.5, kTol);
+  EXPECT_NEAR(d.prog, 0.0, kTol);
+  EXPECT_NEAR(c.total, c.dist + 0.5, kTol);
+  // ẑ_1: h* 1, frame 2 unlocks: α·2 against the paper's α·1.
+  c = pointer.Step({V(0, 1), V(1, 0)});
+  d = paper.Step({V(0, 1), V(1, 0)});
+  EXPECT_EQ(c.h_star, 1);
+  EXPECT_NEAR(c.prog, 1.0 + 0.0, kTol);  // σ(z, ẑ_2) = 0.25 < θ: no success
+  EXPECT_NEAR(d.prog, 0.5, kTol);
+  // Back at ẑ_0: the paper's α·h* falls to 0; the pointer's frames reached stay at α·2.
+  c = pointer.Step({V(1, 0), V(1, 0)});
+  d = paper.Step({V(1, 0), V(1, 0)});
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.prog, 1.0, kTol);
+  EXPECT_NEAR(d.prog, 0.0, kTol);
+  EXPECT_NEAR(c.dist, d.dist, kTol);
+
+  // progress_between measures from ẑ_{h*}: refused with the pointer.
+  p.progress_between = true;
+  EXPECT_THROW(EpisodeReward(FixturePlan(), FixtureViews(), p), InvalidArgument);
+  EXPECT_EQ(ParseProgressFrom("pointer", "x"), RewardParams::ProgressFrom::kPointer);
+  EXPECT_EQ(ParseProgressFrom("argmax", "x"), RewardParams::ProgressFrom::kArgmax);
+  EXPECT_THROW(ParseProgressFrom("pointers", "x"), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace tevir

@@ -118,6 +118,21 @@ TEST(ScoreTest, SuccessTheta) {
   EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
 }
 
+// progress_from: pointer pays α·(M_{t+1} − 1): the unlocking step already counts its frame.
+TEST(ScoreTest, ProgressFromPointer) {
+  json in = json::parse(R"({"params": {"theta": 0.9, "alpha": 0.5, "progress_from": "pointer"},
+      "plan": [{"a": [1, 0]}, {"a": [0, 1]}, {"a": [-1, 0]}],
+      "trajectory": [{"a": [1, 0]}, {"a": [1, 0]}]})");
+  const json out = ScoreTrajectory(in);
+  EXPECT_NEAR(out[0]["prog"].get<double>(), 0.5, 1e-6);  // frame 1 unlocked on step 0
+  EXPECT_NEAR(out[1]["prog"].get<double>(), 0.5, 1e-6);
+  EXPECT_EQ(out[1]["h_star"], 0);
+  in["params"]["progress_from"] = "hstar";
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+  in["params"]["progress_from"] = 2;
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+}
+
 // Without weights, the plan's views are used with weight 1; any number of views works.
 TEST(ScoreTest, DefaultWeightsAndOneView) {
   const json in = json::parse(R"({"plan": [{"only": [1, 2, 3]}],

@@ -154,6 +154,16 @@ TEST(ServerConfigTest, LoadsProjectionAndUnlockAhead) {
   EXPECT_TRUE(reached.ParamsFor("a").progress_between);
   EXPECT_EQ(reached.ParamsFor("a").between_from, RewardParams::BetweenFrom::kReached);
   EXPECT_EQ(reached.ParamsFor("b").between_from, RewardParams::BetweenFrom::kPlan);
+  const ServerConfig pointer = LoadServerConfig(
+      WriteConfig("pointer.yaml", demos + "tasks: {a: {progress_from: pointer}}\n"));
+  EXPECT_EQ(pointer.ParamsFor("a").progress_from, RewardParams::ProgressFrom::kPointer);
+  EXPECT_EQ(pointer.ParamsFor("b").progress_from, RewardParams::ProgressFrom::kArgmax);
+  EXPECT_NE(message("pfrom.yaml", "tasks: {a: {progress_from: hstar}}\n")
+                .find("tasks.a.progress_from must be \"argmax\" or \"pointer\""),
+            std::string::npos);
+  EXPECT_NE(message("pboth.yaml", "tasks: {a: {progress_from: pointer, progress_between: true}}\n")
+                .find("progress_between needs progress_from: argmax"),
+            std::string::npos);
 }
 
 // Typos and bad values are errors that name the file and the key.
