@@ -19,6 +19,9 @@ struct RlConfig {
   int horizon = 8;    ///< H of the served plans, for the progress feature
   std::string text;   ///< instruction for the server ("" for the task's own)
   double beta = 0.0;  ///< the server's exploration weight β for this run's episodes
+  /// Which server the rewards came from, for report.md (set by tevir-rl, not read from YAML):
+  /// its server_id and model_id, and its config when tevir-rl started it. "" : not named.
+  std::string reward_source;
 
   int64_t env_steps = 100000;   ///< agent steps of training in all (every environment's)
   int envs = 4;                 ///< parallel environments (bridge sources rl/0 .. rl/N-1)

@@ -176,8 +176,12 @@ int Train(const rl::RlConfig& config, const PeerOptions& po, const std::string& 
   WaitForPeers(peers, dds_peers, raw, po.start_timeout_s);
   const std::optional<msg::ServerStatus> status = dds_peers.rewards.LatestServerStatus();
   if (status) Log("server " + status->server_id + ", model " + status->model_id);
+  rl::RlConfig run = config;
+  if (status) run.reward_source = status->server_id + " (model " + status->model_id + ")";
+  run.reward_source += peers.server ? ", started with --config " + po.server_config
+                                    : ", a running server (--connect)";
 
-  rl::Trainer trainer(config, out, Log);
+  rl::Trainer trainer(run, out, Log);
   const rl::RunSummary s = trainer.Run(
       // The trainer asks once per environment: hand over the ones the peers were awaited with.
       [&](int i) -> std::unique_ptr<rl::Environment> {

@@ -45,8 +45,11 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
      << c.random_steps << " random steps, UTD " << c.utd << ", batch " << c.batch_size << ", "
      << c.sac.layers << "×" << c.sac.hidden << " networks, γ " << c.sac.gamma << ", β " << c.beta
      << ", reward scale " << c.reward_scale << (c.normalize_reward ? " / running std" : "")
-     << ".\n\n"
-     << "![curves](curves.png)\n\n"
+     << ".\n\n";
+  if (UsesServerReward(c.mode) && !c.reward_source.empty()) {
+    md << "Reward server: " << c.reward_source << ".\n\n";
+  }
+  md << "![curves](curves.png)\n\n"
      << "| env steps | success | TeViR return | shaped return | mode return | final M | M = H at "
         "step | mean r_dist | mean r_prog | wall s |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const EvalRow& r : rows) {

@@ -112,6 +112,10 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
   EXPECT_GE(rows, 3) << log;  // at 0, 450, 900 (and at the made-up end) env steps
   EXPECT_LE(rows, 4) << log;
   EXPECT_TRUE(fs::exists(dir / "run" / "checkpoint" / "agent.pt"));
+  // The report names the server the rewards came from (joined here, not started).
+  const std::string report = Read(dir / "run" / "report.md");
+  EXPECT_NE(report.find("Reward server: "), std::string::npos) << report;
+  EXPECT_NE(report.find("a running server (--connect)"), std::string::npos) << report;
 
   // `tevir-rl trace` replays the run's actor and the scripted expert against the same peers,
   // one line per episode, every step with the Reward's components.
