@@ -426,17 +426,28 @@ TEST(EpisodeRewardTest, ProgressBetweenFromReachedRunsFromTheAnchorToTheThreshol
   EXPECT_THROW(ParseBetweenFrom("sideways", "x"), InvalidArgument);
 }
 
+// One view "a" whose second coordinate carries the task while the first (the scene) dominates
+// raw cosines: a plan (10, 1), (10, 0), (10, −1) and θ 0.9, α 0.5, projected by P z = 2 z_2.
+struct ProjectedFixture {
+  std::vector<MultiViewLatent> plan = {{V(10, 1)}, {V(10, 0)}, {V(10, -1)}};
+  ViewSet views{{"a"}, {1.0}};
+  std::shared_ptr<LatentProjection> projection = std::make_shared<LatentProjection>();
+  RewardParams params;
+  ProjectedFixture() {
+    projection->views = {"a"};
+    projection->maps = {(Eigen::MatrixXf(1, 2) << 0, 2).finished()};
+    params.theta = 0.9;
+    params.alpha = 0.5;
+    params.projection = projection;
+  }
+};
+
 TEST(EpisodeRewardTest, ProjectionComparesMappedLatents) {
-  // The second coordinate carries the task; the first (the scene) dominates raw cosines.
-  const std::vector<MultiViewLatent> plan = {{V(10, 1)}, {V(10, 0)}, {V(10, -1)}};
-  const ViewSet views{{"a"}, {1.0}};
-  auto projection = std::make_shared<LatentProjection>();
-  projection->views = {"a"};
-  projection->maps = {(Eigen::MatrixXf(1, 2) << 0, 2).finished()};
-  RewardParams p;
-  p.theta = 0.9;
-  p.alpha = 0.5;
-  p.projection = projection;
+  ProjectedFixture f;
+  const std::vector<MultiViewLatent>& plan = f.plan;
+  const ViewSet& views = f.views;
+  const std::shared_ptr<LatentProjection>& projection = f.projection;
+  RewardParams& p = f.params;
 
   EpisodeReward projected(plan, views, p);
   // P z = 2 z_2: frames map to 2, 0, −2. z = (3, 1) maps to 2: ẑ_0 exactly, against ẑ_2 −1.
@@ -466,16 +477,11 @@ TEST(EpisodeRewardTest, ProjectionComparesMappedLatents) {
 }
 
 TEST(EpisodeRewardTest, SuccessThetaTestsTheFinalFrameOnTheLatentsThemselves) {
-  // As above: P z = 2 z_2 maps the frames to 2, 0, −2, and z = (1, −1) maps onto ẑ_2 exactly.
-  const std::vector<MultiViewLatent> plan = {{V(10, 1)}, {V(10, 0)}, {V(10, -1)}};
-  const ViewSet views{{"a"}, {1.0}};
-  auto projection = std::make_shared<LatentProjection>();
-  projection->views = {"a"};
-  projection->maps = {(Eigen::MatrixXf(1, 2) << 0, 2).finished()};
-  RewardParams p;
-  p.theta = 0.9;
-  p.alpha = 0.5;
-  p.projection = projection;
+  // P z = 2 z_2 maps the frames to 2, 0, −2, and z = (1, −1) maps onto ẑ_2 exactly.
+  ProjectedFixture f;
+  const std::vector<MultiViewLatent>& plan = f.plan;
+  const ViewSet& views = f.views;
+  RewardParams& p = f.params;
 
   // Compared through P, the success term pays: σ(P z, P ẑ_2) = 1 > θ.
   EpisodeReward compared(plan, views, p);
