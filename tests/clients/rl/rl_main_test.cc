@@ -58,7 +58,7 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
                 "--mode",
                 "tevir",
                 "--steps",
-                "900",
+                "2400",
                 "--envs",
                 "4",
                 "--max-episode-steps",
@@ -66,7 +66,7 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
                 "--random-steps",
                 "300",
                 "--eval-every",
-                "450",
+                "1200",
                 "--eval-episodes",
                 "2",
                 "--hidden",
@@ -79,7 +79,9 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
   // Kill the server once training is under way (after the step-0 evaluation). An environment
   // waiting for its episode's plan when the server dies loses nothing (the new server plans
   // it), so 4 environments with 60-step episodes make it near certain that some episode is in
-  // flight: with 2 and 30 steps, both were once between episodes on a fast machine.
+  // flight: with 2 and 30 steps, both were once between episodes on a fast machine. 2400 steps
+  // with evaluations 1200 apart keep the kill (2 s in, a few hundred steps) inside training:
+  // with 900 steps and evaluations every 450, a fast machine was evaluating or done by then.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (Read(dir / "rl.log").find("eval at 0 ") == std::string::npos) {
     ASSERT_TRUE(rl.Running()) << Read(dir / "rl.log");
@@ -102,14 +104,14 @@ TEST(TevirRlTest, SurvivesAServerKillAndKeepsTraining) {
   const nlohmann::json s = nlohmann::json::parse(Read(dir / "run" / "summary.json"));
   EXPECT_TRUE(s["finished"].get<bool>()) << s.dump();
   // Lost episodes' unused steps are made up by whole episodes (60 steps each).
-  EXPECT_GE(s["env_steps"].get<int64_t>(), 900) << s.dump();
-  EXPECT_LT(s["env_steps"].get<int64_t>(), 900 + 4 * 60 * 2) << s.dump();
+  EXPECT_GE(s["env_steps"].get<int64_t>(), 2400) << s.dump();
+  EXPECT_LT(s["env_steps"].get<int64_t>(), 2400 + 4 * 60 * 2) << s.dump();
   EXPECT_GE(s["lost_episodes"].get<int64_t>(), 1) << s.dump() << log;
   EXPECT_GE(s["dropped_by_status"].value("LOST", int64_t{0}), 1) << s.dump();
   int rows = 0;
   std::ifstream metrics(dir / "run" / "metrics.jsonl");
   for (std::string line; std::getline(metrics, line);) ++rows;
-  EXPECT_GE(rows, 3) << log;  // at 0, 450, 900 (and at the made-up end) env steps
+  EXPECT_GE(rows, 3) << log;  // at 0, 1200, 2400 (and at the made-up end) env steps
   EXPECT_LE(rows, 4) << log;
   EXPECT_TRUE(fs::exists(dir / "run" / "checkpoint" / "agent.pt"));
   // The report names the server the rewards came from (joined here, not started).
