@@ -31,18 +31,33 @@ void RewardParams::Validate() const {
                      "progress_between needs progress_from: argmax");
 }
 
+namespace {
+
+// `text` as one of two named values of an enum; throws InvalidArgument naming `where`.
+template <typename Enum>
+Enum ParseChoice(const std::string& text, const std::string& where, const char* first_name,
+                 Enum first, const char* second_name, Enum second) {
+  if (text == first_name) return first;
+  TEVIR_THROW_UNLESS(text == second_name, where, " must be \"", first_name, "\" or \"", second_name,
+                     "\", got \"", text, "\"");
+  return second;
+}
+
+}  // namespace
+
 RewardParams::BetweenFrom ParseBetweenFrom(const std::string& text, const std::string& where) {
-  if (text == "plan") return RewardParams::BetweenFrom::kPlan;
-  TEVIR_THROW_UNLESS(text == "reached", where, " must be \"plan\" or \"reached\", got \"", text,
-                     "\"");
-  return RewardParams::BetweenFrom::kReached;
+  return ParseChoice(text, where, "plan", RewardParams::BetweenFrom::kPlan, "reached",
+                     RewardParams::BetweenFrom::kReached);
 }
 
 RewardParams::ProgressFrom ParseProgressFrom(const std::string& text, const std::string& where) {
-  if (text == "argmax") return RewardParams::ProgressFrom::kArgmax;
-  TEVIR_THROW_UNLESS(text == "pointer", where, " must be \"argmax\" or \"pointer\", got \"", text,
-                     "\"");
-  return RewardParams::ProgressFrom::kPointer;
+  return ParseChoice(text, where, "argmax", RewardParams::ProgressFrom::kArgmax, "pointer",
+                     RewardParams::ProgressFrom::kPointer);
+}
+
+RewardParams::DistTo ParseDistTo(const std::string& text, const std::string& where) {
+  return ParseChoice(text, where, "argmax", RewardParams::DistTo::kArgmax, "farthest",
+                     RewardParams::DistTo::kFarthest);
 }
 
 EpisodeReward::EpisodeReward(std::vector<MultiViewLatent> plan, ViewSet views, RewardParams params,
@@ -130,7 +145,8 @@ RewardComponents EpisodeReward::Step(const MultiViewLatent& z, std::optional<dou
     }
     if (h == m_ - 1) sim_last_unlocked = s;
   }
-  out.dist = best;
+  // r_dist: the paper's σ(z_t, ẑ_{h*}), or under DistTo::kFarthest σ(z_t, ẑ_{M_t−1}).
+  out.dist = params_.dist_to == RewardParams::DistTo::kFarthest ? sim_last_unlocked : best;
   // The success term's σ: as compared, or on the latents themselves under success_theta.
   const bool success_raw = params_.success_theta.has_value();
   out.final_similarity = success_raw && transformed()

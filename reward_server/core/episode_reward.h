@@ -41,6 +41,7 @@ struct RewardComponents {
 /// against that threshold.
 /// With RewardParams::progress_from = kPointer, r_prog's α·h* becomes α·(M_{t+1} − 1), the
 /// pointer after this step's update.
+/// With RewardParams::dist_to = kFarthest, r_dist compares z with ẑ_{M_t−1} in place of ẑ_{h*}.
 ///
 /// Not thread-safe: one episode is stepped by one thread at a time.
 class EpisodeReward {

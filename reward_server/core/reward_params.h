@@ -53,6 +53,12 @@ struct RewardParams {
   /// reached so far with this step's unlock counted, which no pose can take back.
   enum class ProgressFrom { kArgmax, kPointer };
   ProgressFrom progress_from = ProgressFrom::kArgmax;
+  /// What r_dist compares z_t with (a departure, docs/reward.md, "Distance to the farthest
+  /// frame"). kArgmax: the paper's ẑ_{h*}, so a pose like a frame already passed is paid as much
+  /// as one like the frame ahead. kFarthest: ẑ_{M_t−1}, the farthest unlocked frame, the one the
+  /// unlock test looks at, so r_dist pulls toward the next key frame. h* is unchanged.
+  enum class DistTo { kArgmax, kFarthest };
+  DistTo dist_to = DistTo::kArgmax;
   /// Test the success term on the latents themselves (a departure, docs/reward.md, "The success
   /// term on the latents themselves"): when set, the indicator is 1[σ(z_t, ẑ_{H−1}) > this] with
   /// σ taken on z and ẑ_{H−1} before centring and projection, while h*, r_dist and the pointer
@@ -78,5 +84,8 @@ RewardParams::BetweenFrom ParseBetweenFrom(const std::string& text, const std::s
 
 /// "argmax" or "pointer" as RewardParams::ProgressFrom; throws InvalidArgument naming `where`.
 RewardParams::ProgressFrom ParseProgressFrom(const std::string& text, const std::string& where);
+
+/// "argmax" or "farthest" as RewardParams::DistTo; throws InvalidArgument naming `where`.
+RewardParams::DistTo ParseDistTo(const std::string& text, const std::string& where);
 
 }  // namespace tevir

@@ -83,16 +83,18 @@ json ScoreTrajectory(const json& input) {
   read_bool("centred", &params.centred);
   read_bool("unlock_ahead", &params.unlock_ahead);
   read_bool("progress_between", &params.progress_between);
-  if (params_j.contains("between_from")) {
-    const json& b = params_j["between_from"];
-    TEVIR_THROW_UNLESS(b.is_string(), "params.between_from must be \"plan\" or \"reached\"");
-    params.between_from = ParseBetweenFrom(b.get<std::string>(), "params.between_from");
-  }
-  if (params_j.contains("progress_from")) {
-    const json& b = params_j["progress_from"];
-    TEVIR_THROW_UNLESS(b.is_string(), "params.progress_from must be \"argmax\" or \"pointer\"");
-    params.progress_from = ParseProgressFrom(b.get<std::string>(), "params.progress_from");
-  }
+  // The named choices, each optional: a string parsed by `parse`, anything else refused.
+  const auto read_choice = [&params_j](const char* key, const char* names, auto parse,
+                                       auto* value) {
+    if (!params_j.contains(key)) return;
+    const json& b = params_j[key];
+    TEVIR_THROW_UNLESS(b.is_string(), "params.", key, " must be ", names);
+    *value = parse(b.get<std::string>(), std::string("params.") + key);
+  };
+  read_choice("between_from", "\"plan\" or \"reached\"", ParseBetweenFrom, &params.between_from);
+  read_choice("progress_from", "\"argmax\" or \"pointer\"", ParseProgressFrom,
+              &params.progress_from);
+  read_choice("dist_to", "\"argmax\" or \"farthest\"", ParseDistTo, &params.dist_to);
   if (params_j.contains("weights")) {
     const json& w = params_j["weights"];
     TEVIR_THROW_UNLESS(w.is_object() && !w.empty(),

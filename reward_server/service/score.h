@@ -10,7 +10,8 @@ namespace tevir {
 /// Input: {"params": {"theta", "theta_frames", "alpha", "weights": {view: w, ...}, "use_sparse",
 ///                    "centred", "unlock_ahead", "success_theta",
 ///                    "progress_between", "between_from": "plan" | "reached",
-///                    "progress_from": "argmax" | "pointer"},
+///                    "progress_from": "argmax" | "pointer",
+///                    "dist_to": "argmax" | "farthest"},
 ///         "plan": [{view: [floats], ...} x H], "trajectory": [{view: [floats], ..., "sparse"}]}
 /// Output: one object per step {"step", "dist", "prog", "expl", "total", "h_star", "m"} with m
 /// the progress pointer M_t before the step's update; expl is 0 (no exploration term offline).

@@ -31,7 +31,7 @@ void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::stri
                       const std::filesystem::path& dir, ProjectionCache* projections) {
   CheckYamlKeys(node,
                 {"theta", "theta_frames", "alpha", "beta", "use_sparse", "centred", "projection",
-                 "unlock_ahead", "progress_between", "between_from", "progress_from",
+                 "unlock_ahead", "progress_between", "between_from", "progress_from", "dist_to",
                  "success_theta", "weights"},
                 where);
   ReadYaml(node, "theta", &out->params.theta, where);
@@ -42,16 +42,16 @@ void ReadTaskDefaults(const YAML::Node& node, TaskDefaults* out, const std::stri
   ReadYaml(node, "centred", &out->params.centred, where);
   ReadYaml(node, "unlock_ahead", &out->params.unlock_ahead, where);
   ReadYaml(node, "progress_between", &out->params.progress_between, where);
-  if (node["between_from"]) {
-    std::string from;
-    ReadYaml(node, "between_from", &from, where);
-    out->params.between_from = ParseBetweenFrom(from, where + ".between_from");
-  }
-  if (node["progress_from"]) {
-    std::string from;
-    ReadYaml(node, "progress_from", &from, where);
-    out->params.progress_from = ParseProgressFrom(from, where + ".progress_from");
-  }
+  // The named choices, each optional: `key`'s string is parsed by `parse`, naming the key.
+  const auto read_choice = [&](const char* key, auto parse, auto* value) {
+    if (!node[key]) return;
+    std::string text;
+    ReadYaml(node, key, &text, where);
+    *value = parse(text, where + "." + key);
+  };
+  read_choice("between_from", ParseBetweenFrom, &out->params.between_from);
+  read_choice("progress_from", ParseProgressFrom, &out->params.progress_from);
+  read_choice("dist_to", ParseDistTo, &out->params.dist_to);
   if (node["success_theta"]) {
     double theta = 0.0;
     ReadYaml(node, "success_theta", &theta, where);

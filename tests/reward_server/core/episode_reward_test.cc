@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -564,6 +565,48 @@ TEST(EpisodeRewardTest, ProgressFromThePointerCountsTheFramesReached) {
   EXPECT_EQ(ParseProgressFrom("pointer", "x"), RewardParams::ProgressFrom::kPointer);
   EXPECT_EQ(ParseProgressFrom("argmax", "x"), RewardParams::ProgressFrom::kArgmax);
   EXPECT_THROW(ParseProgressFrom("pointers", "x"), InvalidArgument);
+}
+
+TEST(EpisodeRewardTest, DistToTheFarthestFrameComparesWithTheFrameTheUnlockTestLooksAt) {
+  // Fixture plan (views a, b weighted 1 and 3), θ 0.7, α 0.5.
+  RewardParams p = FixtureParams();
+  p.dist_to = RewardParams::DistTo::kFarthest;
+  EpisodeReward farthest(FixturePlan(), FixtureViews(), p);
+  EpisodeReward paper(FixturePlan(), FixtureViews(), FixtureParams());
+  // M = 1: ẑ_0 is both h* and the farthest frame.
+  RewardComponents c = farthest.Step({V(1, 0), V(1, 0)});
+  RewardComponents d = paper.Step({V(1, 0), V(1, 0)});
+  EXPECT_NEAR(c.dist, 1.0, kTol);
+  EXPECT_NEAR(d.dist, 1.0, kTol);
+  // M = 2, z = ẑ_0: the paper pays σ(z, ẑ_0) = 1; the farthest frame ẑ_1 gives (0 + 3)/4,
+  // which reaches θ, so frame 2 unlocks under both rules. h* and r_prog are the paper's.
+  c = farthest.Step({V(1, 0), V(1, 0)});
+  d = paper.Step({V(1, 0), V(1, 0)});
+  EXPECT_NEAR(c.dist, 0.75, kTol);
+  EXPECT_NEAR(d.dist, 1.0, kTol);
+  EXPECT_EQ(c.h_star, 0);
+  EXPECT_NEAR(c.prog, d.prog, kTol);
+  EXPECT_EQ(farthest.m(), 3);
+  EXPECT_EQ(paper.m(), 3);
+  // M = 3, z = ẑ_1: the paper pays σ(z, ẑ_1) = 1; ẑ_2 gives (1 + 0)/4.
+  c = farthest.Step({V(0, 1), V(1, 0)});
+  d = paper.Step({V(0, 1), V(1, 0)});
+  EXPECT_NEAR(c.dist, 0.25, kTol);
+  EXPECT_NEAR(d.dist, 1.0, kTol);
+  EXPECT_EQ(c.h_star, 1);
+  EXPECT_NEAR(c.prog, 0.5, kTol);
+  EXPECT_NEAR(c.total, 0.25 + 0.5, kTol);
+
+  EXPECT_EQ(ParseDistTo("farthest", "x"), RewardParams::DistTo::kFarthest);
+  EXPECT_EQ(ParseDistTo("argmax", "x"), RewardParams::DistTo::kArgmax);
+  try {
+    ParseDistTo("last", "tasks.a.dist_to");
+    ADD_FAILURE() << "\"last\" was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("tasks.a.dist_to must be \"argmax\" or \"farthest\""),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -133,6 +133,24 @@ TEST(ScoreTest, ProgressFromPointer) {
   EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
 }
 
+// dist_to: farthest compares with ẑ_{M_t−1}: on step 1 that is ẑ_1, unlocked on step 0.
+TEST(ScoreTest, DistToFarthest) {
+  json in = json::parse(R"({"params": {"theta": 0.9, "alpha": 0.5, "dist_to": "farthest"},
+      "plan": [{"a": [1, 0]}, {"a": [0, 1]}, {"a": [-1, 0]}],
+      "trajectory": [{"a": [1, 0]}, {"a": [1, 0]}]})");
+  json out = ScoreTrajectory(in);
+  EXPECT_NEAR(out[0]["dist"].get<double>(), 1.0, 1e-6);
+  EXPECT_NEAR(out[1]["dist"].get<double>(), 0.0, 1e-6);  // σ((1, 0), (0, 1))
+  EXPECT_EQ(out[1]["h_star"], 0);
+  in["params"]["dist_to"] = "argmax";
+  out = ScoreTrajectory(in);
+  EXPECT_NEAR(out[1]["dist"].get<double>(), 1.0, 1e-6);
+  in["params"]["dist_to"] = "last";
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+  in["params"]["dist_to"] = true;
+  EXPECT_THROW(ScoreTrajectory(in), InvalidArgument);
+}
+
 // Without weights, the plan's views are used with weight 1; any number of views works.
 TEST(ScoreTest, DefaultWeightsAndOneView) {
   const json in = json::parse(R"({"plan": [{"only": [1, 2, 3]}],

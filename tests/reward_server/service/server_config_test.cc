@@ -161,6 +161,13 @@ TEST(ServerConfigTest, LoadsProjectionAndUnlockAhead) {
   EXPECT_NE(message("pfrom.yaml", "tasks: {a: {progress_from: hstar}}\n")
                 .find("tasks.a.progress_from must be \"argmax\" or \"pointer\""),
             std::string::npos);
+  const ServerConfig farthest =
+      LoadServerConfig(WriteConfig("farthest.yaml", demos + "tasks: {a: {dist_to: farthest}}\n"));
+  EXPECT_EQ(farthest.ParamsFor("a").dist_to, RewardParams::DistTo::kFarthest);
+  EXPECT_EQ(farthest.ParamsFor("b").dist_to, RewardParams::DistTo::kArgmax);
+  EXPECT_NE(message("dto.yaml", "tasks: {a: {dist_to: last}}\n")
+                .find("tasks.a.dist_to must be \"argmax\" or \"farthest\""),
+            std::string::npos);
   EXPECT_NE(message("pboth.yaml", "tasks: {a: {progress_from: pointer, progress_between: true}}\n")
                 .find("progress_between needs progress_from: argmax"),
             std::string::npos);
