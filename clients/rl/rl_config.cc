@@ -32,6 +32,7 @@ void RlConfig::Validate() const {
   TEVIR_THROW_UNLESS(envs >= 1 && envs <= 64, "run.envs must be in 1..64, got ", envs);
   TEVIR_THROW_UNLESS(max_episode_steps >= 1, "run.max_episode_steps must be >= 1");
   TEVIR_THROW_UNLESS(random_steps >= 0, "run.random_steps must be >= 0");
+  TEVIR_THROW_UNLESS(expert_steps >= 0, "run.expert_steps must be >= 0");
   TEVIR_THROW_UNLESS(std::isfinite(utd) && utd > 0 && utd <= 64, "run.utd must be in (0, 64], got ",
                      utd);
   TEVIR_THROW_UNLESS(batch_size >= 1, "run.batch_size must be >= 1");
@@ -75,6 +76,7 @@ RlConfig LoadRlConfig(const std::string& path) {
                    "envs",
                    "max_episode_steps",
                    "random_steps",
+                   "expert_steps",
                    "utd",
                    "batch_size",
                    "replay_capacity",
@@ -106,6 +108,7 @@ RlConfig LoadRlConfig(const std::string& path) {
     ReadYaml(run, "envs", &c.envs, where);
     ReadYaml(run, "max_episode_steps", &c.max_episode_steps, where);
     ReadYaml(run, "random_steps", &c.random_steps, where);
+    ReadYaml(run, "expert_steps", &c.expert_steps, where);
     ReadYaml(run, "utd", &c.utd, where);
     ReadYaml(run, "batch_size", &c.batch_size, where);
     ReadYaml(run, "replay_capacity", &c.replay_capacity, where);

@@ -27,7 +27,12 @@ struct RlConfig {
   int envs = 4;                 ///< parallel environments (bridge sources rl/0 .. rl/N-1)
   int max_episode_steps = 150;  ///< Meta-World's episode length
   int64_t random_steps = 4000;  ///< uniform-random actions before the policy acts and learns
-  double utd = 0.5;             ///< gradient updates per env step (update-to-data ratio)
+  /// A diagnostic, not the paper's agent (docs/rl.md, "Expert episodes in the replay buffer"):
+  /// training episodes that start before this many env steps act with the environment's
+  /// scripted expert (Observation.expert_action) in place of random or policy actions, and are
+  /// rewarded and stored like any other. 0 (the default): no expert actions.
+  int64_t expert_steps = 0;
+  double utd = 0.5;  ///< gradient updates per env step (update-to-data ratio)
   int batch_size = 128;
   int64_t replay_capacity = 0;  ///< 0: env_steps (nothing is ever overwritten)
   /// The learner may run this many env steps behind the UTD ratio before the environments

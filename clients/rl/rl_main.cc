@@ -351,7 +351,7 @@ int main(int argc, char** argv) {
   std::string mode, out, envs_list = "1,4,8", plan;
   bool resume = false, report_only = false;
   int parallel = 1;
-  std::optional<int64_t> steps, eval_every, random_steps, checkpoint_every;
+  std::optional<int64_t> steps, eval_every, random_steps, expert_steps, checkpoint_every;
   std::optional<int> envs, eval_episodes, hidden, batch, max_episode_steps;
   std::optional<double> utd, beta, reward_scale;
   std::optional<uint64_t> seed;
@@ -369,6 +369,9 @@ int main(int argc, char** argv) {
     sub->add_option("--eval-every", eval_every, "env steps between evaluations");
     sub->add_option("--eval-episodes", eval_episodes, "episodes per evaluation");
     sub->add_option("--random-steps", random_steps, "uniform-random steps before learning");
+    sub->add_option("--expert-steps", expert_steps,
+                    "episodes started before this many env steps act with the scripted expert "
+                    "(a diagnostic; docs/rl.md)");
     sub->add_option("--checkpoint-every", checkpoint_every, "env steps between checkpoints");
     sub->add_option("--utd", utd, "updates per env step");
     sub->add_option("--batch", batch, "batch size");
@@ -444,6 +447,7 @@ int main(int argc, char** argv) {
     if (eval_every) config.eval_every = *eval_every;
     if (eval_episodes) config.eval_episodes = *eval_episodes;
     if (random_steps) config.random_steps = *random_steps;
+    if (expert_steps) config.expert_steps = *expert_steps;
     if (checkpoint_every) config.checkpoint_every = *checkpoint_every;
     if (utd) config.utd = *utd;
     if (batch) config.batch_size = *batch;

@@ -42,10 +42,11 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
      << ". Evaluation: the actor's mean action on " << c.eval_episodes << " held-out seeds from "
      << c.eval_first_seed << "; success is Meta-World's rule (success at any step).\n\n"
      << "Settings: " << c.envs << " environments, " << c.env_steps << " env steps, "
-     << c.random_steps << " random steps, UTD " << c.utd << ", batch " << c.batch_size << ", "
-     << c.sac.layers << "×" << c.sac.hidden << " networks, γ " << c.sac.gamma << ", β " << c.beta
-     << ", reward scale " << c.reward_scale << (c.normalize_reward ? " / running std" : "")
-     << ".\n\n";
+     << c.random_steps << " random steps, "
+     << (c.expert_steps > 0 ? std::to_string(c.expert_steps) + " steps of expert episodes, " : "")
+     << "UTD " << c.utd << ", batch " << c.batch_size << ", " << c.sac.layers << "×" << c.sac.hidden
+     << " networks, γ " << c.sac.gamma << ", β " << c.beta << ", reward scale " << c.reward_scale
+     << (c.normalize_reward ? " / running std" : "") << ".\n\n";
   if (UsesServerReward(c.mode) && !c.reward_source.empty()) {
     md << "Reward server: " << c.reward_source << ".\n\n";
   }

@@ -240,6 +240,8 @@ struct Trainer::Impl {
     std::vector<double> s = Feature(first.state, m);
     int steps = 0;
     bool lost = false;
+    bool expert = false;  // this episode acts with the scripted expert (RlConfig::expert_steps)
+    std::vector<double> expert_action = first.expert_action;
     double env_sim0 = env->sim_seconds(), env_rew0 = env->reward_seconds();
     for (;;) {
       // Wait for the learner when it has fallen behind the update-to-data ratio.
@@ -255,11 +257,16 @@ struct Trainer::Impl {
         });
         time.throttle += Since(t0);
         random = env_steps < config.random_steps || policy == nullptr;
+        if (steps == 0) expert = env_steps < config.expert_steps;
         pi = policy;
       }
       const Clock::time_point t_act = Clock::now();
       std::vector<double> a(action_dim);
-      if (random) {
+      if (expert) {
+        TEVIR_THROW_UNLESS(expert_action.size() == a.size(), "run.expert_steps: the environment ",
+                           "publishes no expert action for task ", config.task);
+        for (size_t i = 0; i < a.size(); ++i) a[i] = std::clamp(expert_action[i], -1.0, 1.0);
+      } else if (random) {
         for (double& v : a) v = uniform(rng);
       } else {
         a = pi->Act(s, false, rng);
@@ -267,6 +274,7 @@ struct Trainer::Impl {
       const double act = Since(t_act);
       const StepOutcome out = env->Step(a);
       ++steps;
+      expert_action = out.expert_action;
       if (out.rewarded) m = out.parts.m;
       std::vector<double> s2 = Feature(out.state, m);
       {

@@ -3,7 +3,7 @@
 // An in-process environment for the RL tests: a point in the unit square is moved toward a
 // goal by 2-D velocity actions. Its shaped reward is minus the distance to the goal, its
 // sparse reward (and success) being within 0.1 of it. It can drop rewards and lose episodes
-// on chosen steps, as a failing server would.
+// on chosen steps, as a failing server would. Its scripted expert heads straight for the goal.
 
 #include <unistd.h>
 #include <algorithm>
@@ -13,6 +13,7 @@
 #include <random>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "clients/rl/environment.h"
 
@@ -52,11 +53,13 @@ class PointMass final : public Environment {
   }
 
   StepOutcome Step(const std::vector<double>& a) override {
+    if (a == ExpertAction()) ++expert_steps_;
     for (int i = 0; i < 2; ++i) pos_[i] = std::clamp(pos_[i] + 0.15 * a[i], -1.0, 1.0);
     ++t_;
     ++steps_;
     StepOutcome out = Outcome();
     const double d = Distance();
+    if (d < 0.1) ++steps_at_goal_;
     out.rewarded = true;
     out.parts.shaped = -d;
     out.parts.sparse = d < 0.1 ? 1.0 : 0.0;
@@ -77,14 +80,25 @@ class PointMass final : public Environment {
   }
 
   int64_t steps() const { return steps_; }
+  /// Steps of this instance that ended within 0.1 of the goal, and steps whose action was the
+  /// expert's for the state it was taken in.
+  int64_t steps_at_goal() const { return steps_at_goal_; }
+  int64_t expert_steps() const { return expert_steps_; }
+  /// Publish no expert action from now on.
+  void DropExpert() { expert_ = false; }
 
  private:
+  std::vector<double> ExpertAction() const {
+    return {std::clamp((goal_[0] - pos_[0]) / 0.15, -1.0, 1.0),
+            std::clamp((goal_[1] - pos_[1]) / 0.15, -1.0, 1.0)};
+  }
   double Distance() const { return std::hypot(pos_[0] - goal_[0], pos_[1] - goal_[1]); }
   StepOutcome Outcome() const {
     StepOutcome o;
     o.state = {pos_[0], pos_[1], goal_[0], goal_[1]};
     o.last = t_ >= episode_steps_;
     o.success = Distance() < 0.1;
+    if (expert_) o.expert_action = ExpertAction();
     return o;
   }
 
@@ -95,6 +109,9 @@ class PointMass final : public Environment {
   std::array<double, 2> pos_{}, goal_{};
   int t_ = 0;
   int64_t steps_ = 0;
+  int64_t steps_at_goal_ = 0;
+  int64_t expert_steps_ = 0;
+  bool expert_ = true;
 };
 
 }  // namespace tevir::rl::testing

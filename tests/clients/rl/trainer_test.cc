@@ -150,6 +150,59 @@ TEST(TrainerTest, EvalTraceHoldsEveryEvaluationStep) {
   fs::remove_all(out);
 }
 
+// With expert_steps, the training episodes that start before that many env steps act with the
+// environment's expert and reach the goal; the later ones act as they would without it. An
+// environment without an expert action stops the run with the reason.
+TEST(TrainerTest, ExpertStepsActWithTheExpert) {
+  RlConfig c = SmallConfig();
+  c.envs = 1;
+  c.env_steps = 200;
+  c.random_steps = 200;  // no learning: expert episodes, then uniform actions
+  c.eval_every = 100000;
+  c.eval_episodes = 1;
+  for (const int64_t expert_steps : {int64_t{0}, int64_t{100}}) {
+    const fs::path out = TempDir("tevir_trainer_expert");
+    c.expert_steps = expert_steps;
+    testing::PointMass* env = nullptr;
+    Trainer t(c, out.string(), nullptr);
+    const RunSummary s = t.Run(
+        [&](int) {
+          auto e = std::make_unique<testing::PointMass>(20);
+          env = e.get();
+          return e;
+        },
+        false, nullptr);
+    ASSERT_TRUE(s.finished);
+    ASSERT_NE(env, nullptr);
+    // Episodes start at env steps 0, 20, ..., 180: those before expert_steps are the expert's.
+    EXPECT_EQ(env->expert_steps(), expert_steps) << expert_steps;
+    // The expert reaches the goal within 14 of an episode's 20 steps; uniform actions rarely.
+    if (expert_steps > 0) {
+      EXPECT_GE(env->steps_at_goal(), 5 * 6);
+    }
+    fs::remove_all(out);
+  }
+  const fs::path out = TempDir("tevir_trainer_no_expert");
+  c.expert_steps = 100;
+  Trainer t(c, out.string(), nullptr);
+  try {
+    t.Run(
+        [&](int) {
+          auto e = std::make_unique<testing::PointMass>(20);
+          e->DropExpert();
+          return e;
+        },
+        false, nullptr);
+    FAIL() << "a run with expert_steps on an environment without an expert went on";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("publishes no expert action"), std::string::npos)
+        << e.what();
+  }
+  fs::remove_all(out);
+  c.expert_steps = -1;
+  EXPECT_THROW(c.Validate(), InvalidArgument);
+}
+
 // Bad settings are refused with the key's name.
 TEST(TrainerTest, ConfigIsValidated) {
   RlConfig c = SmallConfig();
