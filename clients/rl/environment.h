@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "base/check.h"
 #include "clients/rl/reward_mode.h"
 #include "idl/messages.h"
 
@@ -26,6 +27,15 @@ struct StepOutcome {
   /// The scripted expert's action for this state, where the environment has one (tracing).
   std::vector<double> expert_action;
 };
+
+/// `expert_action` (a StepOutcome's) checked to hold `action_dim` values; throws
+/// InvalidArgument naming `where` when the environment publishes none.
+inline const std::vector<double>& CheckedExpertAction(const std::vector<double>& expert_action,
+                                                      size_t action_dim, const char* where) {
+  TEVIR_THROW_UNLESS(expert_action.size() == action_dim, where,
+                     ": the environment publishes no expert action for this task");
+  return expert_action;
+}
 
 /// One environment instance the worker drives: a sim episode whose every step is rewarded.
 /// Implementations: DdsEnvironment (tevir-sim + tevir-server over DDS) and in-process test

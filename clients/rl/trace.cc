@@ -150,9 +150,7 @@ json TraceEpisode(Environment* env, const TracePolicy& policy, uint64_t seed) {
     std::vector<double> a(static_cast<size_t>(env->action_dim()));
     switch (policy.kind) {
       case TracePolicy::kExpert:
-        TEVIR_THROW_UNLESS(out.expert_action.size() == a.size(),
-                           "the environment publishes no expert action for this task");
-        a = out.expert_action;
+        a = CheckedExpertAction(out.expert_action, a.size(), "--policy expert");
         break;
       case TracePolicy::kRandom:
         for (double& v : a) v = uniform(rng);

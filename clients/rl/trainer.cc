@@ -241,7 +241,7 @@ struct Trainer::Impl {
     int steps = 0;
     bool lost = false;
     bool expert = false;  // this episode acts with the scripted expert (RlConfig::expert_steps)
-    std::vector<double> expert_action = first.expert_action;
+    std::vector<double> expert_action = first.expert_action;  // for the state s
     double env_sim0 = env->sim_seconds(), env_rew0 = env->reward_seconds();
     for (;;) {
       // Wait for the learner when it has fallen behind the update-to-data ratio.
@@ -263,9 +263,9 @@ struct Trainer::Impl {
       const Clock::time_point t_act = Clock::now();
       std::vector<double> a(action_dim);
       if (expert) {
-        TEVIR_THROW_UNLESS(expert_action.size() == a.size(), "run.expert_steps: the environment ",
-                           "publishes no expert action for task ", config.task);
-        for (size_t i = 0; i < a.size(); ++i) a[i] = std::clamp(expert_action[i], -1.0, 1.0);
+        const std::vector<double>& e =
+            CheckedExpertAction(expert_action, a.size(), "run.expert_steps");
+        for (size_t i = 0; i < a.size(); ++i) a[i] = std::clamp(e[i], -1.0, 1.0);
       } else if (random) {
         for (double& v : a) v = uniform(rng);
       } else {
