@@ -125,17 +125,17 @@ nlohmann::json CalibrateTheta(const CalibrationOptions& options, std::ostream& l
   out["centred"] = options.centred;
   out["success_gap"] = options.success_gap;
   if (projection) out["projection"] = fs::absolute(options.projection).lexically_normal().string();
+  // The weights σ was measured with, equal ones included: a tasks entry without `weights`
+  // takes the server's per-task defaults (the paper's weights, docs/reward.md), which would
+  // test these θ on another σ.
   std::string weights_yaml;
-  if (!options.weights.empty()) {
-    for (size_t v = 0; v < weights.size(); ++v) {
-      out["weights"][bundle->views()[v]] = weights[v];
-      char w[64];
-      std::snprintf(w, sizeof(w), "%s%s: %g", v ? ", " : "", bundle->views()[v].c_str(),
-                    weights[v]);
-      weights_yaml += w;
-    }
-    weights_yaml = ", weights: {" + weights_yaml + "}";
+  for (size_t v = 0; v < weights.size(); ++v) {
+    out["weights"][bundle->views()[v]] = weights[v];
+    char w[64];
+    std::snprintf(w, sizeof(w), "%s%s: %g", v ? ", " : "", bundle->views()[v].c_str(), weights[v]);
+    weights_yaml += w;
   }
+  weights_yaml = ", weights: {" + weights_yaml + "}";
   out["data"] = data;
   std::map<std::string, std::vector<double>> reach, start;
   // Per task and plan frame h: the frame's reach, max_t σ(z_t, ẑ_h) over the episode, and its

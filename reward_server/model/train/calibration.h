@@ -48,8 +48,9 @@ struct CalibrationOptions {
   /// `projection` (after centring when centred); tasks.yaml then names it for every task.
   std::string projection;
   /// View weights of σ by view name, as the reward's `weights` (docs/reward.md); empty: equal
-  /// weights. Every view of the bundle must be named, with finite weights >= 0 and one > 0;
-  /// tasks.yaml then sets the same `weights` for every task.
+  /// weights. Every view of the bundle must be named, with finite weights >= 0 and one > 0.
+  /// tasks.yaml sets the weights used (equal ones too) for every task, since a task entry
+  /// without `weights` would take the server's per-task defaults.
   std::map<std::string, double> weights;
 };
 

@@ -304,10 +304,10 @@ TEST_F(PipelineTest, CalibrationWritesServerTasks) {
 }
 
 // With --weights the calibration measures σ with those view weights: one view weighted alone
-// gives other θ than equal weights, and tasks.yaml carries the weights, which the server reads
-// back; --success-gap moves the success term's θ up the gap. A view left out, a view the bundle
-// lacks, or all weights 0 are refused. The shipped
-// bundle, since the tiny one's plans repeat the first frame (every σ is 1 whatever the weights).
+// gives other θ than equal weights, and tasks.yaml carries the weights (equal ones too), which the
+// server reads back; --success-gap moves the success term's θ up the gap. A view left out, a view
+// the bundle lacks, or all weights 0 are refused. The shipped bundle, since the tiny one's plans
+// repeat the first frame (every σ is 1 whatever the weights).
 TEST_F(PipelineTest, CalibrationWithViewWeights) {
   ASSERT_TRUE(finished_) << log_;
   CalibrationOptions o;
@@ -319,7 +319,19 @@ TEST_F(PipelineTest, CalibrationWithViewWeights) {
   std::ostringstream log;
   o.out_dir = (root_ / "calibration-equal").string();
   const nlohmann::json equal = CalibrateTheta(o, log);
-  EXPECT_FALSE(equal.contains("weights"));
+  EXPECT_EQ(equal["weights"]["left"], 1.0);
+  EXPECT_EQ(equal["weights"]["close"], 1.0);
+  {
+    // Equal weights are written out too: without them the server would test these θ with the
+    // paper's drawer-open weights (0.5, 0.2, 0.7).
+    std::ifstream equal_block(root_ / "calibration-equal" / "tasks.yaml");
+    const fs::path equal_config = root_ / "calibration-equal" / "server.yaml";
+    std::ofstream(equal_config) << "bundle: " << o.bundle_dir << "\nencoder: {kind: vq}\n"
+                                << "plan_source: {kind: diffusion}\n"
+                                << equal_block.rdbuf();
+    EXPECT_EQ(LoadServerConfig(equal_config.string()).WeightsFor("drawer-open"),
+              (std::vector<double>{1.0, 1.0, 1.0}));
+  }
   o.out_dir = (root_ / "calibration-top").string();
   o.weights = ParseViewWeights("left=0,top=1,close=0");
   const nlohmann::json top = CalibrateTheta(o, log);
