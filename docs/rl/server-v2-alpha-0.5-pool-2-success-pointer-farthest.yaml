@@ -1,3 +1,7 @@
+# NOTE (stop 50): the four RL tasks' entries below name no `weights`, so these runs used the
+# paper's per-task view weights on θ calibrated with equal ones; kept as the runs used it.
+# docs/rl.md, "The view weights of the calibrated configs";
+# docs/rl/server-v2-alpha-0.5-pool-2-success-equal.yaml is the corrected config.
 # docs/rl/server-v2-alpha-0.5-pool-2-success.yaml with, on the four RL tasks, r_prog counted
 # from the pointer (`progress_from: pointer`) and r_dist taken against the farthest unlocked
 # frame (`dist_to: farthest`), docs/reward.md. Everything else, θ included, is that config's.

@@ -1,3 +1,7 @@
+# NOTE (stop 50): the four RL tasks' entries below name no `weights`, so these runs used the
+# paper's per-task view weights on θ calibrated with equal ones; kept as the runs used it.
+# docs/rl.md, "The view weights of the calibrated configs";
+# docs/rl/server-v2-alpha-0.5-pool-2-success-equal.yaml is the corrected config.
 # reward_server/config/default.yaml (the shipped bundle, model v2, 5-step plans) with the two
 # options that taught button-press on v5b (docs/rl.md, "The success term on the full grid"), on
 # the four RL tasks: α = 0.5; h*, r_dist and the pointer compare latents average-pooled over
