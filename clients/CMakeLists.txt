@@ -95,6 +95,7 @@ add_library(tevir_rl STATIC
   rl/replay_buffer.cc
   rl/run_report.cc
   rl/sac_agent.cc
+  rl/state_oracle.cc
   rl/study.cc
   rl/trace.cc
   rl/trainer.cc)

@@ -275,6 +275,7 @@ if(NOT TEVIR_SANITIZE)
       clients/rl/replay_buffer_test.cc
       clients/rl/reward_mode_test.cc
       clients/rl/sac_agent_test.cc
+      clients/rl/state_oracle_test.cc
       clients/rl/trace_test.cc
       clients/rl/trainer_test.cc
     LIBS tevir_rl)

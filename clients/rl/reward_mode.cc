@@ -20,26 +20,31 @@ const char* RewardModeName(RewardMode mode) {
       return "no-prog";
     case RewardMode::kNoExpl:
       return "no-expl";
+    case RewardMode::kStateOracle:
+      return "state-oracle";
   }
   return "?";
 }
 
 std::vector<RewardMode> AllRewardModes() {
-  return {RewardMode::kTevir,  RewardMode::kTevirPlus, RewardMode::kSparse, RewardMode::kShaped,
-          RewardMode::kNoDist, RewardMode::kNoProg,    RewardMode::kNoExpl};
+  return {RewardMode::kTevir,  RewardMode::kTevirPlus,  RewardMode::kSparse,
+          RewardMode::kShaped, RewardMode::kNoDist,     RewardMode::kNoProg,
+          RewardMode::kNoExpl, RewardMode::kStateOracle};
 }
 
 RewardMode ParseRewardMode(const std::string& name) {
   for (RewardMode m : AllRewardModes()) {
     if (name == RewardModeName(m)) return m;
   }
-  TEVIR_THROW_UNLESS(false, "unknown reward mode '", name,
-                     "' (tevir, tevir+, sparse, shaped, no-dist, no-prog or no-expl)");
+  TEVIR_THROW_UNLESS(
+      false, "unknown reward mode '", name,
+      "' (tevir, tevir+, sparse, shaped, no-dist, no-prog, no-expl or state-oracle)");
   return RewardMode::kTevir;
 }
 
 bool UsesServerReward(RewardMode mode) {
-  return mode != RewardMode::kSparse && mode != RewardMode::kShaped;
+  return mode != RewardMode::kSparse && mode != RewardMode::kShaped &&
+         mode != RewardMode::kStateOracle;
 }
 
 RewardParts PartsOf(const msg::Reward& reward, const msg::Observation& obs) {
@@ -70,6 +75,8 @@ double ComposeReward(RewardMode mode, const RewardParts& p) {
       return p.total - p.prog;
     case RewardMode::kNoExpl:
       return p.total - p.expl;
+    case RewardMode::kStateOracle:
+      return p.oracle;
   }
   return 0.0;
 }

@@ -19,14 +19,19 @@ enum class RewardMode {
   kNoDist,     ///< the paper's ablations: the total without r_dist,
   kNoProg,     ///<   without r_prog,
   kNoExpl,     ///<   without r_expl
+  /// A diagnostic, not the paper's reward (docs/rl.md, "TeViR's equations on the simulator's
+  /// state"): the TeViR equations with σ on the sim's state against the scripted expert's
+  /// key-frame states (clients/rl/state_oracle.h), composed by StateOracleEnvironment.
+  kStateOracle,
 };
 
-/// "tevir", "tevir+", "sparse", "shaped", "no-dist", "no-prog", "no-expl".
+/// "tevir", "tevir+", "sparse", "shaped", "no-dist", "no-prog", "no-expl", "state-oracle".
 const char* RewardModeName(RewardMode mode);
 /// Throws InvalidArgument naming the known modes.
 RewardMode ParseRewardMode(const std::string& name);
 std::vector<RewardMode> AllRewardModes();
-/// True for the modes that learn from the server's reward (all but sparse and shaped).
+/// True for the modes that learn from the server's reward (all but sparse, shaped and
+/// state-oracle).
 bool UsesServerReward(RewardMode mode);
 
 /// What one step published about the state it reached, as the worker composes it.
@@ -39,6 +44,9 @@ struct RewardParts {
   uint32_t h_star = 0;  ///< the plan frame that r_dist measured (argmax over the unlocked ones)
   double sparse = 0.0;  ///< the environment's success signal (0 or 1)
   double shaped = 0.0;  ///< the sim's dense reward, [0, 10]
+  /// The state oracle's r_t and pointer (StateOracleEnvironment fills them; oracle_m 0: none).
+  double oracle = 0.0;
+  uint32_t oracle_m = 0;
 };
 
 /// The parts of `reward` (which must be OK) and `obs` (its Observation).

@@ -28,6 +28,14 @@ void RlConfig::Validate() const {
   TEVIR_THROW_UNLESS(!task.empty(), "run.task must not be empty");
   TEVIR_THROW_UNLESS(horizon >= 1, "run.horizon must be >= 1, got ", horizon);
   TEVIR_THROW_UNLESS(std::isfinite(beta) && beta >= 0, "run.beta must be >= 0, got ", beta);
+  TEVIR_THROW_UNLESS(std::isfinite(oracle_length_m) && oracle_length_m > 0 &&
+                         std::isfinite(oracle_reach_m) && oracle_reach_m > 0,
+                     "run.oracle_length_m and run.oracle_reach_m must be > 0 (", oracle_length_m,
+                     ", ", oracle_reach_m, ")");
+  TEVIR_THROW_UNLESS(oracle_dist_to == "argmax" || oracle_dist_to == "farthest",
+                     "run.oracle_dist_to must be argmax or farthest, not '", oracle_dist_to, "'");
+  TEVIR_THROW_UNLESS(std::isfinite(oracle_alpha) && oracle_alpha >= 0,
+                     "run.oracle_alpha must be >= 0, got ", oracle_alpha);
   TEVIR_THROW_UNLESS(env_steps >= 1, "run.env_steps must be >= 1, got ", env_steps);
   TEVIR_THROW_UNLESS(envs >= 1 && envs <= 64, "run.envs must be in 1..64, got ", envs);
   TEVIR_THROW_UNLESS(max_episode_steps >= 1, "run.max_episode_steps must be >= 1");
@@ -72,6 +80,11 @@ RlConfig LoadRlConfig(const std::string& path) {
                    "horizon",
                    "text",
                    "beta",
+                   "oracle_length_m",
+                   "oracle_reach_m",
+                   "oracle_alpha",
+                   "oracle_object",
+                   "oracle_dist_to",
                    "env_steps",
                    "envs",
                    "max_episode_steps",
@@ -104,6 +117,11 @@ RlConfig LoadRlConfig(const std::string& path) {
     ReadYaml(run, "horizon", &c.horizon, where);
     ReadYaml(run, "text", &c.text, where);
     ReadYaml(run, "beta", &c.beta, where);
+    ReadYaml(run, "oracle_length_m", &c.oracle_length_m, where);
+    ReadYaml(run, "oracle_reach_m", &c.oracle_reach_m, where);
+    ReadYaml(run, "oracle_alpha", &c.oracle_alpha, where);
+    ReadYaml(run, "oracle_object", &c.oracle_object, where);
+    ReadYaml(run, "oracle_dist_to", &c.oracle_dist_to, where);
     ReadYaml(run, "env_steps", &c.env_steps, where);
     ReadYaml(run, "envs", &c.envs, where);
     ReadYaml(run, "max_episode_steps", &c.max_episode_steps, where);

@@ -19,6 +19,14 @@ struct RlConfig {
   int horizon = 8;    ///< H of the served plans, for the progress feature
   std::string text;   ///< instruction for the server ("" for the task's own)
   double beta = 0.0;  ///< the server's exploration weight β for this run's episodes
+  /// The state-oracle mode's reward (clients/rl/state_oracle.h): σ = exp(−d / length), d the
+  /// hand's distance plus (with oracle_object) the object's, in metres; a frame is reached at
+  /// σ ≥ exp(−reach / length); α as the server's default.
+  double oracle_length_m = 0.1;
+  double oracle_reach_m = 0.05;
+  double oracle_alpha = 0.125;
+  bool oracle_object = true;
+  std::string oracle_dist_to = "argmax";  ///< or "farthest": r_dist at ŝ_{M−1}
   /// Which server the rewards came from, for report.md (set by tevir-rl, not read from YAML):
   /// its server_id and model_id, and its config when tevir-rl started it. "" : not named.
   std::string reward_source;

@@ -34,6 +34,7 @@
 #include "clients/rl/replay_buffer.h"
 #include "clients/rl/rl_config.h"
 #include "clients/rl/sac_agent.h"
+#include "clients/rl/state_oracle.h"
 #include "clients/rl/study.h"
 #include "clients/rl/trace.h"
 #include "clients/rl/trainer.h"
@@ -151,6 +152,17 @@ void Log(const std::string& line) {
   std::fflush(stdout);
 }
 
+rl::StateOracleOptions OracleOptions(const rl::RlConfig& c) {
+  rl::StateOracleOptions o;
+  o.horizon = c.horizon;
+  o.alpha = c.oracle_alpha;
+  o.length_m = c.oracle_length_m;
+  o.reach_m = c.oracle_reach_m;
+  o.object = c.oracle_object;
+  o.dist_to_farthest = c.oracle_dist_to == "farthest";
+  return o;
+}
+
 // One training run against DDS peers; writes OUT/summary.json when it finishes.
 int Train(const rl::RlConfig& config, const PeerOptions& po, const std::string& out, bool resume,
           std::atomic<bool>* stop) {
@@ -185,7 +197,10 @@ int Train(const rl::RlConfig& config, const PeerOptions& po, const std::string& 
   const rl::RunSummary s = trainer.Run(
       // The trainer asks once per environment: hand over the ones the peers were awaited with.
       [&](int i) -> std::unique_ptr<rl::Environment> {
-        return std::move(made.at(static_cast<size_t>(i)));
+        std::unique_ptr<rl::Environment> env = std::move(made.at(static_cast<size_t>(i)));
+        if (config.mode != rl::RewardMode::kStateOracle) return env;
+        return std::make_unique<rl::StateOracleEnvironment>(
+            std::move(env), config.task, config.max_episode_steps, OracleOptions(config));
       },
       resume, stop);
   nlohmann::json summary = {{"task", config.task},
@@ -241,14 +256,21 @@ int Trace(const rl::RlConfig& config, const PeerOptions& po, const std::string& 
   Peers peers = StartPeers(po, 1, config.max_episode_steps, dir + "/logs");
   const dds::Participant participant(peers.dds);
   rl::DdsPeers dds_peers(participant, peers.prefix);
-  rl::DdsEnvironment env(dds_peers, peers.prefix + "/0", EnvOptions(config));
-  env.set_server_wait(milliseconds(static_cast<int64_t>(config.server_wait_s * 1000)));
-  WaitForPeers(peers, dds_peers, {&env}, po.start_timeout_s);
+  auto dds_env =
+      std::make_unique<rl::DdsEnvironment>(dds_peers, peers.prefix + "/0", EnvOptions(config));
+  dds_env->set_server_wait(milliseconds(static_cast<int64_t>(config.server_wait_s * 1000)));
+  WaitForPeers(peers, dds_peers, {dds_env.get()}, po.start_timeout_s);
+  // With --mode state-oracle every step also carries the oracle's reward and pointer.
+  std::unique_ptr<rl::Environment> env = std::move(dds_env);
+  if (config.mode == rl::RewardMode::kStateOracle) {
+    env = std::make_unique<rl::StateOracleEnvironment>(
+        std::move(env), config.task, config.max_episode_steps, OracleOptions(config));
+  }
   std::ofstream file(out + ".tmp");
   int successes = 0, written = 0;
   for (int i = 0; i < episodes && !*stop; ++i) {
     const uint64_t seed = first_seed + static_cast<uint64_t>(i);
-    const nlohmann::json e = rl::TraceEpisode(&env, policy, seed);
+    const nlohmann::json e = rl::TraceEpisode(env.get(), policy, seed);
     file << e.dump() << "\n";
     ++written;
     successes += e["success"].get<bool>() ? 1 : 0;
@@ -361,7 +383,8 @@ int main(int argc, char** argv) {
   auto add_run_options = [&](CLI::App* sub) {
     sub->add_option("--config", config_path, "RL config (run: and sac: sections)");
     sub->add_option("--task", task, "task name");
-    sub->add_option("--mode", mode, "tevir, tevir+, sparse, shaped, no-dist, no-prog, no-expl");
+    sub->add_option("--mode", mode,
+                    "tevir, tevir+, sparse, shaped, no-dist, no-prog, no-expl, state-oracle");
     sub->add_option("--seed", seed, "run seed");
     sub->add_option("--steps", steps, "training env steps");
     sub->add_option("--envs", envs, "parallel environments");

@@ -38,7 +38,10 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
      << "`"
      << (UsesServerReward(c.mode) ? ", composed from the reward server's components, which come "
                                     "only from the camera images"
-                                  : ", from the simulator")
+         : c.mode == RewardMode::kStateOracle
+             ? ", TeViR's equations on the simulator's state against the "
+               "scripted expert's key-frame states (a diagnostic)"
+             : ", from the simulator")
      << ". Evaluation: the actor's mean action on " << c.eval_episodes << " held-out seeds from "
      << c.eval_first_seed << "; success is Meta-World's rule (success at any step).\n\n"
      << "Settings: " << c.envs << " environments, " << c.env_steps << " env steps, "

@@ -26,6 +26,10 @@ json TraceStep(int t, const std::vector<double>* action, const StepOutcome& out)
     row["m"] = out.parts.m;
     row["h_star"] = out.parts.h_star;
     row["shaped"] = out.parts.shaped;
+    if (out.parts.oracle_m > 0) {  // mode state-oracle: its reward and pointer
+      row["oracle"] = out.parts.oracle;
+      row["oracle_m"] = out.parts.oracle_m;
+    }
   } else {
     row["status"] = out.lost ? "LOST" : msg::StatusName(out.status);
   }

@@ -5,6 +5,12 @@ run:
   progress_feature: false
   horizon: 8
   beta: 0.0              # the server's RND weight β (0: RND halves the loop's speed, docs/rl.md)
+  # mode state-oracle only (a diagnostic: TeViR's equations on the sim's state, docs/rl.md):
+  oracle_length_m: 0.1   # σ = exp(−d / 0.1 m), d = hand distance + object distance
+  oracle_reach_m: 0.05   # a key frame is reached within 5 cm (θ = exp(−0.5) = 0.607)
+  oracle_alpha: 0.125    # the server's default α
+  oracle_object: true
+  oracle_dist_to: argmax # or farthest: r_dist against ŝ_{M−1} (docs/reward.md, dist_to)
   env_steps: 100000
   envs: 4                # sim, server and learner overlap across 4 environments
   max_episode_steps: 150 # Meta-World's episode length

@@ -16,6 +16,8 @@ RewardParts Parts() {
   p.m = 4;
   p.sparse = 1.0;
   p.shaped = 6.5;
+  p.oracle = 1.7;
+  p.oracle_m = 3;
   return p;
 }
 
@@ -29,6 +31,7 @@ TEST(RewardModeTest, EachModeComposesItsComponents) {
   EXPECT_NEAR(ComposeReward(RewardMode::kNoDist, p), 0.375 + 0.12, 1e-12);
   EXPECT_NEAR(ComposeReward(RewardMode::kNoProg, p), 0.93 + 0.12, 1e-12);
   EXPECT_NEAR(ComposeReward(RewardMode::kNoExpl, p), 0.93 + 0.375, 1e-12);
+  EXPECT_DOUBLE_EQ(ComposeReward(RewardMode::kStateOracle, p), 1.7);
 }
 
 // The parts come from the Reward and from the Observation of the state reached; absent
@@ -75,6 +78,7 @@ TEST(RewardModeTest, NamesAndOverrides) {
   }
   EXPECT_FALSE(UsesServerReward(RewardMode::kSparse));
   EXPECT_FALSE(UsesServerReward(RewardMode::kShaped));
+  EXPECT_FALSE(UsesServerReward(RewardMode::kStateOracle));
   EXPECT_TRUE(UsesServerReward(RewardMode::kNoProg));
 }
 

@@ -1,0 +1,113 @@
+#include "clients/rl/state_oracle.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "base/check.h"
+#include "sim_bridge/sim_env.h"
+
+namespace tevir::rl {
+
+double StateOracleOptions::theta() const { return std::exp(-reach_m / length_m); }
+
+double OracleDistance(const std::vector<double>& a, const std::vector<double>& b, bool object) {
+  TEVIR_THROW_UNLESS(a.size() >= 7 && b.size() >= 7,
+                     "the state oracle needs states of at least 7 values (hand, gripper, object), "
+                     "got ",
+                     a.size(), " and ", b.size());
+  auto dist3 = [&](size_t i) {
+    const double dx = a[i] - b[i], dy = a[i + 1] - b[i + 1], dz = a[i + 2] - b[i + 2];
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+  };
+  return dist3(0) + (object ? dist3(4) : 0.0);
+}
+
+std::vector<std::vector<double>> ExpertKeyStates(sim::SimEnv* env, uint64_t seed, int horizon) {
+  TEVIR_THROW_UNLESS(horizon >= 2, "the state oracle needs a horizon of at least 2, got ", horizon);
+  env->Reset(seed);
+  std::vector<std::vector<double>> path = {env->State()};
+  while (!env->done()) {
+    const sim::StepResult r = env->Step(env->ExpertAction());
+    path.push_back(env->State());
+    if (r.success) break;
+  }
+  const int last = static_cast<int>(path.size()) - 1;  // T: the first success, or the end
+  std::vector<std::vector<double>> plan;
+  for (int h = 0; h < horizon; ++h) {
+    const int t = static_cast<int>(std::lround(static_cast<double>(h) * last / (horizon - 1)));
+    plan.push_back(path[static_cast<size_t>(t)]);
+  }
+  return plan;
+}
+
+StateOracleReward::StateOracleReward(std::vector<std::vector<double>> plan,
+                                     const StateOracleOptions& options)
+    : plan_(std::move(plan)), options_(options), theta_(options.theta()) {
+  TEVIR_THROW_UNLESS(static_cast<int>(plan_.size()) == options.horizon,
+                     "the state oracle's plan has ", plan_.size(),
+                     " frames, not H = ", options.horizon);
+}
+
+double StateOracleReward::Sigma(const std::vector<double>& s, int h) const {
+  return std::exp(-OracleDistance(s, plan_[static_cast<size_t>(h)], options_.object) /
+                  options_.length_m);
+}
+
+StateOracleReward::Step StateOracleReward::Score(const std::vector<double>& state) {
+  Step out;
+  out.m = m_;
+  double best = -1.0;
+  for (int h = 0; h < m_; ++h) {  // lowest h on ties
+    const double s = Sigma(state, h);
+    if (s > best) {
+      best = s;
+      out.h_star = h;
+    }
+  }
+  const int last = options_.horizon - 1;
+  out.dist = options_.dist_to_farthest ? Sigma(state, m_ - 1) : best;
+  out.prog = options_.alpha * out.h_star + (Sigma(state, last) > theta_ ? 1.0 : 0.0);
+  out.total = out.dist + out.prog;
+  if (m_ < options_.horizon && Sigma(state, m_ - 1) >= theta_) ++m_;
+  return out;
+}
+
+StateOracleEnvironment::StateOracleEnvironment(std::unique_ptr<Environment> inner,
+                                               const std::string& task, int max_episode_steps,
+                                               const StateOracleOptions& options)
+    : inner_(std::move(inner)), options_(options) {
+  sim::SimOptions sim_options;
+  sim_options.max_steps = max_episode_steps;
+  expert_env_ = std::make_unique<sim::SimEnv>(task, sim_options);
+}
+
+StateOracleEnvironment::~StateOracleEnvironment() = default;
+
+StepOutcome StateOracleEnvironment::Reset(uint64_t seed) {
+  StepOutcome out = inner_->Reset(seed);
+  std::vector<std::vector<double>> plan =
+      ExpertKeyStates(expert_env_.get(), seed, options_.horizon);
+  // The plan is only the episode's if both simulators start from the same state.
+  const std::vector<double>& s0 = plan.front();
+  TEVIR_THROW_UNLESS(out.state.size() == s0.size(), "state oracle: the environment's state has ",
+                     out.state.size(), " values, the in-process sim's ", s0.size());
+  for (size_t i = 0; i < s0.size(); ++i) {
+    TEVIR_THROW_UNLESS(std::abs(out.state[i] - s0[i]) < 1e-5, "state oracle: seed ", seed,
+                       " resets the environment to another state than the in-process sim (value ",
+                       i, ": ", out.state[i], " against ", s0[i], ")");
+  }
+  episode_ = std::make_unique<StateOracleReward>(std::move(plan), options_);
+  return out;
+}
+
+StepOutcome StateOracleEnvironment::Step(const std::vector<double>& action) {
+  TEVIR_THROW_UNLESS(episode_ != nullptr, "state oracle: Step before Reset");
+  StepOutcome out = inner_->Step(action);
+  const StateOracleReward::Step r = episode_->Score(out.state);
+  out.parts.oracle = r.total;
+  out.parts.oracle_m = static_cast<uint32_t>(r.m);
+  return out;
+}
+
+}  // namespace tevir::rl

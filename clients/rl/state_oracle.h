@@ -1,0 +1,89 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "clients/rl/environment.h"
+
+namespace tevir::sim {
+class SimEnv;
+}
+
+namespace tevir::rl {
+
+/// A diagnostic reward, not the paper's (docs/rl.md, "TeViR's equations on the simulator's
+/// state"): the TeViR equations of docs/reward.md with the image latents replaced by the sim's
+/// low-dimensional state and the generated plan by the scripted expert's own states at the key
+/// frames' times. It asks whether the equations (pointer, h*, r_dist, r_prog, the final-frame
+/// test) teach this agent when the similarity measures what the task changes.
+struct StateOracleOptions {
+  int horizon = 8;        ///< H key frames
+  double alpha = 0.125;   ///< α of r_prog = α·h* + 1[σ(s, ŝ_{H−1}) > θ]
+  double length_m = 0.1;  ///< σ(s, ŝ) = exp(−d(s, ŝ) / length_m)
+  double reach_m = 0.05;  ///< θ = exp(−reach_m / length_m): a frame is reached within reach_m
+  bool object = true;     ///< d adds the object's distance to the hand's
+  /// r_dist = σ(s, ŝ_{M−1}), the frame whose unlock comes next, in place of σ(s, ŝ_{h*})
+  /// (the server's `dist_to: farthest`, docs/reward.md).
+  bool dist_to_farthest = false;
+  double theta() const;
+};
+
+/// d(a, b) in metres: the hand's distance (state 0..2) plus, with `object`, the object's
+/// (state 4..6; SimEnv::State's layout). Throws InvalidArgument for a state of < 7 values.
+double OracleDistance(const std::vector<double>& a, const std::vector<double>& b, bool object);
+
+/// The plan: the scripted expert's states on `seed`, run in `env` from its reset to its first
+/// success T (to the episode's end if it never succeeds), at steps round(h·T/(H−1)) for
+/// h = 0..H−1. Frame 0 is the reset state.
+std::vector<std::vector<double>> ExpertKeyStates(sim::SimEnv* env, uint64_t seed, int horizon);
+
+/// One episode's pointer and reward, per docs/reward.md's equations with σ on states:
+/// h* = argmax over the unlocked frames, r_dist = σ(s, ŝ_{h*}) (σ(s, ŝ_{M−1}) with
+/// dist_to_farthest), r_prog = α·h* + 1[σ(s, ŝ_{H−1})
+/// > θ], and M grows by one when σ(s, ŝ_{M−1}) ≥ θ (M_0 = 1).
+class StateOracleReward {
+ public:
+  struct Step {
+    double total = 0.0, dist = 0.0, prog = 0.0;
+    int m = 0;  ///< M_t before this step's update
+    int h_star = 0;
+  };
+  StateOracleReward(std::vector<std::vector<double>> plan, const StateOracleOptions& options);
+  Step Score(const std::vector<double>& state);
+  int m() const { return m_; }
+
+ private:
+  double Sigma(const std::vector<double>& s, int h) const;
+  std::vector<std::vector<double>> plan_;
+  StateOracleOptions options_;
+  double theta_;
+  int m_ = 1;
+};
+
+/// Wraps an environment: at each Reset it runs the expert on the same seed in its own SimEnv
+/// for the plan (checking that both resets give the same state), and each Step's parts carry
+/// the oracle's r_t and M (RewardParts::oracle, oracle_m). The inner environment's own
+/// rewards (the server's) are passed through unchanged.
+class StateOracleEnvironment : public Environment {
+ public:
+  StateOracleEnvironment(std::unique_ptr<Environment> inner, const std::string& task,
+                         int max_episode_steps, const StateOracleOptions& options);
+  ~StateOracleEnvironment() override;
+
+  int state_dim() const override { return inner_->state_dim(); }
+  int action_dim() const override { return inner_->action_dim(); }
+  StepOutcome Reset(uint64_t seed) override;
+  StepOutcome Step(const std::vector<double>& action) override;
+  double sim_seconds() const override { return inner_->sim_seconds(); }
+  double reward_seconds() const override { return inner_->reward_seconds(); }
+
+ private:
+  std::unique_ptr<Environment> inner_;
+  std::unique_ptr<sim::SimEnv> expert_env_;
+  StateOracleOptions options_;
+  std::unique_ptr<StateOracleReward> episode_;
+};
+
+}  // namespace tevir::rl

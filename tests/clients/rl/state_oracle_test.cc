@@ -1,0 +1,174 @@
+#include "clients/rl/state_oracle.h"
+
+#include <array>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "base/check.h"
+#include "sim_bridge/sim_env.h"
+
+namespace tevir::rl {
+namespace {
+
+// An in-process sim as the worker's environment: what the bridge would publish, every step
+// "rewarded". `shift` moves the reported hand, to stand for a bridge that reset elsewhere.
+class InProcessSim final : public Environment {
+ public:
+  explicit InProcessSim(const std::string& task, double shift = 0.0) : env_(task), shift_(shift) {}
+  int state_dim() const override { return 11; }
+  int action_dim() const override { return 4; }
+  StepOutcome Reset(uint64_t seed) override {
+    env_.Reset(seed);
+    return Outcome(false);
+  }
+  StepOutcome Step(const std::vector<double>& a) override {
+    const sim::StepResult r = env_.Step({a[0], a[1], a[2], a[3]});
+    return Outcome(r.done);
+  }
+  std::vector<double> Expert() const {
+    const std::array<double, 4> a = env_.ExpertAction();
+    return {a[0], a[1], a[2], a[3]};
+  }
+
+ private:
+  StepOutcome Outcome(bool last) const {
+    StepOutcome o;
+    o.state = env_.State();
+    o.state[0] += shift_;
+    o.last = last;
+    o.success = env_.success();
+    o.rewarded = true;
+    return o;
+  }
+  sim::SimEnv env_;
+  double shift_;
+};
+
+TEST(StateOracleTest, DistanceIsHandPlusObject) {
+  std::vector<double> a(11, 0.0), b(11, 0.0);
+  b[0] = 0.03;
+  b[1] = 0.04;  // hand 5 cm away
+  b[6] = 0.02;  // object 2 cm away
+  EXPECT_NEAR(OracleDistance(a, b, true), 0.07, 1e-12);
+  EXPECT_NEAR(OracleDistance(a, b, false), 0.05, 1e-12);
+  EXPECT_THROW(OracleDistance(std::vector<double>(3, 0.0), b, true), InvalidArgument);
+}
+
+// The key frames are the expert's own states: frame 0 is the reset, the last the first success.
+TEST(StateOracleTest, KeyStatesRunFromTheResetToTheExpertsFirstSuccess) {
+  sim::SimEnv env("drawer-open");
+  const std::vector<std::vector<double>> plan = ExpertKeyStates(&env, 1000, 8);
+  ASSERT_EQ(plan.size(), 8u);
+  EXPECT_TRUE(env.success()) << "the expert should open the drawer on seed 1000";
+  const int t_success = env.step();
+  env.Reset(1000);
+  EXPECT_EQ(plan.front(), env.State());
+  // The drawer (the object) moves between the first and the last frame; the hand moves early.
+  EXPECT_GT(OracleDistance(plan.front(), plan.back(), true) -
+                OracleDistance(plan.front(), plan.back(), false),
+            0.05);
+  EXPECT_GT(OracleDistance(plan[0], plan[1], false), 0.02);
+  EXPECT_GT(t_success, 10);
+}
+
+// Following the expert unlocks every frame and earns the final-frame term; a hand held at the
+// start unlocks frame 1 only (frame 0 is reached at once) and never earns it, while r_dist
+// pays it ~1 a step: the equations' own incentive, which the agents meet in docs/rl.md.
+TEST(StateOracleTest, TheExpertUnlocksThePlanAndAHeldHandDoesNot) {
+  StateOracleOptions options;
+  for (bool follow : {true, false}) {
+    auto inner = std::make_unique<InProcessSim>("drawer-open");
+    InProcessSim* sim = inner.get();
+    StateOracleEnvironment env(std::move(inner), "drawer-open", 150, options);
+    env.Reset(1000);
+    int final_hits = 0;
+    uint32_t m = 0;
+    double return_sum = 0.0;
+    for (int t = 1; t <= 150; ++t) {
+      const std::vector<double> a = follow ? sim->Expert() : std::vector<double>{0, 0, 0, -1};
+      const StepOutcome o = env.Step(a);
+      ASSERT_GE(o.parts.oracle_m, 1u);
+      m = o.parts.oracle_m;
+      final_hits += o.success ? 1 : 0;
+      return_sum += o.parts.oracle;
+    }
+    if (follow) {
+      EXPECT_EQ(m, 8u);
+      EXPECT_GT(final_hits, 0);
+      EXPECT_GT(return_sum / 150, 1.0 + 0.125 * 4) << "the expert earns r_prog";
+    } else {
+      EXPECT_LE(m, 2u);
+      EXPECT_EQ(final_hits, 0);
+      EXPECT_NEAR(return_sum / 150, 1.0, 0.02) << "a held hand: r_dist about 1, h* 0";
+    }
+  }
+}
+
+// Step-level equations on a hand-made plan: h*, r_dist, the final-frame test, the pointer.
+TEST(StateOracleTest, EquationsOnAHandMadePlan) {
+  StateOracleOptions o;
+  o.horizon = 3;
+  o.alpha = 0.5;
+  std::vector<std::vector<double>> plan(3, std::vector<double>(11, 0.0));
+  plan[1][0] = 0.1;
+  plan[2][0] = 0.2;
+  StateOracleReward r(plan, o);
+  std::vector<double> s(11, 0.0);
+  StateOracleReward::Step a = r.Score(s);  // at frame 0: M 1 → 2
+  EXPECT_EQ(a.m, 1);
+  EXPECT_EQ(a.h_star, 0);
+  EXPECT_NEAR(a.dist, 1.0, 1e-12);
+  EXPECT_NEAR(a.prog, 0.0, 1e-12);
+  s[0] = 0.1;  // at frame 1: h* 1, M 2 → 3
+  a = r.Score(s);
+  EXPECT_EQ(a.m, 2);
+  EXPECT_EQ(a.h_star, 1);
+  EXPECT_NEAR(a.prog, 0.5, 1e-12);
+  s[0] = 0.2;  // at the last frame: the success term pays
+  a = r.Score(s);
+  EXPECT_EQ(a.m, 3);
+  EXPECT_EQ(a.h_star, 2);
+  EXPECT_NEAR(a.prog, 1.0 + 1.0, 1e-12);
+  EXPECT_NEAR(a.total, 3.0, 1e-12);
+  s[0] = 0.16;  // 4 cm from the last frame, inside θ's 5 cm: it still pays
+  EXPECT_NEAR(r.Score(s).prog, 2.0, 1e-12);
+  s[0] = 0.14;  // 6 cm: h* 1 (nearer frame 1), no success term
+  a = r.Score(s);
+  EXPECT_EQ(a.h_star, 1);
+  EXPECT_NEAR(a.prog, 0.5, 1e-12);
+  EXPECT_NEAR(a.dist, std::exp(-0.04 / 0.1), 1e-12);
+}
+
+// dist_to_farthest: r_dist measures the frame whose unlock comes next, h* and r_prog as before.
+TEST(StateOracleTest, DistToFarthestMeasuresTheNextFrame) {
+  StateOracleOptions o;
+  o.horizon = 3;
+  o.dist_to_farthest = true;
+  std::vector<std::vector<double>> plan(3, std::vector<double>(11, 0.0));
+  plan[1][0] = 0.1;
+  plan[2][0] = 0.2;
+  StateOracleReward r(plan, o);
+  std::vector<double> s(11, 0.0);
+  StateOracleReward::Step a = r.Score(s);  // M 1: the farthest frame is frame 0
+  EXPECT_NEAR(a.dist, 1.0, 1e-12);
+  a = r.Score(s);  // M 2: at frame 0 still, r_dist now against frame 1 (10 cm)
+  EXPECT_EQ(a.m, 2);
+  EXPECT_EQ(a.h_star, 0);
+  EXPECT_NEAR(a.dist, std::exp(-1.0), 1e-12);
+  EXPECT_NEAR(a.prog, 0.0, 1e-12);
+}
+
+// A bridge whose reset differs from the in-process sim's would give the episode another
+// episode's plan: refused at Reset.
+TEST(StateOracleTest, RefusesAnEnvironmentThatResetsElsewhere) {
+  StateOracleEnvironment env(std::make_unique<InProcessSim>("drawer-open", 0.01), "drawer-open",
+                             150, StateOracleOptions{});
+  EXPECT_THROW(env.Reset(1000), InvalidArgument);
+  EXPECT_THROW(StateOracleEnvironment(std::make_unique<InProcessSim>("drawer-open"), "no-such-task",
+                                      150, StateOracleOptions{}),
+               InvalidArgument);
+}
+
+}  // namespace
+}  // namespace tevir::rl
