@@ -85,6 +85,7 @@ RlConfig LoadRlConfig(const std::string& path) {
                    "oracle_alpha",
                    "oracle_object",
                    "oracle_dist_to",
+                   "oracle_dist",
                    "env_steps",
                    "envs",
                    "max_episode_steps",
@@ -122,6 +123,7 @@ RlConfig LoadRlConfig(const std::string& path) {
     ReadYaml(run, "oracle_alpha", &c.oracle_alpha, where);
     ReadYaml(run, "oracle_object", &c.oracle_object, where);
     ReadYaml(run, "oracle_dist_to", &c.oracle_dist_to, where);
+    ReadYaml(run, "oracle_dist", &c.oracle_dist, where);
     ReadYaml(run, "env_steps", &c.env_steps, where);
     ReadYaml(run, "envs", &c.envs, where);
     ReadYaml(run, "max_episode_steps", &c.max_episode_steps, where);

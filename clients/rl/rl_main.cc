@@ -160,6 +160,7 @@ rl::StateOracleOptions OracleOptions(const rl::RlConfig& c) {
   o.reach_m = c.oracle_reach_m;
   o.object = c.oracle_object;
   o.dist_to_farthest = c.oracle_dist_to == "farthest";
+  o.dist = c.oracle_dist;
   return o;
 }
 

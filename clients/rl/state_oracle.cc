@@ -68,7 +68,7 @@ StateOracleReward::Step StateOracleReward::Score(const std::vector<double>& stat
   const int last = options_.horizon - 1;
   out.dist = options_.dist_to_farthest ? Sigma(state, m_ - 1) : best;
   out.prog = options_.alpha * out.h_star + (Sigma(state, last) > theta_ ? 1.0 : 0.0);
-  out.total = out.dist + out.prog;
+  out.total = (options_.dist ? out.dist : 0.0) + out.prog;
   if (m_ < options_.horizon && Sigma(state, m_ - 1) >= theta_) ++m_;
   return out;
 }

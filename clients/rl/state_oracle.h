@@ -27,6 +27,8 @@ struct StateOracleOptions {
   /// r_dist = σ(s, ŝ_{M−1}), the frame whose unlock comes next, in place of σ(s, ŝ_{h*})
   /// (the server's `dist_to: farthest`, docs/reward.md).
   bool dist_to_farthest = false;
+  /// false: r_t = r_prog alone (the paper's no-dist ablation on the oracle).
+  bool dist = true;
   double theta() const;
 };
 

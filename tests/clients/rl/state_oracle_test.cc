@@ -159,6 +159,25 @@ TEST(StateOracleTest, DistToFarthestMeasuresTheNextFrame) {
   EXPECT_NEAR(a.prog, 0.0, 1e-12);
 }
 
+// Without r_dist (the no-dist ablation) a step pays r_prog alone; the pointer is unchanged.
+TEST(StateOracleTest, NoDistPaysProgressAlone) {
+  StateOracleOptions o;
+  o.horizon = 3;
+  o.alpha = 0.5;
+  o.dist = false;
+  std::vector<std::vector<double>> plan(3, std::vector<double>(11, 0.0));
+  plan[1][0] = 0.1;
+  plan[2][0] = 0.2;
+  StateOracleReward r(plan, o);
+  std::vector<double> s(11, 0.0);
+  EXPECT_NEAR(r.Score(s).total, 0.0, 1e-12);  // at the start: nothing
+  s[0] = 0.1;
+  const StateOracleReward::Step a = r.Score(s);
+  EXPECT_NEAR(a.dist, 1.0, 1e-12);  // reported, not paid
+  EXPECT_NEAR(a.total, 0.5, 1e-12);
+  EXPECT_EQ(r.m(), 3);
+}
+
 // A bridge whose reset differs from the in-process sim's would give the episode another
 // episode's plan: refused at Reset.
 TEST(StateOracleTest, RefusesAnEnvironmentThatResetsElsewhere) {
