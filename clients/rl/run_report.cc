@@ -50,6 +50,13 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
      << "UTD " << c.utd << ", batch " << c.batch_size << ", " << c.sac.layers << "×" << c.sac.hidden
      << " networks, γ " << c.sac.gamma << ", β " << c.beta << ", reward scale " << c.reward_scale
      << (c.normalize_reward ? " / running std" : "") << ".\n\n";
+  if (c.mode == RewardMode::kStateOracle) {
+    md << "State oracle: σ = exp(−d / " << c.oracle_length_m << " m), d the hand's distance"
+       << (c.oracle_object ? " plus the object's" : "") << ", a frame reached within "
+       << c.oracle_reach_m << " m, α " << c.oracle_alpha << ", r_dist against "
+       << (c.oracle_dist_to == "farthest" ? "ŝ_{M−1}" : "ŝ_{h*}")
+       << (c.oracle_dist ? "" : ", not paid (no-dist)") << ".\n\n";
+  }
   if (UsesServerReward(c.mode) && !c.reward_source.empty()) {
     md << "Reward server: " << c.reward_source << ".\n\n";
   }

@@ -1,7 +1,5 @@
 #include "clients/rl/state_oracle.h"
 
-#include <algorithm>
-#include <array>
 #include <cmath>
 
 #include "base/check.h"

@@ -2,10 +2,14 @@
 
 #include <array>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
 #include "base/check.h"
+#include "clients/rl/run_report.h"
 #include "sim_bridge/sim_env.h"
 
 namespace tevir::rl {
@@ -44,6 +48,14 @@ class InProcessSim final : public Environment {
   sim::SimEnv env_;
   double shift_;
 };
+
+// Three key frames along x: the start, then the hand 10 and 20 cm further.
+std::vector<std::vector<double>> ThreeFramePlan() {
+  std::vector<std::vector<double>> plan(3, std::vector<double>(11, 0.0));
+  plan[1][0] = 0.1;
+  plan[2][0] = 0.2;
+  return plan;
+}
 
 TEST(StateOracleTest, DistanceIsHandPlusObject) {
   std::vector<double> a(11, 0.0), b(11, 0.0);
@@ -110,9 +122,7 @@ TEST(StateOracleTest, EquationsOnAHandMadePlan) {
   StateOracleOptions o;
   o.horizon = 3;
   o.alpha = 0.5;
-  std::vector<std::vector<double>> plan(3, std::vector<double>(11, 0.0));
-  plan[1][0] = 0.1;
-  plan[2][0] = 0.2;
+  const std::vector<std::vector<double>> plan = ThreeFramePlan();
   StateOracleReward r(plan, o);
   std::vector<double> s(11, 0.0);
   StateOracleReward::Step a = r.Score(s);  // at frame 0: M 1 → 2
@@ -145,9 +155,7 @@ TEST(StateOracleTest, DistToFarthestMeasuresTheNextFrame) {
   StateOracleOptions o;
   o.horizon = 3;
   o.dist_to_farthest = true;
-  std::vector<std::vector<double>> plan(3, std::vector<double>(11, 0.0));
-  plan[1][0] = 0.1;
-  plan[2][0] = 0.2;
+  const std::vector<std::vector<double>> plan = ThreeFramePlan();
   StateOracleReward r(plan, o);
   std::vector<double> s(11, 0.0);
   StateOracleReward::Step a = r.Score(s);  // M 1: the farthest frame is frame 0
@@ -165,9 +173,7 @@ TEST(StateOracleTest, NoDistPaysProgressAlone) {
   o.horizon = 3;
   o.alpha = 0.5;
   o.dist = false;
-  std::vector<std::vector<double>> plan(3, std::vector<double>(11, 0.0));
-  plan[1][0] = 0.1;
-  plan[2][0] = 0.2;
+  const std::vector<std::vector<double>> plan = ThreeFramePlan();
   StateOracleReward r(plan, o);
   std::vector<double> s(11, 0.0);
   EXPECT_NEAR(r.Score(s).total, 0.0, 1e-12);  // at the start: nothing
@@ -187,6 +193,28 @@ TEST(StateOracleTest, RefusesAnEnvironmentThatResetsElsewhere) {
   EXPECT_THROW(StateOracleEnvironment(std::make_unique<InProcessSim>("drawer-open"), "no-such-task",
                                       150, StateOracleOptions{}),
                InvalidArgument);
+}
+
+// A state-oracle run's report names the oracle's settings, so its figures can be read.
+TEST(StateOracleTest, TheRunReportNamesTheOraclesSettings) {
+  const std::filesystem::path out =
+      std::filesystem::temp_directory_path() / "tevir_state_oracle_report";
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(out);
+  RlConfig c;
+  c.mode = RewardMode::kStateOracle;
+  c.oracle_length_m = 0.5;
+  c.oracle_dist_to = "farthest";
+  c.oracle_dist = false;
+  EvalRow row;
+  row.episodes = 10;
+  WriteRunReport(out.string(), c, {row});
+  std::ifstream in(out / "report.md");
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_NE(text.str().find("exp(−d / 0.5 m)"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find("ŝ_{M−1}, not paid (no-dist)"), std::string::npos) << text.str();
+  std::filesystem::remove_all(out);
 }
 
 }  // namespace
