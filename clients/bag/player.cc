@@ -42,8 +42,10 @@ std::map<std::string, int64_t> Player::Run(const std::function<void(int64_t, int
     if (it == t.per_source.end()) {
       auto w =
           std::make_unique<dds::RawWriter>(participant, t.kind, participant.PartitionsOf(source));
-      w->WaitForReaders(1, std::chrono::milliseconds(static_cast<int64_t>(
-                               std::min(options_.wait_for_readers_s, 2.0) * 1000)));
+      // A source's writer is made at its first sample: wait as long as asked for its reader,
+      // or that sample (a Task, say) goes out before the server matched it and is lost.
+      w->WaitForReaders(
+          1, std::chrono::milliseconds(static_cast<int64_t>(options_.wait_for_readers_s * 1000)));
       it = t.per_source.emplace(source, std::move(w)).first;
     }
     return *it->second;
