@@ -28,6 +28,7 @@ struct RlConfig {
   bool oracle_object = true;
   std::string oracle_dist_to = "argmax";  ///< or "farthest": r_dist at ŝ_{M−1}
   bool oracle_dist = true;                ///< false: the oracle's r_prog alone (no-dist)
+  std::string oracle_final = "state";     ///< or "object": the final-frame test on the object
   /// Which server the rewards came from, for report.md (set by tevir-rl, not read from YAML):
   /// its server_id and model_id, and its config when tevir-rl started it. "" : not named.
   std::string reward_source;

@@ -161,6 +161,7 @@ rl::StateOracleOptions OracleOptions(const rl::RlConfig& c) {
   o.object = c.oracle_object;
   o.dist_to_farthest = c.oracle_dist_to == "farthest";
   o.dist = c.oracle_dist;
+  o.final_object = c.oracle_final == "object";
   return o;
 }
 

@@ -55,7 +55,9 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
        << (c.oracle_object ? " plus the object's" : "") << ", a frame reached within "
        << c.oracle_reach_m << " m, α " << c.oracle_alpha << ", r_dist against "
        << (c.oracle_dist_to == "farthest" ? "ŝ_{M−1}" : "ŝ_{h*}")
-       << (c.oracle_dist ? "" : ", not paid (no-dist)") << ".\n\n";
+       << (c.oracle_dist ? "" : ", not paid (no-dist)")
+       << (c.oracle_final == "object" ? ", the final-frame test on the object alone" : "")
+       << ".\n\n";
   }
   if (UsesServerReward(c.mode) && !c.reward_source.empty()) {
     md << "Reward server: " << c.reward_source << ".\n\n";

@@ -65,7 +65,15 @@ StateOracleReward::Step StateOracleReward::Score(const std::vector<double>& stat
   }
   const int last = options_.horizon - 1;
   out.dist = options_.dist_to_farthest ? Sigma(state, m_ - 1) : best;
-  out.prog = options_.alpha * out.h_star + (Sigma(state, last) > theta_ ? 1.0 : 0.0);
+  if (options_.final_object) {
+    const std::vector<double>& goal = plan_[static_cast<size_t>(last)];
+    TEVIR_THROW_UNLESS(state.size() >= 7, "the state oracle needs states of at least 7 values");
+    const double dx = state[4] - goal[4], dy = state[5] - goal[5], dz = state[6] - goal[6];
+    out.final = std::sqrt(dx * dx + dy * dy + dz * dz) < options_.reach_m;
+  } else {
+    out.final = Sigma(state, last) > theta_;
+  }
+  out.prog = options_.alpha * out.h_star + (out.final ? 1.0 : 0.0);
   out.total = (options_.dist ? out.dist : 0.0) + out.prog;
   if (m_ < options_.horizon && Sigma(state, m_ - 1) >= theta_) ++m_;
   return out;

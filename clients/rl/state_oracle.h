@@ -29,6 +29,9 @@ struct StateOracleOptions {
   bool dist_to_farthest = false;
   /// false: r_t = r_prog alone (the paper's no-dist ablation on the oracle).
   bool dist = true;
+  /// The final-frame test 1[·] of r_prog on the object alone: the object within reach_m of
+  /// the final key state's object, wherever the hand is (docs/rl.md). false: σ(s, ŝ_{H−1}) > θ.
+  bool final_object = false;
   double theta() const;
 };
 
@@ -43,14 +46,15 @@ std::vector<std::vector<double>> ExpertKeyStates(sim::SimEnv* env, uint64_t seed
 
 /// One episode's pointer and reward, per docs/reward.md's equations with σ on states:
 /// h* = argmax over the unlocked frames, r_dist = σ(s, ŝ_{h*}) (σ(s, ŝ_{M−1}) with
-/// dist_to_farthest), r_prog = α·h* + 1[σ(s, ŝ_{H−1})
-/// > θ], and M grows by one when σ(s, ŝ_{M−1}) ≥ θ (M_0 = 1).
+/// dist_to_farthest), r_prog = α·h* + 1[σ(s, ŝ_{H−1}) > θ] (with final_object,
+/// 1[|obj − ŝ_{H−1,obj}| < reach_m]), and M grows by one when σ(s, ŝ_{M−1}) ≥ θ (M_0 = 1).
 class StateOracleReward {
  public:
   struct Step {
     double total = 0.0, dist = 0.0, prog = 0.0;
     int m = 0;  ///< M_t before this step's update
     int h_star = 0;
+    bool final = false;  ///< the final-frame test passed
   };
   StateOracleReward(std::vector<std::vector<double>> plan, const StateOracleOptions& options);
   Step Score(const std::vector<double>& state);

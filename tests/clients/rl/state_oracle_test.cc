@@ -184,6 +184,36 @@ TEST(StateOracleTest, NoDistPaysProgressAlone) {
   EXPECT_EQ(r.m(), 3);
 }
 
+// final_object: the final-frame test asks for the object near the last key state's object,
+// wherever the hand is; the hand at the last key state with the object elsewhere fails it.
+TEST(StateOracleTest, FinalObjectTestsTheObjectAlone) {
+  StateOracleOptions o;
+  o.horizon = 3;
+  o.alpha = 0.5;
+  o.final_object = true;
+  std::vector<std::vector<double>> plan = ThreeFramePlan();
+  plan[2][4] = 0.3;  // the task moves the object 30 cm along x by the last frame
+  StateOracleReward r(plan, o);
+  std::vector<double> s(11, 0.0);
+  s[0] = 0.2;  // the hand at the last frame's hand, the object not moved
+  StateOracleReward::Step a = r.Score(s);
+  EXPECT_FALSE(a.final);
+  EXPECT_NEAR(a.prog, 0.0, 1e-12);
+  s[0] = 0.0;  // the hand back at the start, the object 4 cm from its goal: the test passes
+  s[4] = 0.26;
+  a = r.Score(s);
+  EXPECT_TRUE(a.final);
+  EXPECT_NEAR(a.prog, 1.0, 1e-12);  // h* 0 (the start is the nearest unlocked frame)
+  s[4] = 0.24;                      // 6 cm: outside reach_m
+  EXPECT_FALSE(r.Score(s).final);
+  // The default test on the same plan: σ over hand and object, hand 20 cm off, fails.
+  StateOracleOptions d = o;
+  d.final_object = false;
+  StateOracleReward rd(plan, d);
+  s[4] = 0.3;
+  EXPECT_FALSE(rd.Score(s).final);
+}
+
 // A bridge whose reset differs from the in-process sim's would give the episode another
 // episode's plan: refused at Reset.
 TEST(StateOracleTest, RefusesAnEnvironmentThatResetsElsewhere) {
@@ -206,6 +236,7 @@ TEST(StateOracleTest, TheRunReportNamesTheOraclesSettings) {
   c.oracle_length_m = 0.5;
   c.oracle_dist_to = "farthest";
   c.oracle_dist = false;
+  c.oracle_final = "object";
   EvalRow row;
   row.episodes = 10;
   WriteRunReport(out.string(), c, {row});
@@ -213,7 +244,13 @@ TEST(StateOracleTest, TheRunReportNamesTheOraclesSettings) {
   std::stringstream text;
   text << in.rdbuf();
   EXPECT_NE(text.str().find("exp(−d / 0.5 m)"), std::string::npos) << text.str();
-  EXPECT_NE(text.str().find("ŝ_{M−1}, not paid (no-dist)"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find("ŝ_{M−1}, not paid (no-dist), the final-frame test on the object"),
+            std::string::npos)
+      << text.str();
+  c.task = "drawer-open";
+  EXPECT_NO_THROW(c.Validate());
+  c.oracle_final = "hand";
+  EXPECT_THROW(c.Validate(), InvalidArgument);
   std::filesystem::remove_all(out);
 }
 
