@@ -36,6 +36,8 @@ void RlConfig::Validate() const {
                      "run.oracle_dist_to must be argmax or farthest, not '", oracle_dist_to, "'");
   TEVIR_THROW_UNLESS(oracle_final == "state" || oracle_final == "object",
                      "run.oracle_final must be state or object, not '", oracle_final, "'");
+  TEVIR_THROW_UNLESS(std::isfinite(oracle_final_weight) && oracle_final_weight >= 0,
+                     "run.oracle_final_weight must be >= 0, got ", oracle_final_weight);
   TEVIR_THROW_UNLESS(std::isfinite(oracle_alpha) && oracle_alpha >= 0,
                      "run.oracle_alpha must be >= 0, got ", oracle_alpha);
   TEVIR_THROW_UNLESS(env_steps >= 1, "run.env_steps must be >= 1, got ", env_steps);
@@ -89,6 +91,7 @@ RlConfig LoadRlConfig(const std::string& path) {
                    "oracle_dist_to",
                    "oracle_dist",
                    "oracle_final",
+                   "oracle_final_weight",
                    "env_steps",
                    "envs",
                    "max_episode_steps",
@@ -128,6 +131,7 @@ RlConfig LoadRlConfig(const std::string& path) {
     ReadYaml(run, "oracle_dist_to", &c.oracle_dist_to, where);
     ReadYaml(run, "oracle_dist", &c.oracle_dist, where);
     ReadYaml(run, "oracle_final", &c.oracle_final, where);
+    ReadYaml(run, "oracle_final_weight", &c.oracle_final_weight, where);
     ReadYaml(run, "env_steps", &c.env_steps, where);
     ReadYaml(run, "envs", &c.envs, where);
     ReadYaml(run, "max_episode_steps", &c.max_episode_steps, where);

@@ -29,6 +29,7 @@ struct RlConfig {
   std::string oracle_dist_to = "argmax";  ///< or "farthest": r_dist at ŝ_{M−1}
   bool oracle_dist = true;                ///< false: the oracle's r_prog alone (no-dist)
   std::string oracle_final = "state";     ///< or "object": the final-frame test on the object
+  double oracle_final_weight = 1.0;       ///< W of r_prog = α·h* + W·1[final] (the paper: 1)
   /// Which server the rewards came from, for report.md (set by tevir-rl, not read from YAML):
   /// its server_id and model_id, and its config when tevir-rl started it. "" : not named.
   std::string reward_source;

@@ -162,6 +162,7 @@ rl::StateOracleOptions OracleOptions(const rl::RlConfig& c) {
   o.dist_to_farthest = c.oracle_dist_to == "farthest";
   o.dist = c.oracle_dist;
   o.final_object = c.oracle_final == "object";
+  o.final_weight = c.oracle_final_weight;
   return o;
 }
 

@@ -56,8 +56,10 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
        << c.oracle_reach_m << " m, α " << c.oracle_alpha << ", r_dist against "
        << (c.oracle_dist_to == "farthest" ? "ŝ_{M−1}" : "ŝ_{h*}")
        << (c.oracle_dist ? "" : ", not paid (no-dist)")
-       << (c.oracle_final == "object" ? ", the final-frame test on the object alone" : "")
-       << ".\n\n";
+       << (c.oracle_final == "object" ? ", the final-frame test on the object alone" : "");
+    if (c.oracle_final_weight != 1.0)
+      md << ", the final-frame term weighted " << c.oracle_final_weight;
+    md << ".\n\n";
   }
   if (UsesServerReward(c.mode) && !c.reward_source.empty()) {
     md << "Reward server: " << c.reward_source << ".\n\n";

@@ -73,7 +73,7 @@ StateOracleReward::Step StateOracleReward::Score(const std::vector<double>& stat
   } else {
     out.final = Sigma(state, last) > theta_;
   }
-  out.prog = options_.alpha * out.h_star + (out.final ? 1.0 : 0.0);
+  out.prog = options_.alpha * out.h_star + (out.final ? options_.final_weight : 0.0);
   out.total = (options_.dist ? out.dist : 0.0) + out.prog;
   if (m_ < options_.horizon && Sigma(state, m_ - 1) >= theta_) ++m_;
   return out;

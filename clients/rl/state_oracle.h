@@ -32,6 +32,10 @@ struct StateOracleOptions {
   /// The final-frame test 1[·] of r_prog on the object alone: the object within reach_m of
   /// the final key state's object, wherever the hand is (docs/rl.md). false: σ(s, ŝ_{H−1}) > θ.
   bool final_object = false;
+  /// W in r_prog = α·h* + W·1[final] (the paper's W is 1). With α ≥ θ and W ≥ α·H an unlock
+  /// never lowers r_t under dist_to_farthest and one step at the goal outweighs any step short
+  /// of it (docs/rl.md, "A monotone form").
+  double final_weight = 1.0;
   double theta() const;
 };
 
@@ -46,7 +50,7 @@ std::vector<std::vector<double>> ExpertKeyStates(sim::SimEnv* env, uint64_t seed
 
 /// One episode's pointer and reward, per docs/reward.md's equations with σ on states:
 /// h* = argmax over the unlocked frames, r_dist = σ(s, ŝ_{h*}) (σ(s, ŝ_{M−1}) with
-/// dist_to_farthest), r_prog = α·h* + 1[σ(s, ŝ_{H−1}) > θ] (with final_object,
+/// dist_to_farthest), r_prog = α·h* + W·1[σ(s, ŝ_{H−1}) > θ] (with final_object,
 /// 1[|obj − ŝ_{H−1,obj}| < reach_m]), and M grows by one when σ(s, ŝ_{M−1}) ≥ θ (M_0 = 1).
 class StateOracleReward {
  public:

@@ -13,6 +13,7 @@ run:
   oracle_dist_to: argmax # or farthest: r_dist against ŝ_{M−1} (docs/reward.md, dist_to)
   oracle_dist: true      # false: r_prog alone, the no-dist ablation on the oracle
   oracle_final: state    # or object: the final-frame test on the object alone, within oracle_reach_m
+  oracle_final_weight: 1 # W of r_prog = α·h* + W·1[final] (the paper's 1)
   env_steps: 100000
   envs: 4                # sim, server and learner overlap across 4 environments
   max_episode_steps: 150 # Meta-World's episode length

@@ -206,6 +206,12 @@ TEST(StateOracleTest, FinalObjectTestsTheObjectAlone) {
   EXPECT_NEAR(a.prog, 1.0, 1e-12);  // h* 0 (the start is the nearest unlocked frame)
   s[4] = 0.24;                      // 6 cm: outside reach_m
   EXPECT_FALSE(r.Score(s).final);
+  // W weights the final-frame term: α·h* + W·1[final].
+  StateOracleOptions w = o;
+  w.final_weight = 4.0;
+  StateOracleReward rw(plan, w);
+  s[4] = 0.3;
+  EXPECT_NEAR(rw.Score(s).prog, 4.0, 1e-12);
   // The default test on the same plan: σ over hand and object, hand 20 cm off, fails.
   StateOracleOptions d = o;
   d.final_object = false;
@@ -237,6 +243,7 @@ TEST(StateOracleTest, TheRunReportNamesTheOraclesSettings) {
   c.oracle_dist_to = "farthest";
   c.oracle_dist = false;
   c.oracle_final = "object";
+  c.oracle_final_weight = 4.8;
   EvalRow row;
   row.episodes = 10;
   WriteRunReport(out.string(), c, {row});
@@ -244,7 +251,8 @@ TEST(StateOracleTest, TheRunReportNamesTheOraclesSettings) {
   std::stringstream text;
   text << in.rdbuf();
   EXPECT_NE(text.str().find("exp(−d / 0.5 m)"), std::string::npos) << text.str();
-  EXPECT_NE(text.str().find("ŝ_{M−1}, not paid (no-dist), the final-frame test on the object"),
+  EXPECT_NE(text.str().find("ŝ_{M−1}, not paid (no-dist), the final-frame test on the object "
+                            "alone, the final-frame term weighted 4.8"),
             std::string::npos)
       << text.str();
   c.task = "drawer-open";
