@@ -9,16 +9,22 @@ namespace tevir::rl {
 
 double StateOracleOptions::theta() const { return std::exp(-reach_m / length_m); }
 
+namespace {
+
+// The distance between a[i..i+2] and b[i..i+2] (the hand at 0, the object at 4).
+double Dist3(const std::vector<double>& a, const std::vector<double>& b, size_t i) {
+  const double dx = a[i] - b[i], dy = a[i + 1] - b[i + 1], dz = a[i + 2] - b[i + 2];
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+}  // namespace
+
 double OracleDistance(const std::vector<double>& a, const std::vector<double>& b, bool object) {
   TEVIR_THROW_UNLESS(a.size() >= 7 && b.size() >= 7,
                      "the state oracle needs states of at least 7 values (hand, gripper, object), "
                      "got ",
                      a.size(), " and ", b.size());
-  auto dist3 = [&](size_t i) {
-    const double dx = a[i] - b[i], dy = a[i + 1] - b[i + 1], dz = a[i + 2] - b[i + 2];
-    return std::sqrt(dx * dx + dy * dy + dz * dz);
-  };
-  return dist3(0) + (object ? dist3(4) : 0.0);
+  return Dist3(a, b, 0) + (object ? Dist3(a, b, 4) : 0.0);
 }
 
 std::vector<std::vector<double>> ExpertKeyStates(sim::SimEnv* env, uint64_t seed, int horizon) {
@@ -65,14 +71,10 @@ StateOracleReward::Step StateOracleReward::Score(const std::vector<double>& stat
   }
   const int last = options_.horizon - 1;
   out.dist = options_.dist_to_farthest ? Sigma(state, m_ - 1) : best;
-  if (options_.final_object) {
-    const std::vector<double>& goal = plan_[static_cast<size_t>(last)];
-    TEVIR_THROW_UNLESS(state.size() >= 7, "the state oracle needs states of at least 7 values");
-    const double dx = state[4] - goal[4], dy = state[5] - goal[5], dz = state[6] - goal[6];
-    out.final = std::sqrt(dx * dx + dy * dy + dz * dz) < options_.reach_m;
-  } else {
-    out.final = Sigma(state, last) > theta_;
-  }
+  // Sigma above has checked the state's size.
+  out.final = options_.final_object
+                  ? Dist3(state, plan_[static_cast<size_t>(last)], 4) < options_.reach_m
+                  : Sigma(state, last) > theta_;
   out.prog = options_.alpha * out.h_star + (out.final ? options_.final_weight : 0.0);
   out.total = (options_.dist ? out.dist : 0.0) + out.prog;
   if (m_ < options_.horizon && Sigma(state, m_ - 1) >= theta_) ++m_;
