@@ -38,6 +38,15 @@ void RlConfig::Validate() const {
                      "run.oracle_final must be state or object, not '", oracle_final, "'");
   TEVIR_THROW_UNLESS(std::isfinite(oracle_final_weight) && oracle_final_weight >= 0,
                      "run.oracle_final_weight must be >= 0, got ", oracle_final_weight);
+  TEVIR_THROW_UNLESS(std::isfinite(oracle_final_fraction) && oracle_final_fraction >= 0 &&
+                         (oracle_final_fraction == 0 || oracle_final == "object"),
+                     "run.oracle_final_fraction must be >= 0, and set only with oracle_final: "
+                     "object (got ",
+                     oracle_final_fraction, " with ", oracle_final, ")");
+  TEVIR_THROW_UNLESS(oracle_skip >= 0, "run.oracle_skip must be >= 0, got ", oracle_skip);
+  TEVIR_THROW_UNLESS(oracle_progress_from == "argmax" || oracle_progress_from == "pointer",
+                     "run.oracle_progress_from must be argmax or pointer, not '",
+                     oracle_progress_from, "'");
   TEVIR_THROW_UNLESS(std::isfinite(oracle_alpha) && oracle_alpha >= 0,
                      "run.oracle_alpha must be >= 0, got ", oracle_alpha);
   TEVIR_THROW_UNLESS(env_steps >= 1, "run.env_steps must be >= 1, got ", env_steps);
@@ -92,6 +101,9 @@ RlConfig LoadRlConfig(const std::string& path) {
                    "oracle_dist",
                    "oracle_final",
                    "oracle_final_weight",
+                   "oracle_final_fraction",
+                   "oracle_skip",
+                   "oracle_progress_from",
                    "env_steps",
                    "envs",
                    "max_episode_steps",
@@ -132,6 +144,9 @@ RlConfig LoadRlConfig(const std::string& path) {
     ReadYaml(run, "oracle_dist", &c.oracle_dist, where);
     ReadYaml(run, "oracle_final", &c.oracle_final, where);
     ReadYaml(run, "oracle_final_weight", &c.oracle_final_weight, where);
+    ReadYaml(run, "oracle_final_fraction", &c.oracle_final_fraction, where);
+    ReadYaml(run, "oracle_skip", &c.oracle_skip, where);
+    ReadYaml(run, "oracle_progress_from", &c.oracle_progress_from, where);
     ReadYaml(run, "env_steps", &c.env_steps, where);
     ReadYaml(run, "envs", &c.envs, where);
     ReadYaml(run, "max_episode_steps", &c.max_episode_steps, where);

@@ -30,6 +30,11 @@ struct RlConfig {
   bool oracle_dist = true;                ///< false: the oracle's r_prog alone (no-dist)
   std::string oracle_final = "state";     ///< or "object": the final-frame test on the object
   double oracle_final_weight = 1.0;       ///< W of r_prog = α·h* + W·1[final] (the paper: 1)
+  /// With oracle_final object: the test's tolerance as this fraction of the object's travel in
+  /// the plan (0: oracle_reach_m).
+  double oracle_final_fraction = 0.0;
+  int oracle_skip = 0;  ///< frames the pointer may pass (0: the paper's rule)
+  std::string oracle_progress_from = "argmax";  ///< or "pointer": r_prog's α·(M_{t+1} − 1)
   /// Which server the rewards came from, for report.md (set by tevir-rl, not read from YAML):
   /// its server_id and model_id, and its config when tevir-rl started it. "" : not named.
   std::string reward_source;

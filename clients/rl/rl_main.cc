@@ -163,6 +163,9 @@ rl::StateOracleOptions OracleOptions(const rl::RlConfig& c) {
   o.dist = c.oracle_dist;
   o.final_object = c.oracle_final == "object";
   o.final_weight = c.oracle_final_weight;
+  o.final_fraction = c.oracle_final_fraction;
+  o.skip = c.oracle_skip;
+  o.progress_from_pointer = c.oracle_progress_from == "pointer";
   return o;
 }
 

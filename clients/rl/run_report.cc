@@ -57,8 +57,12 @@ void WriteRunReport(const std::string& out_dir, const RlConfig& c,
        << (c.oracle_dist_to == "farthest" ? "ŝ_{M−1}" : "ŝ_{h*}")
        << (c.oracle_dist ? "" : ", not paid (no-dist)")
        << (c.oracle_final == "object" ? ", the final-frame test on the object alone" : "");
+    if (c.oracle_final_fraction > 0)
+      md << " within " << c.oracle_final_fraction << " of the object's travel in the plan";
     if (c.oracle_final_weight != 1.0)
       md << ", the final-frame term weighted " << c.oracle_final_weight;
+    if (c.oracle_skip > 0) md << ", the pointer passing up to " << c.oracle_skip << " frames";
+    if (c.oracle_progress_from == "pointer") md << ", r_prog from the pointer (α·(M_{t+1} − 1))";
     md << ".\n\n";
   }
   if (UsesServerReward(c.mode) && !c.reward_source.empty()) {

@@ -1,5 +1,6 @@
 #include "clients/rl/state_oracle.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "base/check.h"
@@ -51,6 +52,15 @@ StateOracleReward::StateOracleReward(std::vector<std::vector<double>> plan,
   TEVIR_THROW_UNLESS(static_cast<int>(plan_.size()) == options.horizon,
                      "the state oracle's plan has ", plan_.size(),
                      " frames, not H = ", options.horizon);
+  TEVIR_THROW_UNLESS(options.skip >= 0 && options.final_fraction >= 0,
+                     "the state oracle's skip and final_fraction must be >= 0 (", options.skip,
+                     ", ", options.final_fraction, ")");
+  final_tolerance_m_ = options.reach_m;
+  if (options.final_fraction > 0) {
+    TEVIR_THROW_UNLESS(plan_.front().size() >= 7 && plan_.back().size() >= 7,
+                       "the state oracle's plan needs states of at least 7 values");
+    final_tolerance_m_ = options.final_fraction * Dist3(plan_.back(), plan_.front(), 4);
+  }
 }
 
 double StateOracleReward::Sigma(const std::vector<double>& s, int h) const {
@@ -73,11 +83,20 @@ StateOracleReward::Step StateOracleReward::Score(const std::vector<double>& stat
   out.dist = options_.dist_to_farthest ? Sigma(state, m_ - 1) : best;
   // Sigma above has checked the state's size.
   out.final = options_.final_object
-                  ? Dist3(state, plan_[static_cast<size_t>(last)], 4) < options_.reach_m
+                  ? Dist3(state, plan_[static_cast<size_t>(last)], 4) < final_tolerance_m_
                   : Sigma(state, last) > theta_;
-  out.prog = options_.alpha * out.h_star + (out.final ? options_.final_weight : 0.0);
+  if (m_ < options_.horizon) {
+    // The farthest frame reached among ŝ_{M−1} … ŝ_{M−1+skip} (only ŝ_{M−1} without skip).
+    for (int j = std::min(m_ - 1 + options_.skip, last); j >= m_ - 1; --j) {
+      if (Sigma(state, j) >= theta_) {
+        m_ = std::min(j + 2, options_.horizon);
+        break;
+      }
+    }
+  }
+  const int frames = options_.progress_from_pointer ? m_ - 1 : out.h_star;
+  out.prog = options_.alpha * frames + (out.final ? options_.final_weight : 0.0);
   out.total = (options_.dist ? out.dist : 0.0) + out.prog;
-  if (m_ < options_.horizon && Sigma(state, m_ - 1) >= theta_) ++m_;
   return out;
 }
 

@@ -36,6 +36,18 @@ struct StateOracleOptions {
   /// never lowers r_t under dist_to_farthest and one step at the goal outweighs any step short
   /// of it (docs/rl.md, "A monotone form").
   double final_weight = 1.0;
+  /// With final_object, the test's tolerance as a fraction of the object's travel in the plan,
+  /// final_fraction·|ŝ_{H−1,obj} − ŝ_{0,obj}|, in place of reach_m (0: reach_m). A fixed 5 cm
+  /// passes a button pressed 3 of its 8 cm (docs/rl.md, "The pointer's detours").
+  double final_fraction = 0.0;
+  /// The pointer may pass up to `skip` frames: reaching any frame j of M−1 … M−1+skip sets
+  /// M = min(j + 2, H) (0, the paper's rule: only ŝ_{M−1} unlocks the next frame).
+  int skip = 0;
+  /// r_prog's first term α·(M_{t+1} − 1), the frames reached so far (M after this step's
+  /// update), in place of α·h* (the server's `progress_from: pointer`, docs/reward.md): with
+  /// dist_to_farthest and α ≥ θ every unlock then raises r_t (docs/rl.md, "The pointer's
+  /// detours").
+  bool progress_from_pointer = false;
   double theta() const;
 };
 
@@ -50,8 +62,10 @@ std::vector<std::vector<double>> ExpertKeyStates(sim::SimEnv* env, uint64_t seed
 
 /// One episode's pointer and reward, per docs/reward.md's equations with σ on states:
 /// h* = argmax over the unlocked frames, r_dist = σ(s, ŝ_{h*}) (σ(s, ŝ_{M−1}) with
-/// dist_to_farthest), r_prog = α·h* + W·1[σ(s, ŝ_{H−1}) > θ] (with final_object,
-/// 1[|obj − ŝ_{H−1,obj}| < reach_m]), and M grows by one when σ(s, ŝ_{M−1}) ≥ θ (M_0 = 1).
+/// dist_to_farthest), r_prog = α·h* (α·(M_{t+1} − 1) with progress_from_pointer)
+/// + W·1[σ(s, ŝ_{H−1}) > θ] (with final_object,
+/// 1[|obj − ŝ_{H−1,obj}| < reach_m or the final_fraction tolerance]), and M grows by one when
+/// σ(s, ŝ_{M−1}) ≥ θ (M_0 = 1; with skip, to j + 2 for the farthest reached frame j ≤ M−1+skip).
 class StateOracleReward {
  public:
   struct Step {
@@ -69,6 +83,7 @@ class StateOracleReward {
   std::vector<std::vector<double>> plan_;
   StateOracleOptions options_;
   double theta_;
+  double final_tolerance_m_;  ///< the object test's tolerance (final_object)
   int m_ = 1;
 };
 

@@ -14,6 +14,9 @@ run:
   oracle_dist: true      # false: r_prog alone, the no-dist ablation on the oracle
   oracle_final: state    # or object: the final-frame test on the object alone, within oracle_reach_m
   oracle_final_weight: 1 # W of r_prog = α·h* + W·1[final] (the paper's 1)
+  oracle_final_fraction: 0 # > 0 (with final object): within this fraction of the object's travel
+  oracle_skip: 0         # frames the pointer may pass (0: only ŝ_{M−1} unlocks, the paper's rule)
+  oracle_progress_from: argmax # or pointer: r_prog's first term α·(M_{t+1} − 1), not α·h*
   env_steps: 100000
   envs: 4                # sim, server and learner overlap across 4 environments
   max_episode_steps: 150 # Meta-World's episode length

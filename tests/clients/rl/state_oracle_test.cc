@@ -220,6 +220,90 @@ TEST(StateOracleTest, FinalObjectTestsTheObjectAlone) {
   EXPECT_FALSE(rd.Score(s).final);
 }
 
+// A fractional tolerance scales the object test with the object's travel in the plan.
+TEST(StateOracleTest, FinalFractionScalesTheObjectTestWithItsTravel) {
+  StateOracleOptions o;
+  o.horizon = 3;
+  o.final_object = true;
+  o.final_fraction = 0.25;
+  std::vector<std::vector<double>> plan = ThreeFramePlan();
+  plan[2][4] = 0.08;  // the object travels 8 cm: tolerance 2 cm (reach_m is 5 cm)
+  StateOracleReward r(plan, o);
+  std::vector<double> s(11, 0.0);
+  s[4] = 0.05;  // 3 cm short: inside reach_m, outside a quarter of the travel
+  EXPECT_FALSE(r.Score(s).final);
+  s[4] = 0.065;  // 1.5 cm short
+  EXPECT_TRUE(r.Score(s).final);
+  o.final_fraction = 0.0;  // reach_m again
+  StateOracleReward fixed(plan, o);
+  s[4] = 0.05;
+  EXPECT_TRUE(fixed.Score(s).final);
+}
+
+// The paper's pointer unlocks only through ŝ_{M−1}; with skip, reaching a later frame (within
+// M−1+skip) moves M past the frames between.
+TEST(StateOracleTest, SkipLetsThePointerPassFrames) {
+  StateOracleOptions o;
+  o.horizon = 5;
+  std::vector<std::vector<double>> plan(5, std::vector<double>(11, 0.0));
+  for (int h = 0; h < 5; ++h) plan[static_cast<size_t>(h)][0] = 0.1 * h;
+  std::vector<double> start(11, 0.0), at3(11, 0.0);
+  at3[0] = 0.3;
+  StateOracleReward paper(plan, o);
+  paper.Score(start);  // M 1 → 2
+  EXPECT_EQ(paper.m(), 2);
+  paper.Score(at3);  // ŝ_1 not reached: M stays
+  EXPECT_EQ(paper.m(), 2);
+  o.skip = 1;  // ŝ_1 or ŝ_2: frame 3 is still out of reach
+  StateOracleReward one(plan, o);
+  one.Score(start);
+  one.Score(at3);
+  EXPECT_EQ(one.m(), 2);
+  o.skip = 2;  // ŝ_1 … ŝ_3: reaching ŝ_3 sets M = 5
+  StateOracleReward two(plan, o);
+  two.Score(start);
+  const StateOracleReward::Step a = two.Score(at3);
+  EXPECT_EQ(a.m, 2);  // M before the step's update
+  EXPECT_EQ(two.m(), 5);
+  EXPECT_EQ(two.Score(at3).h_star, 3);
+  o.skip = -1;
+  EXPECT_THROW(StateOracleReward(plan, o), InvalidArgument);
+}
+
+// With r_prog from the pointer the step that reaches a frame is paid for it, and with r_dist at
+// ŝ_{M−1} and α ≥ θ no unlock lowers the reward, even where the paper's h* switched earlier.
+TEST(StateOracleTest, ProgressFromThePointerPaysEachUnlock) {
+  StateOracleOptions o;
+  o.horizon = 3;
+  o.alpha = 0.6;
+  o.dist_to_farthest = true;
+  o.object = false;
+  std::vector<std::vector<double>> plan = ThreeFramePlan();
+  plan[1][0] = 0.2;  // ŝ_1 20 cm on, ŝ_2 30 cm beyond it
+  plan[2][0] = 0.5;
+  std::vector<double> near1(11, 0.0), past1(11, 0.0);
+  near1[0] = 0.13;  // 7 cm short of ŝ_1: nearer it than ŝ_0 (h* 1), outside reach
+  past1[0] = 0.2;   // at ŝ_1
+  StateOracleReward paper(plan, o);
+  paper.Score(std::vector<double>(11, 0.0));       // M 1 → 2
+  const double before = paper.Score(near1).total;  // h* 1 already: 0.6 + σ(7 cm)
+  paper.Score(past1);                              // unlocks ŝ_1: M 3
+  const double after = paper.Score(past1).total;   // h* 1, r_dist now σ to ŝ_2 (30 cm)
+  EXPECT_NEAR(before, 0.6 + std::exp(-0.7), 1e-9);
+  EXPECT_NEAR(after, 0.6 + std::exp(-3.0), 1e-9);
+  EXPECT_LT(after, before);  // the paper's h*: the unlock lowers r_t
+  o.progress_from_pointer = true;
+  StateOracleReward pointer(plan, o);
+  EXPECT_NEAR(pointer.Score(std::vector<double>(11, 0.0)).prog, 0.6, 1e-12);  // M_{t+1} 2
+  EXPECT_NEAR(pointer.Score(near1).total, 0.6 + std::exp(-0.7), 1e-9);
+  const StateOracleReward::Step reach = pointer.Score(past1);  // M_{t+1} 3: paid this step
+  EXPECT_NEAR(reach.prog, 1.2, 1e-12);
+  EXPECT_NEAR(reach.dist, 1.0, 1e-12);  // still against ŝ_{M_t−1} = ŝ_1
+  const double later = pointer.Score(past1).total;
+  EXPECT_NEAR(later, 1.2 + std::exp(-3.0), 1e-9);
+  EXPECT_GT(later, 0.6 + std::exp(-0.7));  // above the pose short of the unlock
+}
+
 // A bridge whose reset differs from the in-process sim's would give the episode another
 // episode's plan: refused at Reset.
 TEST(StateOracleTest, RefusesAnEnvironmentThatResetsElsewhere) {
@@ -244,6 +328,9 @@ TEST(StateOracleTest, TheRunReportNamesTheOraclesSettings) {
   c.oracle_dist = false;
   c.oracle_final = "object";
   c.oracle_final_weight = 4.8;
+  c.oracle_final_fraction = 0.25;
+  c.oracle_skip = 7;
+  c.oracle_progress_from = "pointer";
   EvalRow row;
   row.episodes = 10;
   WriteRunReport(out.string(), c, {row});
@@ -251,12 +338,25 @@ TEST(StateOracleTest, TheRunReportNamesTheOraclesSettings) {
   std::stringstream text;
   text << in.rdbuf();
   EXPECT_NE(text.str().find("exp(−d / 0.5 m)"), std::string::npos) << text.str();
-  EXPECT_NE(text.str().find("ŝ_{M−1}, not paid (no-dist), the final-frame test on the object "
-                            "alone, the final-frame term weighted 4.8"),
-            std::string::npos)
+  EXPECT_NE(
+      text.str().find(
+          "ŝ_{M−1}, not paid (no-dist), the final-frame test on the object "
+          "alone within 0.25 of the object's travel in the plan, the "
+          "final-frame term weighted 4.8, the pointer passing up to 7 frames, r_prog from the "
+          "pointer (α·(M_{t+1} − 1))"),
+      std::string::npos)
       << text.str();
   c.task = "drawer-open";
   EXPECT_NO_THROW(c.Validate());
+  c.oracle_final = "state";  // a fractional tolerance belongs to the object test
+  EXPECT_THROW(c.Validate(), InvalidArgument);
+  c.oracle_final_fraction = 0.0;
+  c.oracle_skip = -1;
+  EXPECT_THROW(c.Validate(), InvalidArgument);
+  c.oracle_skip = 0;
+  c.oracle_progress_from = "h*";
+  EXPECT_THROW(c.Validate(), InvalidArgument);
+  c.oracle_progress_from = "argmax";
   c.oracle_final = "hand";
   EXPECT_THROW(c.Validate(), InvalidArgument);
   std::filesystem::remove_all(out);
