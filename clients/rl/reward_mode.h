@@ -44,10 +44,18 @@ struct RewardParts {
   uint32_t h_star = 0;  ///< the plan frame that r_dist measured (argmax over the unlocked ones)
   double sparse = 0.0;  ///< the environment's success signal (0 or 1)
   double shaped = 0.0;  ///< the sim's dense reward, [0, 10]
-  /// The state oracle's r_t and pointer (StateOracleEnvironment fills them; oracle_m 0: none).
+  /// The state oracle's r_t and pointer (StateOracleEnvironment fills them; oracle_m 0: none):
+  /// M before this step's update, and after it (the pointer the next step is scored with).
   double oracle = 0.0;
   uint32_t oracle_m = 0;
+  uint32_t oracle_m_next = 0;
 };
+
+/// The pointer the progress feature shows the agent after a step: the state oracle's own after
+/// its update where it rewards (mode state-oracle), else the server's M_t.
+inline uint32_t FeaturePointer(const RewardParts& parts) {
+  return parts.oracle_m_next > 0 ? parts.oracle_m_next : parts.m;
+}
 
 /// The parts of `reward` (which must be OK) and `obs` (its Observation).
 RewardParts PartsOf(const msg::Reward& reward, const msg::Observation& obs);

@@ -134,6 +134,7 @@ StepOutcome StateOracleEnvironment::Step(const std::vector<double>& action) {
   const StateOracleReward::Step r = episode_->Score(out.state);
   out.parts.oracle = r.total;
   out.parts.oracle_m = static_cast<uint32_t>(r.m);
+  out.parts.oracle_m_next = static_cast<uint32_t>(episode_->m());
   return out;
 }
 

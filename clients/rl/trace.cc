@@ -199,7 +199,7 @@ json TraceEpisode(Environment* env, const TracePolicy& policy, uint64_t seed) {
       }
     }
     out = env->Step(a);
-    if (out.rewarded) m = out.parts.m;
+    if (out.rewarded) m = FeaturePointer(out.parts);
     steps.push_back(TraceStep(t, &a, out));
     success = success || out.success;
     if (out.lost) {

@@ -275,7 +275,7 @@ struct Trainer::Impl {
       const StepOutcome out = env->Step(a);
       ++steps;
       expert_action = out.expert_action;
-      if (out.rewarded) m = out.parts.m;
+      if (out.rewarded) m = FeaturePointer(out.parts);
       std::vector<double> s2 = Feature(out.state, m);
       {
         std::lock_guard<std::mutex> lock(mutex);
@@ -339,7 +339,7 @@ struct Trainer::Impl {
       e.success = e.success || out.success;
       if (config.eval_trace) trace_steps.push_back(TraceStep(steps, &a, out));
       if (out.rewarded) {
-        m = out.parts.m;
+        m = FeaturePointer(out.parts);
         e.tevir += out.parts.total;
         e.shaped += out.parts.shaped;
         e.mode += ComposeReward(config.mode, out.parts);

@@ -21,6 +21,15 @@ RewardParts Parts() {
   return p;
 }
 
+// The progress feature shows the server's M_t, or in mode state-oracle the oracle's pointer after
+// the step.
+TEST(RewardModeTest, TheFeaturePointerIsTheOraclesWhereItRewards) {
+  RewardParts p = Parts();
+  EXPECT_EQ(FeaturePointer(p), 4u);
+  p.oracle_m_next = 5;
+  EXPECT_EQ(FeaturePointer(p), 5u);
+}
+
 // Each mode takes exactly the components the docs name; the ablations drop one term each.
 TEST(RewardModeTest, EachModeComposesItsComponents) {
   const RewardParts p = Parts();

@@ -95,12 +95,17 @@ TEST(StateOracleTest, TheExpertUnlocksThePlanAndAHeldHandDoesNot) {
     StateOracleEnvironment env(std::move(inner), "drawer-open", 150, options);
     env.Reset(1000);
     int final_hits = 0;
-    uint32_t m = 0;
+    uint32_t m = 0, m_next = 1;
     double return_sum = 0.0;
     for (int t = 1; t <= 150; ++t) {
       const std::vector<double> a = follow ? sim->Expert() : std::vector<double>{0, 0, 0, -1};
       const StepOutcome o = env.Step(a);
       ASSERT_GE(o.parts.oracle_m, 1u);
+      // The pointer after a step's update is the one the next step is scored with.
+      ASSERT_EQ(o.parts.oracle_m, m_next) << "step " << t;
+      ASSERT_GE(o.parts.oracle_m_next, o.parts.oracle_m);
+      m_next = o.parts.oracle_m_next;
+      EXPECT_EQ(FeaturePointer(o.parts), m_next);  // the progress feature shows it
       m = o.parts.oracle_m;
       final_hits += o.success ? 1 : 0;
       return_sum += o.parts.oracle;
