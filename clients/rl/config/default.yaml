@@ -2,7 +2,7 @@
 run:
   task: drawer-open
   mode: tevir
-  progress_feature: false
+  progress_feature: false # append M/H (the server's M; under state-oracle the oracle's own)
   horizon: 8
   beta: 0.0              # the server's RND weight β (0: RND halves the loop's speed, docs/rl.md)
   # mode state-oracle only (a diagnostic: TeViR's equations on the sim's state, docs/rl.md):
