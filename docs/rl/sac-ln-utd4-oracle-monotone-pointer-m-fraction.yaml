@@ -1,8 +1,8 @@
 # docs/rl/sac-ln-utd4-oracle-monotone-pointer-m.yaml (r_prog from the pointer, the oracle's M in
 # the agent's state) with the object test of docs/rl/sac-ln-utd4-oracle-monotone-fraction.yaml:
 # within a quarter of the object's travel in the plan in place of a fixed 5 cm. The two changes
-# that each gave a task 1.0 (drawer-open, button-press), tried together on all four tasks
-# (docs/rl.md, "The pointer, the oracle's M and a quarter of the travel together").
+# that each gave a task 1.0 (drawer-open, button-press), tried together on button-press and
+# window-close (docs/rl.md, "Where the monotone form's agents stop", its last table).
 run:
   utd: 4.0
   eval_trace: true
