@@ -15,6 +15,15 @@ def config_with_absolute_bundle(path):
                   text, flags=re.M)
 
 
+def success_term_steps(rewarded, alpha, pointer):
+    """Steps whose r_prog holds the success term: r_prog minus its alpha part > 0.5. The alpha
+    part is alpha * h*, or alpha * (M_{t+1} - 1) under `progress_from: pointer`; a trace's m is
+    M_t, so M_{t+1} is the next step's m, and the last step (no next m) is left out."""
+    if not pointer:
+        return sum(1 for s in rewarded if s["prog"] - alpha * s["h_star"] > 0.5)
+    return sum(1 for s, n in zip(rewarded, rewarded[1:]) if s["prog"] - alpha * (n["m"] - 1) > 0.5)
+
+
 def step_total(s, alpha=None, served_alpha=0.125):
     """A rewarded step's TeViR reward, or with `alpha` the same step paid alpha·h* instead of the
     served served_alpha·h*. Exact: the weight changes no M (the pointer depends on theta only)."""
